@@ -1,0 +1,92 @@
+"""``rnn-sim SCENARIO.yaml --out DIR``: run a scenario in-process and write its report.
+
+Writes ``DIR/metrics.json`` (keys: :data:`experiments.metrics.METRIC_KEYS`),
+``DIR/timeseries.npz`` (:class:`experiments.timeseries.TimeSeries`) and the PNG figures of
+:func:`experiments.figures.plot_run`. Exit codes: 0 done, 2 bad scenario or arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["main", "report"]
+
+
+def report(ts, out: Path, *, figures: bool = True) -> dict:  # noqa: ANN001
+    """Write metrics.json, timeseries.npz and figures of a run into ``out``; return the metrics."""
+    from .figures import plot_run  # noqa: PLC0415
+    from .metrics import compute_metrics, write_metrics  # noqa: PLC0415
+
+    out.mkdir(parents=True, exist_ok=True)
+    metrics = compute_metrics(ts)
+    write_metrics(metrics, out / "metrics.json")
+    ts.save(out / "timeseries.npz")
+    if figures:
+        plot_run(ts, out)
+    return metrics
+
+
+def format_metrics(m: dict) -> str:
+    """A short human-readable table of the main metrics."""
+    v = m["max_violation"]
+    s = m["solver"]
+    rows = [
+        ("scenario", m["scenario"]), ("scheme", m["scheme"]),
+        ("duration / steps", f"{m['duration_s']:.3f} s / {m['steps']}"),
+        (f"tracking error max (t ≥ {m['transient_s']:g} s)", f"{m['tracking_error_max']:.3e} m"),
+        ("tracking error rms / final", f"{m['tracking_error_rms']:.3e} / {m['tracking_error_final']:.3e} m"),
+        ("peak |θ̇| [rad/s]", " ".join(f"{x:.3g}" for x in m["peak_abs_velocity"])),
+        ("peak |θ̈| [rad/s²]", " ".join(f"{x:.3g}" for x in m["peak_abs_acceleration"])),
+        ("peak |τ| [Nm]", " ".join(f"{x:.3g}" for x in m["peak_abs_torque"])),
+        ("max violation θ/θ̇/θ̈/τ", f"{v['position']:.2e} / {v['velocity']:.2e} / "
+                                   f"{v['acceleration']:.2e} / {v['torque']:.2e}"),
+        ("infeasible steps", str(m["infeasible_steps"])),
+        ("solver", f"{s['name']} ({s['mode']}): iterations median {s['iterations_median']:g}, "
+                   f"max {s['iterations_max']}; residual max {s['residual_max']:.1e}; "
+                   f"solve {s['solve_time_us_median']:.1f} µs median, {s['solve_time_us_p99']:.1f} µs p99"),
+    ]
+    w = max(len(k) for k, _ in rows)
+    return "\n".join(f"  {k:<{w}}  {val}" for k, val in rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="rnn-sim", description=__doc__.split("\n\n")[0])
+    parser.add_argument("scenario", help="scenario YAML (ROS 2 parameter file)")
+    parser.add_argument("--out", required=True, help="output directory (created)")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--quiet", action="store_true", help="no progress line")
+    args = parser.parse_args(argv)
+
+    from robot_model import RobotModelError  # noqa: PLC0415
+    from rnn_controller.errors import ControllerError  # noqa: PLC0415
+
+    from .scenario import load_scenario  # noqa: PLC0415
+    from .sim import build_setup, run  # noqa: PLC0415
+    from .timeseries import ExperimentError  # noqa: PLC0415
+
+    try:
+        sc = load_scenario(args.scenario)
+        setup = build_setup(sc)
+    except (ExperimentError, RobotModelError, ControllerError, ValueError) as exc:
+        print(f"rnn-sim: error: {exc}", file=sys.stderr)
+        return 2
+    t0 = time.monotonic()
+    progress = None if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
+    if progress:
+        progress(f"[rnn-sim] {sc.name}: {setup.steps} steps of {setup.dt * 1e3:g} ms "
+                 f"({sc.duration:g} s), robot {setup.model.urdf_path.stem}, scheme {setup.controller.config.scheme}")
+    ts = run(setup, progress=progress)
+    wall = time.monotonic() - t0
+    out = Path(args.out)
+    metrics = report(ts, out, figures=not args.no_figures)
+    print(format_metrics(metrics))
+    print(f"  run time {wall:.1f} s ({sc.duration / max(wall, 1e-9):.1f}x real time); "
+          f"written to {out}/ (metrics.json, timeseries.npz{', *.png' if not args.no_figures else ''})")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,129 @@
+"""One entry point for every solver of (10), and what happens on a bad instance.
+
+:func:`solve_qp10` never raises on the *values* of an instance (only on inconsistent shapes)
+and never returns NaN. Bad instances get a deterministic fallback and a status:
+
+==========================  ==================  =================================================
+instance                    ``status``          ``qdd`` returned (``fallback``)
+==========================  ==================  =================================================
+NaN or inf anywhere         INVALID_INPUT       0 clipped into the box where it is finite, else 0
+                                                (``invalid_input``); λ = 0
+ξ⁻ > ξ⁺ for some joint      INFEASIBLE          the box collapses onto the midpoint of the crossed
+                                                joints, then as below (``box_collapsed``)
+J θ̈ = b0 not reachable      INFEASIBLE          nearest point: min ½‖θ̈‖² + ½w‖Jθ̈ − b0‖² over
+inside box ∩ torque rows                        box ∩ torque rows (``relaxed``); λ = 0
+box ∩ torque rows empty     INFEASIBLE          θ̈ = M⁻¹ clip(M θ̈₀, −b2, b1) with θ̈₀ = clip(0, box):
+                                                the torque bounds win over the box (``torque_first``)
+==========================  ==================  =================================================
+
+In every row but the first, M θ̈ ∈ [−b2, b1], i.e. τ = Mθ̈ + c + g ∈ [τ⁻, τ⁺].
+Multipliers of a fallback are zero, so a network warm-started from it does not wind up.
+After an INFEASIBLE instant the RNN first asks the exact solver whether the new instance is
+feasible (a few µs) instead of running into its iteration cap again.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ConfigError
+from .exact import solve_exact, solve_relaxed
+from .qp import QP10, QPResult, Status
+from .rnn import RNNSettings, solve_rnn
+
+__all__ = ["solve_qp10", "solve", "SOLVERS"]
+
+SOLVERS = ("rnn", "exact")
+
+_DEFAULT_RNN = RNNSettings()
+
+
+def _zero_lambdas(qp: QP10) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.zeros(qp.m), np.zeros(qp.n), np.zeros(qp.n)
+
+
+def _torque_first(qp: QP10) -> np.ndarray:
+    x0 = np.clip(np.zeros(qp.n), qp.lower, qp.upper)
+    y = np.clip(qp.M @ x0, -qp.b2, qp.b1)
+    try:
+        x = np.linalg.solve(qp.M, y)
+    except np.linalg.LinAlgError:
+        x = np.linalg.lstsq(qp.M, y, rcond=None)[0]
+    return x
+
+
+def _infeasible(qp: QP10, solver: str, fallback: str = "") -> QPResult:
+    x = solve_relaxed(qp)
+    fb = fallback or "relaxed"
+    if x is None:
+        x = _torque_first(qp)
+        fb = "torque_first" if not fallback else f"{fallback}+torque_first"
+    if not np.all(np.isfinite(x)):
+        x = np.zeros(qp.n)
+    return QPResult(x, _zero_lambdas(qp), Status.INFEASIBLE, solver=solver, fallback=fb)
+
+
+def solve(qp: QP10, solver: str = "rnn", warm_start: QPResult | None = None, *,
+          settings: RNNSettings | None = None, exact_backend: str = "daqp") -> QPResult:
+    """Solve one instance with the policy of this module's table. See :func:`solve_qp10`."""
+    if solver not in SOLVERS:
+        raise ConfigError(f"solver must be one of {SOLVERS}, got {solver!r}")
+    settings = settings or _DEFAULT_RNN
+    name = "rnn" if solver == "rnn" else exact_backend
+    if not qp.is_finite():
+        lo = np.where(np.isfinite(qp.lower), qp.lower, 0.0)
+        hi = np.where(np.isfinite(qp.upper), qp.upper, 0.0)
+        x = np.clip(np.zeros(qp.n), np.minimum(lo, hi), np.maximum(lo, hi))
+        return QPResult(x, _zero_lambdas(qp), Status.INVALID_INPUT, solver=name,
+                        fallback="invalid_input")
+    if np.any(qp.lower > qp.upper):
+        bad = qp.lower > qp.upper
+        mid = 0.5 * (qp.lower + qp.upper)
+        qp = QP10(qp.J, qp.b0, qp.M, qp.b1, qp.b2,
+                  np.where(bad, mid, qp.lower), np.where(bad, mid, qp.upper))
+        res = solve(qp, solver, warm_start, settings=settings, exact_backend=exact_backend)
+        if res.status == Status.SOLVED:
+            res.status = Status.INFEASIBLE
+            res.fallback = "box_collapsed"
+        elif res.status == Status.INFEASIBLE:
+            res.fallback = "box_collapsed+" + res.fallback
+        return res
+
+    if solver == "exact":
+        res = solve_exact(qp, exact_backend)
+        if res.status == Status.INFEASIBLE:
+            return _infeasible(qp, name)
+        return res
+
+    if warm_start is not None and warm_start.status == Status.INFEASIBLE:
+        probe = solve_exact(qp, "daqp")
+        if probe.status == Status.INFEASIBLE:
+            return _infeasible(qp, name)
+        warm_start = None  # the fallback's θ̈ is no KKT guess for the network; start cold
+    res = solve_rnn(qp, settings, warm_start)
+    if res.status == Status.NOT_CONVERGED and settings.mode == "converge":
+        if solve_exact(qp, "daqp").status == Status.INFEASIBLE:
+            out = _infeasible(qp, name)
+            out.iterations = res.iterations
+            return out
+    if not np.all(np.isfinite(res.qdd)):  # cannot happen on finite data; belt and braces
+        return _infeasible(qp, name, "non_finite")
+    return res
+
+
+def solve_qp10(J, b0, M, b1, b2, lower, upper, solver: str = "rnn",  # noqa: ANN001, PLR0913
+               warm_start: QPResult | None = None, **options) -> QPResult:
+    """Solve the QP (10) of one instant.
+
+    Parameters: ``J`` (m, n) task Jacobian; ``b0`` (m,) [m/s²]; ``M`` (n, n) inertia;
+    ``b1``, ``b2`` (n,) torque rows [Nm]; ``lower``, ``upper`` (n,) ξ⁻, ξ⁺ [rad/s²].
+    ``solver``: ``"rnn"`` (the network (15), default) or ``"exact"`` (daqp unless
+    ``exact_backend=`` names another). ``warm_start``: the previous instant's result, or None.
+    Other options: ``settings=RNNSettings(...)`` (mode ``converge``/``realtime``, tolerance...),
+    ``exact_backend``.
+
+    Returns a :class:`~rnn_controller.qp.QPResult` with ``.qdd``, ``.lambdas`` (λ1, λ2, λ3),
+    ``.iterations``, ``.residual``, ``.status``.
+    """
+    qp = QP10.from_arrays(J, b0, M, b1, b2, lower, upper)
+    return solve(qp, solver, warm_start, **options)
