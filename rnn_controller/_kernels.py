@@ -542,3 +542,26 @@ def realtime(J, b0, M, b1, b2, lo, hi, x, y, z, w, horizon, lam_cap):
             w[i] = min(max(w[i], 0.0), lam_cap)
     res = residual_original(J, b0, M, b1, b2, lo, hi, x, y, z, w)
     return steps, res
+
+
+CHECK_OK = 0
+CHECK_NON_FINITE = 1
+CHECK_BOX_CROSSED = 2
+
+
+@njit(cache=True)
+def check_instance(J, b0, M, b1, b2, lo, hi):
+    """CHECK_NON_FINITE if any entry is NaN/inf, else CHECK_BOX_CROSSED if some lo > hi, else OK."""
+    for a in (b0, b1, b2, lo, hi):
+        for i in range(a.size):
+            if not math.isfinite(a[i]):
+                return CHECK_NON_FINITE
+    for A in (J, M):
+        for i in range(A.shape[0]):
+            for j in range(A.shape[1]):
+                if not math.isfinite(A[i, j]):
+                    return CHECK_NON_FINITE
+    for i in range(lo.size):
+        if lo[i] > hi[i]:
+            return CHECK_BOX_CROSSED
+    return CHECK_OK

@@ -66,9 +66,14 @@ class QP10:
     def m(self) -> int:
         return int(self.J.shape[0])
 
+    def check(self) -> int:
+        """0 usable, 1 some entry not finite, 2 some ξ⁻ > ξ⁺ (``_kernels.CHECK_*``)."""
+        from ._kernels import check_instance  # noqa: PLC0415
+
+        return int(check_instance(self.J, self.b0, self.M, self.b1, self.b2, self.lower, self.upper))
+
     def is_finite(self) -> bool:
-        return bool(all(np.all(np.isfinite(a)) for a in
-                        (self.J, self.b0, self.M, self.b1, self.b2, self.lower, self.upper)))
+        return self.check() != 1
 
     def as_dict(self) -> dict[str, FloatArray]:
         return {k: np.asarray(getattr(self, k)) for k in ("J", "b0", "M", "b1", "b2", "lower", "upper")}
@@ -108,12 +113,8 @@ def kkt_residual(qp: QP10, qdd: FloatArray, l1: FloatArray, l2: FloatArray, l3: 
     Its four blocks are: θ̈ − P_box(Jᵀλ1 − Mᵀλ2 + Mᵀλ3), Jθ̈ − b0, λ2 − max(λ2 + Mθ̈ − b1, 0)
     and λ3 − max(λ3 − Mθ̈ − b2, 0): stationarity, equality, and the two complementarities.
     """
-    Mq = qp.M @ qdd
-    u = qp.J.T @ l1 - qp.M.T @ (l2 - l3)
-    r = max(
-        float(np.max(np.abs(qdd - np.clip(u, qp.lower, qp.upper)), initial=0.0)),
-        float(np.max(np.abs(qp.J @ qdd - qp.b0), initial=0.0)),
-        float(np.max(np.abs(l2 - np.maximum(l2 + Mq - qp.b1, 0.0)), initial=0.0)),
-        float(np.max(np.abs(l3 - np.maximum(l3 - Mq - qp.b2, 0.0)), initial=0.0)),
-    )
-    return r
+    from ._kernels import residual_original  # noqa: PLC0415
+
+    f = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+    return float(residual_original(qp.J, qp.b0, qp.M, qp.b1, qp.b2, qp.lower, qp.upper,
+                                   f(qdd), f(l1), f(l2), f(l3)))

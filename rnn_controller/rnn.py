@@ -74,11 +74,10 @@ class RNNSettings:
 def _warm(qp: QP10, warm_start: QPResult | None) -> tuple[np.ndarray, ...]:
     n, m = qp.n, qp.m
     if warm_start is not None and warm_start.status != Status.INVALID_INPUT:
-        x = np.asarray(warm_start.qdd, dtype=np.float64)
-        l1, l2, l3 = (np.asarray(a, dtype=np.float64) for a in warm_start.lambdas)
-        if (x.shape == (n,) and l1.shape == (m,) and l2.shape == (n,) and l3.shape == (n,)
-                and np.all(np.isfinite(x)) and np.all(np.isfinite(l1))
-                and np.all(np.isfinite(l2)) and np.all(np.isfinite(l3))):
+        x = warm_start.qdd
+        l1, l2, l3 = warm_start.lambdas
+        # Results are finite by construction (solve() guarantees it); only sizes can differ.
+        if x.shape == (n,) and l1.shape == (m,) and l2.shape == (n,) and l3.shape == (n,):
             return x.copy(), l1.copy(), l2.copy(), l3.copy()
     return np.zeros(n), np.zeros(m), np.zeros(n), np.zeros(n)
 

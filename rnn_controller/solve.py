@@ -24,8 +24,11 @@ feasible (a few µs) instead of running into its iteration cap again.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
+from . import _kernels as K
 from .errors import ConfigError
 from .exact import solve_exact, solve_relaxed
 from .qp import QP10, QPResult, Status
@@ -36,6 +39,7 @@ __all__ = ["solve_qp10", "solve", "SOLVERS"]
 SOLVERS = ("rnn", "exact")
 
 _DEFAULT_RNN = RNNSettings()
+_WATCHDOG_ITER = 300
 
 
 def _zero_lambdas(qp: QP10) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -70,13 +74,14 @@ def solve(qp: QP10, solver: str = "rnn", warm_start: QPResult | None = None, *,
         raise ConfigError(f"solver must be one of {SOLVERS}, got {solver!r}")
     settings = settings or _DEFAULT_RNN
     name = "rnn" if solver == "rnn" else exact_backend
-    if not qp.is_finite():
+    check = qp.check()
+    if check == K.CHECK_NON_FINITE:
         lo = np.where(np.isfinite(qp.lower), qp.lower, 0.0)
         hi = np.where(np.isfinite(qp.upper), qp.upper, 0.0)
         x = np.clip(np.zeros(qp.n), np.minimum(lo, hi), np.maximum(lo, hi))
         return QPResult(x, _zero_lambdas(qp), Status.INVALID_INPUT, solver=name,
                         fallback="invalid_input")
-    if np.any(qp.lower > qp.upper):
+    if check == K.CHECK_BOX_CROSSED:
         bad = qp.lower > qp.upper
         mid = 0.5 * (qp.lower + qp.upper)
         qp = QP10(qp.J, qp.b0, qp.M, qp.b1, qp.b2,
@@ -100,12 +105,25 @@ def solve(qp: QP10, solver: str = "rnn", warm_start: QPResult | None = None, *,
         if probe.status == Status.INFEASIBLE:
             return _infeasible(qp, name)
         warm_start = None  # the fallback's θ̈ is no KKT guess for the network; start cold
-    res = solve_rnn(qp, settings, warm_start)
-    if res.status == Status.NOT_CONVERGED and settings.mode == "converge":
-        if solve_exact(qp, "daqp").status == Status.INFEASIBLE:
-            out = _infeasible(qp, name)
-            out.iterations = res.iterations
-            return out
+    if settings.mode == "converge" and settings.max_iter > _WATCHDOG_ITER:
+        # Watchdog: a network that has not settled after a few hundred steps is asked whether
+        # the instance is feasible at all before it spends its whole iteration budget.
+        res = solve_rnn(qp, replace(settings, max_iter=_WATCHDOG_ITER), warm_start)
+        if res.status == Status.NOT_CONVERGED:
+            if solve_exact(qp, "daqp").status == Status.INFEASIBLE:
+                out = _infeasible(qp, name)
+                out.iterations = res.iterations
+                return out
+            first = res.iterations
+            res = solve_rnn(qp, replace(settings, max_iter=settings.max_iter - first), res)
+            res.iterations += first
+    else:
+        res = solve_rnn(qp, settings, warm_start)
+        if res.status == Status.NOT_CONVERGED and settings.mode == "converge":
+            if solve_exact(qp, "daqp").status == Status.INFEASIBLE:
+                out = _infeasible(qp, name)
+                out.iterations = res.iterations
+                return out
     if not np.all(np.isfinite(res.qdd)):  # cannot happen on finite data; belt and braces
         return _infeasible(qp, name, "non_finite")
     return res
