@@ -388,7 +388,7 @@ def converge(J, b0, M, b1, b2, lo, hi, x, y, z, w, tol, max_iter, polish, polish
                         pz[i] = zs[i]
                         pw[i] = ws[i]
                     res = _refine(J, b0, M, b1, b2, lo, hi, bs.copy(), rs_.copy(),
-                                  px, py, pz, pw, tol, 4)
+                                  px, py, pz, pw, tol, 8)
                     if res < tol:
                         x[:] = px; y[:] = py; z[:] = pz; w[:] = pw
                         return CODE_SOLVED, it, res, True

@@ -7,7 +7,8 @@ Fallback policy (the solvers only report; the controller decides):
 
 1. State not finite / wrong size → the safe command, status INVALID_INPUT.
 2. Scheme (10)/(22) solved by the configured solver (RNN by default, warm-started).
-3. RNN in ``converge`` mode not converged and ``fallback_to_exact`` → the exact solver's answer.
+3. RNN in ``converge`` mode not converged and ``fallback_to_exact`` → the exact solver's answer;
+   if that fails too, the nearest point in box ∩ torque rows (status stays NOT_CONVERGED).
 4. Infeasible instant → the solver layer's documented fallback θ̈ (:mod:`.solve`).
 5. Always: τ = M θ̈ + c + g, clipped into [τ⁻, τ⁺] (unless ``clip_torque`` is off, which only the
    velocity baseline's experiments use); a non-finite τ is replaced by the safe command.
@@ -31,7 +32,7 @@ from .baselines import solve_scheme11, velocity_qp_bounds
 from .config import ControllerConfig
 from .qp import QPResult, Status
 from .scheme import build_qp
-from .solve import solve
+from .solve import fallback_solution, solve
 from .task import task_errors
 
 __all__ = ["Controller", "ControlOutput", "Reference"]
@@ -165,8 +166,11 @@ class Controller:
                 ex = solve(qp, "exact", exact_backend=cfg.exact_backend)
                 if ex.status == Status.SOLVED:
                     ex.fallback = "exact"
-                    ex.iterations = res.iterations
-                    res = ex
+                else:  # neither converged: the nearest point in box ∩ torque rows
+                    ex = fallback_solution(qp, "rnn", "unsolved")
+                    ex.status = Status.NOT_CONVERGED
+                ex.iterations = res.iterations
+                res = ex
             self._warm = res
             qdd = res.qdd
         solve_us = (time.perf_counter_ns() - t0) / 1e3

@@ -83,9 +83,15 @@ def _solve_proxsuite(qp: QP10) -> QPResult:
     except ImportError as exc:  # pragma: no cover
         raise SolverUnavailableError("the exact solver 'proxsuite' is not installed") from exc
     n, m = qp.n, qp.m
-    res = proxsuite.proxqp.dense.solve(
-        np.eye(n), np.zeros(n), qp.J, qp.b0, qp.M, -qp.b2, qp.b1, qp.lower, qp.upper,
-        eps_abs=1e-10, eps_rel=0.0, max_iter=10_000)
+    qpx = proxsuite.proxqp.dense.QP(n, m, n, True)  # box constraints as their own block
+    st = qpx.settings
+    st.eps_abs, st.eps_rel, st.max_iter = 1e-10, 0.0, 10_000
+    # The default infeasibility thresholds (1e-4) fire on feasible instances whose optimum is
+    # on a bound; (10)'s instances are small and well scaled enough for strict ones.
+    st.eps_primal_inf, st.eps_dual_inf = 1e-14, 1e-14
+    qpx.init(np.eye(n), np.zeros(n), qp.J, qp.b0, qp.M, -qp.b2, qp.b1, qp.lower, qp.upper)
+    qpx.solve()
+    res = qpx.results
     x = np.asarray(res.x, dtype=np.float64)
     st = res.info.status
     name = str(st).rsplit(".", 1)[-1]

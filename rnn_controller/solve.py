@@ -34,7 +34,7 @@ from .exact import solve_exact, solve_relaxed
 from .qp import QP10, QPResult, Status
 from .rnn import RNNSettings, solve_rnn
 
-__all__ = ["solve_qp10", "solve", "SOLVERS"]
+__all__ = ["solve_qp10", "solve", "SOLVERS", "fallback_solution"]
 
 SOLVERS = ("rnn", "exact")
 
@@ -65,6 +65,11 @@ def _infeasible(qp: QP10, solver: str, fallback: str = "") -> QPResult:
     if not np.all(np.isfinite(x)):
         x = np.zeros(qp.n)
     return QPResult(x, _zero_lambdas(qp), Status.INFEASIBLE, solver=solver, fallback=fb)
+
+
+def fallback_solution(qp: QP10, solver: str = "", reason: str = "") -> QPResult:
+    """The documented fallback θ̈ of an instance that no solver could solve (box ∩ torque rows)."""
+    return _infeasible(qp, solver, reason)
 
 
 def solve(qp: QP10, solver: str = "rnn", warm_start: QPResult | None = None, *,

@@ -152,12 +152,14 @@ PUMA560 = RobotSpec(
 
 # --- 4-DOF planar arm -------------------------------------------------------------------------
 # Kinematics: the paper's Table 4 (a = 0.3, 0.3, 0.2, 0.2 m; alpha = d = 0).
-# Dynamics (the paper gives none; our choice): each link a uniform aluminium bar of 2.5 kg/m
-# (solid round bar ~34 mm, 2700 kg/m^3) modelled as a cylinder of radius 0.02 m along the link,
-# centre of mass at mid-link. The arm moves in the horizontal x-y plane with gravity along -z,
+# Dynamics (the paper gives none; our choice): each link a uniform solid steel round bar
+# (7850 kg/m^3, radius 0.02 m: 9.86 kg/m), a cylinder along the link, centre of mass at
+# mid-link; masses 2.96, 2.96, 1.97, 1.97 kg. Heavy enough that the paper's torque bounds
+# tau in [-0.3, 2] Nm are reached while the arm converges onto the circle (Fig. 5), light enough
+# that the circle stays trackable inside them. The arm moves in the horizontal x-y plane with gravity along -z,
 # perpendicular to the plane, so g(theta) = 0: the paper's tau in [-0.3, 2] Nm could not hold
-# a 1 m arm against in-plane gravity (12.3 Nm at joint 1 with the arm stretched out level).
-_BAR_DENSITY = 2.5  # kg/m
+# a 1 m arm against in-plane gravity (48 Nm at joint 1 with the arm stretched out level).
+_BAR_DENSITY = 7850.0 * math.pi * 0.02**2  # kg/m: solid steel round bar, radius 0.02 m (9.86 kg/m)
 _BAR_RADIUS = 0.02  # m
 
 
@@ -185,7 +187,7 @@ PLANAR4 = RobotSpec(
     description=(
         "4-DOF planar arm of the paper's Table 4 (links 0.3, 0.3, 0.2, 0.2 m, joints about z), "
         "moving in the horizontal x-y plane (gravity -z, so g(theta) = 0); links are uniform "
-        "2.5 kg/m bars of radius 0.02 m (our choice, the paper gives no dynamics)."
+        "steel bars of radius 0.02 m, 9.86 kg/m (our choice, the paper gives no dynamics)."
     ),
     links=tuple(_bar(length) for length in (0.3, 0.3, 0.2, 0.2)),
     tip_frame="tip",
@@ -193,7 +195,7 @@ PLANAR4 = RobotSpec(
     task="xy",
     gravity=(0.0, 0.0, -9.81),
     comment=(
-        "Masses and inertias are our choice: uniform 2.5 kg/m bars, radius 0.02 m, COM mid-link.",
+        "Masses and inertias are our choice: uniform steel bars (9.86 kg/m), radius 0.02 m, COM mid-link.",
         "Horizontal plane, gravity -z: g(theta) = 0 (tau in [-0.3, 2] Nm cannot lift the arm).",
         "Limits +-pi rad, 4 rad/s, 2 Nm; the paper's scenario bounds override them.",
     ),

@@ -280,7 +280,9 @@ def test_planar_in_plane_gravity_would_exceed_the_paper_torque_bound() -> None:
     # the arm needs far more than tau+ = 2 Nm at joint 1.
     vertical = RobotModel.from_name("planar4", gravity=[0.0, -9.81, 0.0])
     _, h = vertical.dynamics(np.zeros(4), np.zeros(4))
-    assert h[0] == pytest.approx(9.81 * (0.75 * 0.15 + 0.75 * 0.45 + 0.5 * 0.7 + 0.5 * 0.9))
+    kg_per_m = 7850.0 * math.pi * 0.02**2  # steel bar, radius 0.02 m
+    masses = [kg_per_m * a for a in (0.3, 0.3, 0.2, 0.2)]
+    assert h[0] == pytest.approx(9.81 * sum(m * x for m, x in zip(masses, (0.15, 0.45, 0.7, 0.9))))
     assert h[0] > 6 * 2.0
 
 

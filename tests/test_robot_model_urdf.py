@@ -66,10 +66,10 @@ def test_sidecar_contents(name: str) -> None:
 
 
 def test_planar_dynamics_choice(gen_urdf: ModuleType) -> None:
-    # Uniform bars of 2.5 kg/m and radius 0.02 m, centre of mass at mid-link.
+    # Uniform solid steel bars (7850 kg/m^3) of radius 0.02 m, centre of mass at mid-link.
     for link, length in zip(gen_urdf.PLANAR4.links, (0.3, 0.3, 0.2, 0.2), strict=True):
         assert link.a == length
-        assert link.mass == pytest.approx(2.5 * length)
+        assert link.mass == pytest.approx(7850.0 * math.pi * 0.02**2 * length)
         assert link.com == (-length / 2, 0.0, 0.0)
         assert link.inertia[2][2] == pytest.approx(link.mass * (3 * 0.02**2 + length**2) / 12)
 
