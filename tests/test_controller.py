@@ -1,0 +1,160 @@
+"""Controller.step: torque always inside the limits, the fallback policy, configuration checks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robot_model import RobotModel
+from rnn_controller import ConfigError, Status
+from rnn_controller.config import ControllerConfig
+from rnn_controller.controller import Controller, Reference
+from rnn_controller.joint_bounds import JointBounds, acceleration_box
+from rnn_controller.scheme import Gains, build_qp
+
+PAPER = {"position_lower": -4.0, "position_upper": 4.0, "velocity_lower": -4.0, "velocity_upper": 4.0,
+         "torque_lower": -40.0, "torque_upper": 40.0}
+
+
+@pytest.fixture(scope="module")
+def puma() -> RobotModel:
+    return RobotModel.from_name("puma560")
+
+
+def make(puma: RobotModel, **over) -> Controller:  # noqa: ANN003
+    return Controller(puma, ControllerConfig.from_params(puma, {**PAPER, **over}))
+
+
+REF = Reference(np.array([0.45, -0.3, 0.63]), np.zeros(3), np.zeros(3))
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), solver=st.sampled_from(["rnn", "exact"]),
+       scheme=st.sampled_from(["scheme10", "scheme22"]))
+def test_torque_is_always_inside_the_limits(puma: RobotModel, seed: int, solver: str, scheme: str) -> None:
+    rng = np.random.default_rng(seed)
+    c = make(puma, solver=solver, scheme=scheme)
+    for k in range(3):
+        q = rng.uniform(-4.5, 4.5, 6)
+        v = rng.uniform(-6, 6, 6)
+        ref = Reference(rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3), rng.uniform(-5, 5, 3))
+        o = c.step(0.001 * k, q, v, ref, rng.uniform(-2, 2, 3))
+        assert o.tau.shape == (6,) and np.all(np.isfinite(o.tau))
+        assert np.all(o.tau >= -40.0) and np.all(o.tau <= 40.0)
+
+
+@pytest.mark.parametrize("bad", ["nan", "short", "inf_v"])
+def test_invalid_state_gives_the_safe_command(puma: RobotModel, bad: str) -> None:
+    c = make(puma)
+    q, v = np.zeros(6), np.zeros(6)
+    if bad == "nan":
+        q[2] = np.nan
+    elif bad == "short":
+        q = np.zeros(5)
+    else:
+        v[0] = np.inf
+    o = c.step(0.0, q, v, REF)
+    assert o.status == Status.INVALID_INPUT and o.safe
+    assert np.all(np.isfinite(o.tau)) and np.all(np.abs(o.tau) <= 40.0)
+    if bad == "inf_v":  # q usable: gravity compensation
+        _M, g = puma.dynamics(q, np.zeros(6))
+        np.testing.assert_allclose(o.tau, np.clip(g, -40, 40))
+
+
+def test_invalid_reference_gives_the_safe_command(puma: RobotModel) -> None:
+    o = make(puma).step(0.0, np.zeros(6), np.zeros(6), Reference(np.array([np.nan, 0, 0]), np.zeros(3), np.zeros(3)))
+    assert o.status == Status.INVALID_INPUT and np.all(np.abs(o.tau) <= 40.0)
+
+
+def test_bad_disturbance_sample_is_dropped_not_applied(puma: RobotModel) -> None:
+    a, b = make(puma), make(puma)
+    q = np.full(6, 0.1)
+    o1 = a.step(0.0, q, np.zeros(6), REF, np.array([np.nan, 0.0, 0.0]))
+    o2 = b.step(0.0, q, np.zeros(6), REF, np.zeros(3))
+    np.testing.assert_array_equal(o1.tau, o2.tau)
+
+
+def test_torque_equals_inverse_dynamics_of_the_commanded_acceleration(puma: RobotModel) -> None:
+    c = make(puma)
+    q, v = np.array([0.1, 0.2, -0.1, 0.3, 0.2, 0.1]), np.full(6, 0.05)
+    ps = Reference(puma.forward_kinematics(q) + 0.001, np.zeros(3), np.zeros(3))
+    o = c.step(0.0, q, v, ps)
+    assert o.status == Status.SOLVED
+    np.testing.assert_allclose(o.tau, puma.inverse_dynamics(q, v, o.qdd), atol=1e-9)
+
+
+def test_unconverged_network_falls_back_to_the_exact_solver(puma: RobotModel) -> None:
+    c = make(puma, rnn_max_iter=1, rnn_polish=False)
+    q = np.array([0.1, 0.2, -0.1, 0.3, 0.2, 0.1])
+    o = c.step(0.0, q, np.zeros(6), Reference(puma.forward_kinematics(q) + 0.002, np.zeros(3), np.zeros(3)))
+    assert o.status == Status.SOLVED and o.fallback == "exact"
+    ref = make(puma, solver="exact").step(0.0, q, np.zeros(6),
+                                          Reference(puma.forward_kinematics(q) + 0.002, np.zeros(3), np.zeros(3)))
+    np.testing.assert_allclose(o.tau, ref.tau, atol=1e-9)
+
+
+def test_integral_uses_the_state_stamps_and_resets_on_a_backward_jump(puma: RobotModel) -> None:
+    c = make(puma)
+    q = np.zeros(6)
+    e = puma.forward_kinematics(q) - REF.r
+    c.step(1.0, q, np.zeros(6), REF)
+    np.testing.assert_array_equal(c.e_int, np.zeros(3))  # first instant: no elapsed time
+    c.step(1.004, q, np.zeros(6), REF)
+    np.testing.assert_allclose(c.e_int, 0.004 * e, atol=1e-15)
+    c.step(0.5, q, np.zeros(6), REF)  # time went backwards (e.g. a bag replayed): start over
+    np.testing.assert_array_equal(c.e_int, np.zeros(3))
+
+
+def test_scheme22_is_scheme10_without_the_integral(puma: RobotModel) -> None:
+    cfg = ControllerConfig.from_params(puma, PAPER)
+    q, v = np.full(6, 0.2), np.full(6, -0.1)
+    terms = puma.terms(q, v)
+    args = (terms, v, q, REF.r, REF.rd, REF.rdd)
+    rest = (cfg.bounds, cfg.tau_lower, cfg.tau_upper)
+    w = np.array([0.1, -0.2, 0.3])
+    qp10, _ = build_qp("scheme10", *args, np.zeros(3), w, Gains(alpha=5.0, beta=3.0, gamma=9.0), *rest)
+    qp22, _ = build_qp("scheme22", *args, np.ones(3), w, Gains(delta1=5.0, delta2=3.0), *rest)
+    np.testing.assert_allclose(qp10.b0, qp22.b0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_acceleration_box_is_consistent_and_inside_the_hard_limits(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = 6
+    b = JointBounds(-np.full(n, 1.0), np.full(n, 1.0), -np.full(n, 4.0), np.full(n, 4.0),
+                    -np.full(n, 4.0), np.full(n, 4.0), kappa1=20.0, kappa2=20.0, margin=0.1)
+    q = rng.uniform(-2, 2, n)
+    v = rng.uniform(-6, 6, n)
+    lo, hi, adjusted = acceleration_box(b, q, v)
+    assert np.all(lo <= hi) and np.all(lo >= -4.0) and np.all(hi <= 4.0)
+    # Where the paper's formula gives a consistent box inside the hard limits, it is used as is.
+    up = np.minimum.reduce([20 * (1 - 0.1 - q), 20 * (4 - v), np.full(n, 4.0)])
+    dn = np.maximum.reduce([20 * (-1 + 0.1 - q), 20 * (-4 - v), np.full(n, -4.0)])
+    ok = dn <= up
+    np.testing.assert_allclose(hi[ok], up[ok])
+    np.testing.assert_allclose(lo[ok], dn[ok])
+    assert adjusted <= int(np.count_nonzero(~ok))
+
+
+@pytest.mark.parametrize(("params", "match"), [
+    ({"alpha": -1.0}, "parameter 'alpha': expected a positive finite number"),
+    ({"torque_lower": [1.0, 2.0]}, r"parameter 'torque_lower': expected a number or a list of 6 numbers, got 2 values"),
+    ({"position_lower": 1.0, "position_upper": -1.0}, "joint 'joint1' has lower 1.0 > upper -1.0"),
+    ({"scheme": "scheme99"}, "parameter 'scheme': expected one of scheme10, scheme22, scheme11"),
+    ({"velocity_upper": float("nan")}, "every value must be finite"),
+    ({"rnn_polish": "yes"}, "parameter 'rnn_polish': expected true or false"),
+    ({"kappa": 3.0}, r"unknown controller parameter\(s\) \['kappa'\]"),
+])
+def test_bad_configuration_is_a_clear_error(puma: RobotModel, params: dict, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        ControllerConfig.from_params(puma, params)
+
+
+def test_defaults_come_from_the_urdf(puma: RobotModel) -> None:
+    cfg = ControllerConfig.from_params(puma, {})
+    np.testing.assert_array_equal(cfg.bounds.position_lower, puma.limits.position_lower)
+    np.testing.assert_array_equal(cfg.tau_upper, puma.limits.effort)
+    np.testing.assert_array_equal(cfg.bounds.velocity_lower, -puma.limits.velocity)
