@@ -104,7 +104,10 @@ def load_scenario(path: str | Path) -> Scenario:
     try:
         data = yaml.safe_load(file.read_text(encoding="utf-8"))
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"scenario file {str(file)!r} is not valid YAML: {exc}") from None
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise ScenarioError(f"scenario file {str(file)!r} is not valid YAML{where}: {problem}") from None
     if not isinstance(data, dict):
         raise ScenarioError(f"scenario file {str(file)!r}: expected a mapping of node sections")
     common: dict[str, Any] = {}
