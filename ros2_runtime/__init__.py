@@ -1,0 +1,218 @@
+"""ros2_runtime: the small ROS 2 node interface of this suite, on two backends.
+
+- ``dds``: Cyclone DDS (PyPI ``cyclonedds``) speaking ROS 2 Jazzy's wire conventions;
+- ``rclpy``: a real ROS 2 install, when ``rclpy`` is importable.
+
+Selection: ``init(backend=...)``, else ``$RNN_ROS_BACKEND`` (``rclpy|dds|auto``), else rclpy
+if importable, else dds; the choice is logged at start. Typical node::
+
+    import sys
+    import ros2_runtime as rt
+
+    def main() -> int:
+        rt.init(sys.argv)
+        node = rt.create_node("rnn_controller", args=sys.argv)
+        JointState = rt.get_message_type("sensor_msgs/msg/JointState")
+        Float64MultiArray = rt.get_message_type("std_msgs/msg/Float64MultiArray")
+        rate = node.declare_parameter("rate_hz", 1000.0, validators=[rt.positive]).value
+        pub = node.create_publisher(Float64MultiArray, "/effort_controller/commands", 10)
+        node.create_subscription(JointState, "/joint_states", on_state, rt.qos_profile_sensor_data)
+        node.create_timer(1.0 / rate, on_tick)
+        pub.wait_for_subscribers(1, timeout=5.0)
+        rt.spin(node)          # returns on SIGINT/SIGTERM
+        rt.shutdown()
+        return 0
+"""
+
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from .backend import ENV_VAR, select_backend
+from .clock import Clock, ClockType, Duration, Time
+from .errors import (
+    ArgumentError,
+    BackendError,
+    ParameterError,
+    ParameterTypeError,
+    ParameterValueError,
+    ParametersFileError,
+    Ros2RuntimeError,
+)
+from .logging import Logger
+from .params import Parameter, ParameterType, in_range, not_empty, one_of, positive
+from .qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_clock,
+    qos_profile_default,
+    qos_profile_rosout,
+    qos_profile_sensor_data,
+    qos_profile_system_default,
+    qos_profile_transient_local,
+)
+
+__all__ = [
+    "ArgumentError",
+    "BackendError",
+    "Clock",
+    "ClockType",
+    "Duration",
+    "DurabilityPolicy",
+    "ENV_VAR",
+    "HistoryPolicy",
+    "LivelinessPolicy",
+    "Logger",
+    "Parameter",
+    "ParameterError",
+    "ParameterType",
+    "ParameterTypeError",
+    "ParameterValueError",
+    "ParametersFileError",
+    "QoSProfile",
+    "ReliabilityPolicy",
+    "Ros2RuntimeError",
+    "Time",
+    "backend_name",
+    "create_executor",
+    "create_node",
+    "get_message_type",
+    "in_range",
+    "init",
+    "not_empty",
+    "ok",
+    "one_of",
+    "positive",
+    "qos_profile_clock",
+    "qos_profile_default",
+    "qos_profile_rosout",
+    "qos_profile_sensor_data",
+    "qos_profile_system_default",
+    "qos_profile_transient_local",
+    "shutdown",
+    "spin",
+    "spin_once",
+    "spin_until",
+]
+
+_runtime: Any = None
+
+
+def init(
+    args: Sequence[str] | None = None,
+    *,
+    backend: str | None = None,
+    domain_id: int | None = None,
+    install_signal_handlers: bool = True,
+) -> str:
+    """Start the runtime; returns the backend's name (``"dds"`` or ``"rclpy"``).
+
+    ``args``: the full ``sys.argv`` (its ``--ros-args`` apply to every node). ``domain_id``
+    overrides ``$ROS_DOMAIN_ID``. SIGINT/SIGTERM then make :func:`spin` return.
+    """
+    global _runtime
+    if _runtime is not None:
+        raise Ros2RuntimeError("ros2_runtime.init() called twice without shutdown()")
+    name = select_backend(backend)
+    if name == "rclpy":
+        from .rclpy_backend import RclpyRuntime
+
+        _runtime = RclpyRuntime(args, domain_id)
+    else:
+        from .dds.runtime import DdsRuntime
+
+        _runtime = DdsRuntime(args, domain_id)
+        if install_signal_handlers:
+            _runtime.context.install_signal_handlers()
+    Logger("ros2_runtime").info(_runtime.describe())
+    return name
+
+
+def _rt() -> Any:
+    if _runtime is None:
+        init()
+    return _runtime
+
+
+def backend_name() -> str | None:
+    """``"dds"``, ``"rclpy"``, or None before :func:`init`."""
+    return None if _runtime is None else _runtime.name
+
+
+def create_node(
+    name: str,
+    namespace: str = "",
+    args: Sequence[str] | None = None,
+    *,
+    parameter_overrides: dict[str, Any] | None = None,
+    enable_rosout: bool = True,
+) -> Any:
+    """A node named ``name`` in ``namespace``; ``args`` (a full argv) may carry ``--ros-args``
+    (``-p``, ``--params-file``, ``-r`` incl. ``__node``/``__ns``). Calls :func:`init` if
+    needed. ``parameter_overrides`` win over the command line. Log lines also go to /rosout
+    unless ``enable_rosout`` is false (as in rclpy)."""
+    return _rt().create_node(name, namespace, args, parameter_overrides, enable_rosout)
+
+
+def _nodes(nodes: Any) -> list[Any]:
+    if nodes is None:
+        return list(getattr(_rt(), "context").nodes) if backend_name() == "dds" else []
+    return list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
+
+
+def spin(nodes: Any = None) -> None:
+    """Run the callbacks of one node or a list of nodes (default: every node) until shutdown
+    (SIGINT/SIGTERM or :func:`shutdown`)."""
+    _rt().spin(_nodes(nodes))
+
+
+def spin_once(nodes: Any = None, timeout_sec: float | None = None) -> None:
+    _rt().spin_once(_nodes(nodes), timeout_sec)
+
+
+def spin_until(condition: Callable[[], bool], nodes: Any = None, timeout_sec: float | None = None) -> bool:
+    """Spin until ``condition()`` holds; False on timeout [s] or shutdown (dds backend)."""
+    rt = _rt()
+    if rt.name != "dds":
+        import time
+
+        deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
+        while not condition():
+            if deadline is not None and time.monotonic() > deadline:
+                return False
+            rt.spin_once(_nodes(nodes), 0.05)
+        return True
+    return bool(rt.spin_until(_nodes(nodes), condition, timeout_sec))
+
+
+def create_executor(nodes: Sequence[Any] = ()) -> Any:
+    """A single-threaded executor over ``nodes`` (``add_node``, ``spin``, ``spin_once``)."""
+    return _rt().executor(list(nodes))
+
+
+def get_message_type(ros_type: str) -> type:
+    """The backend's class for ``"pkg/msg/Name"``: ros2_runtime.msgs on dds (any other Jazzy
+    type is generated from rosbags' typestore), the ROS package's own class on rclpy."""
+    return _rt().message_type(ros_type)
+
+
+def ok() -> bool:
+    return _runtime is not None and bool(_runtime.ok())
+
+
+def request_shutdown() -> None:
+    """Make :func:`spin` return soon (thread- and signal-safe); :func:`shutdown` still needed."""
+    if _runtime is not None:
+        _runtime.request_shutdown()
+
+
+def shutdown() -> None:
+    """Destroy every node and the participant; safe to call twice."""
+    global _runtime
+    if _runtime is not None:
+        runtime, _runtime = _runtime, None
+        runtime.close()
+    sys.stderr.flush()

@@ -1,0 +1,137 @@
+"""One DDS participant per process context, as rmw_cyclonedds does since Foxy: every node of
+the context shares it, and its ros_discovery_info sample lists them all."""
+
+import os
+import signal
+import threading
+from typing import TYPE_CHECKING, Any
+
+from cyclonedds.core import GuardCondition, Policy, Qos, WaitSet
+from cyclonedds.domain import Domain, DomainParticipant
+from cyclonedds.topic import Topic
+
+from ..logging import Logger
+from .config import (
+    DiscoveryOptions,
+    cyclone_config,
+    discovery_options_from_env,
+    domain_id_from_env,
+)
+from .graph import GraphPublisher, NodeEntities
+
+if TYPE_CHECKING:
+    from .node import DdsNode
+
+__all__ = ["Context"]
+
+
+class Context:
+    """The process-wide DDS state: domain, participant, waitset, graph publication, and the
+    shutdown flag that SIGINT/SIGTERM set."""
+
+    def __init__(
+        self,
+        domain_id: int | None = None,
+        discovery: DiscoveryOptions | None = None,
+        enclave: str = "/",
+        global_args: list[str] | None = None,
+    ) -> None:
+        self.domain_id = domain_id_from_env() if domain_id is None else domain_id
+        self.discovery = discovery_options_from_env() if discovery is None else discovery
+        self.global_args = list(global_args or [])
+        self.logger = Logger("ros2_runtime")
+        for warning in self.discovery.warnings:
+            self.logger.warning(warning)
+        self.config = cyclone_config(self.discovery)
+        # Explicit domain so that the generated XML applies before $CYCLONEDDS_URI.
+        self._domain = Domain(self.domain_id, self.config or None)
+        self.participant = DomainParticipant(
+            self.domain_id, qos=Qos(Policy.Userdata(data=f"enclave={enclave};".encode()))
+        )
+        self.waitset = WaitSet(self.participant)
+        self.guard = GuardCondition(self.participant)
+        self.waitset.attach(self.guard)
+        self._graph = GraphPublisher(self.participant)
+        self._topics: dict[str, Topic] = {}
+        self.nodes: list["DdsNode"] = []
+        self._lock = threading.RLock()
+        self._shutdown = threading.Event()
+        self._closed = False
+        self._old_handlers: dict[int, Any] = {}
+
+    # -- topics and graph -------------------------------------------------------------
+    def topic(self, dds_name: str, msg_type: type) -> Topic:
+        """One Topic entity per name (Cyclone allows one type per topic name)."""
+        with self._lock:
+            topic = self._topics.get(dds_name)
+            if topic is None:
+                topic = Topic(self.participant, dds_name, msg_type)
+                self._topics[dds_name] = topic
+            elif topic.data_type is not msg_type:
+                message = (
+                    f"topic {dds_name!r} already used with type {topic.data_type.__name__} "
+                    f"in this process, not {msg_type.__name__}"
+                )
+                raise TypeError(message)
+            return topic
+
+    def publish_graph(self) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            self._graph.publish(
+                [
+                    NodeEntities(n.get_namespace(), n.get_name(), n.reader_gids(), n.writer_gids())
+                    for n in self.nodes
+                ]
+            )
+
+    # -- shutdown ---------------------------------------------------------------------
+    def ok(self) -> bool:
+        return not self._shutdown.is_set()
+
+    def request_shutdown(self) -> None:
+        """Make every spin return (safe from a signal handler or another thread)."""
+        self._shutdown.set()
+        try:
+            self.guard.set(True)
+        except Exception:  # noqa: BLE001 - already deleted during shutdown
+            pass
+
+    def install_signal_handlers(self) -> None:
+        """SIGINT/SIGTERM end the spin quietly (no KeyboardInterrupt traceback)."""
+        if threading.current_thread() is not threading.main_thread():
+            return
+
+        def handler(signum: int, frame: object) -> None:
+            if not self.ok():  # a second signal: something hangs, let the user out
+                raise KeyboardInterrupt
+            self.request_shutdown()
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old_handlers[sig] = signal.signal(sig, handler)
+
+    def restore_signal_handlers(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig, old in self._old_handlers.items():
+            signal.signal(sig, old)
+        self._old_handlers.clear()
+
+    def close(self) -> None:
+        """Destroy every node and the participant (with all its DDS entities)."""
+        self.request_shutdown()
+        with self._lock:
+            if self._closed:
+                return
+            for node in list(self.nodes):
+                node.destroy_node()
+            self._closed = True
+            self.restore_signal_handlers()
+            for entity in (self.guard, self.waitset, *self._topics.values(), self.participant):
+                entity.__del__()  # deletes the DDS entity now rather than at GC time
+            self._topics.clear()
+            self._domain.__del__()
+
+    def __repr__(self) -> str:
+        return f"Context(domain_id={self.domain_id}, range={self.discovery.range.value}, pid={os.getpid()})"

@@ -1,0 +1,439 @@
+"""Node, Publisher, Subscription and Timer of the Cyclone DDS backend."""
+
+import time
+import traceback
+from collections.abc import Callable
+from typing import Any, Sequence
+
+from cyclonedds.core import InstanceState, Listener, ReadCondition, SampleState, ViewState
+from cyclonedds.internal import InvalidSample
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+
+from ..arguments import RosArguments, parse_ros_args
+from ..clock import Clock, ClockType, Duration, Time, TimerSchedule
+from ..logging import Logger, set_level
+from ..msgs import ros_type_of
+from ..names import (
+    dds_topic_name,
+    node_fqn,
+    normalize_namespace,
+    remap_topic_name,
+    validate_node_name,
+)
+from ..params import Parameter, ParameterStore, ParameterType, Validator, resolve_overrides
+from ..msgs import Time as TimeMsg
+from ..qos import QoSProfile, as_profile, qos_profile_clock, qos_profile_rosout
+from .context import Context
+from .qos import reader_qos, writer_qos
+from .typehash import user_data_for
+
+__all__ = ["DdsNode", "Publisher", "Subscription", "Timer"]
+
+#: DDS QoS policy ids (DDS spec + Cyclone's DATA_REPRESENTATION) -> the names ROS logs.
+_POLICY_NAMES = {
+    2: "DURABILITY", 4: "DEADLINE", 8: "LIVELINESS", 11: "RELIABILITY", 13: "HISTORY",
+    21: "LIFESPAN", 22: "DURABILITY_SERVICE", 24: "TYPE_CONSISTENCY",
+    25: "INVALID_QOS_POLICY (data representation: XCDR2 vs XCDR1)",
+}  # fmt: skip
+
+_MATCH_POLL_S = 0.002
+#: Extra wait after a writer-side match, for the reader to match the writer [s].
+MATCH_SETTLE_S = 0.1
+_TAKE_BATCH = 256
+
+
+def _wait_count(
+    count: Callable[[], int], n: int, timeout: float | None, ctx: Context | None = None
+) -> bool:
+    """Poll ``count()`` until >= n; False on timeout [s] or when shutdown is requested."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    while count() < n:
+        if deadline is not None and time.monotonic() >= deadline:
+            return False
+        if ctx is not None and not ctx.ok():
+            return False
+        time.sleep(_MATCH_POLL_S)
+    return True
+
+
+class Publisher:
+    """Writes messages of one type on one topic. Obtain from :meth:`DdsNode.create_publisher`."""
+
+    def __init__(self, node: "DdsNode", msg_type: type, topic: str, qos: QoSProfile) -> None:
+        self.msg_type = msg_type
+        self.topic_name = node.resolve_topic_name(topic)
+        self.qos = qos
+        self.incompatible_qos_count = 0
+        self._node = node
+        ros_type = ros_type_of(msg_type)
+        ctx = node.context
+        dds_topic = ctx.topic(dds_topic_name(self.topic_name), msg_type)
+        listener = Listener(on_offered_incompatible_qos=self._on_incompatible)
+        self._writer = DataWriter(
+            ctx.participant, dds_topic, writer_qos(qos, user_data_for(ros_type)), listener
+        )
+        self.gid = self._writer.guid.bytes
+
+    def _on_incompatible(self, writer: object, status: Any) -> None:
+        self.incompatible_qos_count = status.total_count
+        policy = _POLICY_NAMES.get(status.last_policy_id, f"policy {status.last_policy_id}")
+        self._node.get_logger().warning(
+            f"New subscription discovered on topic '{self.topic_name}', requesting incompatible"
+            f" QoS. No messages will be sent to it. Last incompatible policy: {policy}",
+            to_sink=False,  # a listener runs on a DDS thread: writing a sample could deadlock
+        )
+
+    def publish(self, msg: Any) -> None:
+        """Serialize (XCDR1) and send ``msg``; never blocks on best-effort or KEEP_LAST."""
+        self._writer.write(msg)
+
+    def get_subscription_count(self) -> int:
+        """Subscriptions currently matched (compatible QoS, same type name)."""
+        return self._writer.get_publication_matched_status().current_count
+
+    def wait_for_subscribers(
+        self, count: int = 1, timeout: float | None = 5.0, settle: float = MATCH_SETTLE_S
+    ) -> bool:
+        """Block until ``count`` subscriptions are matched; False after ``timeout`` [s].
+
+        Call it before the first publish on volatile topics so start-up samples are not lost.
+        Discovery is asymmetric: this writer may match a reader before that reader has
+        matched the writer, and a volatile reader drops samples from a writer it does not
+        know yet. So after the match this waits ``settle`` [s] more for the reader's side
+        (on loopback it needs a few ms; ros2-wire.md measured 1 s against Fast DDS, where
+        transient-local or the subscriber-side :meth:`Subscription.wait_for_publishers`
+        plus an application handshake is the robust answer).
+        """
+        if not _wait_count(self.get_subscription_count, count, timeout, self._node.context):
+            return False
+        if settle > 0:
+            time.sleep(settle)
+        return True
+
+    def wait_for_acknowledgments(self, timeout: float = 5.0) -> bool:
+        """Reliable topics: block until every matched reader acknowledged what was written."""
+        try:
+            return bool(self._writer.wait_for_acks(round(timeout * 1e9)))
+        except AttributeError:  # cyclonedds 11.0.1 raises this on timeout
+            return False
+
+    def destroy(self) -> None:
+        self._node._remove_publisher(self)
+        self._writer.__del__()
+
+
+class Subscription:
+    """Calls ``callback(msg)`` from the executor for each message received."""
+
+    def __init__(
+        self,
+        node: "DdsNode",
+        msg_type: type,
+        topic: str,
+        callback: Callable[[Any], None],
+        qos: QoSProfile,
+    ) -> None:
+        self.msg_type = msg_type
+        self.topic_name = node.resolve_topic_name(topic)
+        self.qos = qos
+        self.callback = callback
+        self.incompatible_qos_count = 0
+        self._node = node
+        ros_type = ros_type_of(msg_type)
+        ctx = node.context
+        dds_topic = ctx.topic(dds_topic_name(self.topic_name), msg_type)
+        listener = Listener(on_requested_incompatible_qos=self._on_incompatible)
+        self._reader = DataReader(
+            ctx.participant, dds_topic, reader_qos(qos, user_data_for(ros_type)), listener
+        )
+        self.gid = self._reader.guid.bytes
+        self.condition = ReadCondition(
+            self._reader, SampleState.Any | ViewState.Any | InstanceState.Any
+        )
+        ctx.waitset.attach(self.condition)
+
+    def _on_incompatible(self, reader: object, status: Any) -> None:
+        self.incompatible_qos_count = status.total_count
+        policy = _POLICY_NAMES.get(status.last_policy_id, f"policy {status.last_policy_id}")
+        self._node.get_logger().warning(
+            f"New publisher discovered on topic '{self.topic_name}', offering incompatible"
+            f" QoS. No messages will be received from it. Last incompatible policy: {policy}",
+            to_sink=False,  # a listener runs on a DDS thread: writing a sample could deadlock
+        )
+
+    def take(self) -> list[Any]:
+        """Messages waiting (not yet delivered), oldest first; skips writer-gone markers."""
+        samples = self._reader.take(N=_TAKE_BATCH)
+        return [s for s in samples if not isinstance(s, InvalidSample)]
+
+    def get_publisher_count(self) -> int:
+        return self._reader.get_subscription_matched_status().current_count
+
+    def wait_for_publishers(self, count: int = 1, timeout: float | None = 5.0) -> bool:
+        """Block until ``count`` publishers are matched; False after ``timeout`` [s]."""
+        return _wait_count(self.get_publisher_count, count, timeout, self._node.context)
+
+    def destroy(self) -> None:
+        self._node._remove_subscription(self)
+        ctx = self._node.context
+        try:
+            ctx.waitset.detach(self.condition)
+        except Exception:  # noqa: BLE001 - the waitset is already gone at shutdown
+            pass
+        self.condition.__del__()
+        self._reader.__del__()
+
+
+class Timer:
+    """Calls ``callback()`` every ``period_ns`` of the node's clock (sim time included)."""
+
+    def __init__(self, clock: Clock, period_ns: int, callback: Callable[[], None]) -> None:
+        self.clock = clock
+        self.callback = callback
+        self.schedule = TimerSchedule(period_ns, clock.now_ns())
+        self.canceled = False
+
+    @property
+    def timer_period_ns(self) -> int:
+        return self.schedule.period_ns
+
+    def is_ready(self) -> bool:
+        return not self.canceled and self.schedule.is_ready(self.clock.now_ns())
+
+    def cancel(self) -> None:
+        self.canceled = True
+
+    def reset(self) -> None:
+        self.canceled = False
+        self.schedule.reset(self.clock.now_ns())
+
+
+class _Guarded:
+    """Runs a callback; an exception is logged (throttled per callback), never raised."""
+
+    def __init__(self, logger: Logger) -> None:
+        self.logger = logger
+        self.errors = 0
+
+    def __call__(self, what: str, fn: Callable[..., None], *args: Any) -> None:
+        try:
+            fn(*args)
+        except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
+            self.errors += 1
+            tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
+            self.logger.error(
+                f"exception in {what} (#{self.errors}): {tb}",
+                throttle_duration_sec=1.0,
+                key=id(fn),
+            )
+
+
+class DdsNode:
+    """A ROS 2 node on the Cyclone DDS backend. Create with :func:`ros2_runtime.create_node`."""
+
+    def __init__(
+        self,
+        context: Context,
+        node_name: str,
+        namespace: str = "",
+        args: Sequence[str] | None = None,
+        parameter_overrides: dict[str, Any] | None = None,
+        enable_rosout: bool = True,
+    ) -> None:
+        self.context = context
+        ros_args: RosArguments = parse_ros_args(list(context.global_args) + list(args or []))
+        self.ros_args = ros_args
+        self._name = validate_node_name(ros_args.node_name(node_name))
+        self._namespace = normalize_namespace(ros_args.namespace(node_name, namespace))
+        self._remaps = tuple(ros_args.remaps)
+        for logger_name, level in ros_args.log_levels.items():
+            set_level(logger_name, level)
+        overrides = resolve_overrides(ros_args.params, self.get_fully_qualified_name())
+        overrides.update(parameter_overrides or {})
+        self._params = ParameterStore(overrides)
+        ns = self._namespace.strip("/").replace("/", ".")
+        self._logger = Logger(f"{ns}.{self._name}" if ns else self._name)
+        self._guard = _Guarded(self._logger)
+        self._clock = Clock(ClockType.ROS_TIME)
+        self.publishers: list[Publisher] = []
+        self.subscriptions: list[Subscription] = []
+        self.timers: list[Timer] = []
+        self._destroyed = False
+        context.nodes.append(self)
+        self._clock_sub: Subscription | None = None
+        if self.declare_parameter("use_sim_time", False).value:
+            self._enable_sim_time()
+        if enable_rosout:
+            self._enable_rosout()
+        context.publish_graph()
+
+    # -- identity -------------------------------------------------------------------
+    def get_name(self) -> str:
+        return self._name
+
+    def get_namespace(self) -> str:
+        return self._namespace
+
+    def get_fully_qualified_name(self) -> str:
+        return node_fqn(self._name, self._namespace)
+
+    def get_logger(self) -> Logger:
+        return self._logger
+
+    def get_clock(self) -> Clock:
+        return self._clock
+
+    def now(self) -> Time:
+        return self._clock.now()
+
+    def resolve_topic_name(self, topic: str) -> str:
+        """Expanded + remapped name (``~/x`` -> ``/ns/node/x``); ``rt`` + it is the DDS topic."""
+        return remap_topic_name(topic, self._name, self._namespace, self._remaps)
+
+    # -- time -------------------------------------------------------------------------
+    def _enable_sim_time(self) -> None:
+        from ..msgs import Clock as ClockMsg
+
+        self._clock.enable_sim_time()
+        clock = self._clock
+
+        def on_clock(msg: Any) -> None:
+            clock.set_sim_time(int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec))
+
+        self._clock_sub = self.create_subscription(ClockMsg, "/clock", on_clock, qos_profile_clock)
+
+    def _enable_rosout(self) -> None:
+        """Publish every shown log line on /rosout (rcl_interfaces/Log), as rcl does."""
+        from ..msgs import Log
+
+        pub = self.create_publisher(Log, "/rosout", qos_profile_rosout)
+
+        def sink(level: int, name: str, message: str, stamp_ns: int) -> None:
+            sec, nsec = divmod(stamp_ns, 1_000_000_000)
+            pub.publish(Log(stamp=TimeMsg(sec=sec, nanosec=nsec), level=level, name=name, msg=message))
+
+        self._logger.sink = sink
+
+    # -- parameters -------------------------------------------------------------------
+    def declare_parameter(
+        self,
+        name: str,
+        value: Any = None,
+        *,
+        type_: ParameterType | None = None,
+        read_only: bool = False,
+        validators: Sequence[Validator] = (),
+        description: str = "",
+    ) -> Parameter:
+        """Declare a typed parameter; an override from ``--ros-args`` replaces ``value``.
+
+        Raises:
+            ParameterTypeError: the override is of another type (names parameter and type).
+            ParameterValueError: a validator rejects the value.
+        """
+        return self._params.declare(
+            name,
+            value,
+            type_=type_,
+            read_only=read_only,
+            validators=tuple(validators),
+            description=description,
+        )
+
+    def get_parameter(self, name: str) -> Parameter:
+        return self._params.get(name)
+
+    def set_parameter(self, name: str, value: Any) -> Parameter:
+        return self._params.set(name, value)
+
+    def has_parameter(self, name: str) -> bool:
+        return self._params.has(name)
+
+    # -- endpoints --------------------------------------------------------------------
+    def create_publisher(self, msg_type: type, topic: str, qos: QoSProfile | int) -> Publisher:
+        pub = Publisher(self, msg_type, topic, as_profile(qos))
+        self.publishers.append(pub)
+        self.context.publish_graph()
+        return pub
+
+    def create_subscription(
+        self,
+        msg_type: type,
+        topic: str,
+        callback: Callable[[Any], None],
+        qos: QoSProfile | int,
+    ) -> Subscription:
+        sub = Subscription(self, msg_type, topic, callback, as_profile(qos))
+        self.subscriptions.append(sub)
+        self.context.publish_graph()
+        self.context.guard.set(True)  # let a blocked spin pick up the new condition
+        return sub
+
+    def create_timer(self, timer_period_sec: float, callback: Callable[[], None]) -> Timer:
+        """A timer on this node's clock: wall time, or ``/clock`` when use_sim_time is true."""
+        timer = Timer(self._clock, Duration.from_seconds(timer_period_sec).nanoseconds, callback)
+        self.timers.append(timer)
+        self.context.guard.set(True)
+        return timer
+
+    def destroy_timer(self, timer: Timer) -> None:
+        timer.cancel()
+        if timer in self.timers:
+            self.timers.remove(timer)
+
+    def _remove_publisher(self, pub: Publisher) -> None:
+        if pub in self.publishers:
+            self.publishers.remove(pub)
+            self.context.publish_graph()
+
+    def _remove_subscription(self, sub: Subscription) -> None:
+        if sub in self.subscriptions:
+            self.subscriptions.remove(sub)
+            self.context.publish_graph()
+
+    def reader_gids(self) -> list[bytes]:
+        return [s.gid for s in self.subscriptions]
+
+    def writer_gids(self) -> list[bytes]:
+        return [p.gid for p in self.publishers]
+
+    # -- executor hooks ---------------------------------------------------------------
+    def _execute_ready(self) -> int:
+        """Deliver every waiting message and fire every due timer; returns how many."""
+        done = 0
+        guard = self._guard
+        for sub in list(self.subscriptions):
+            for msg in sub.take():
+                guard(f"subscription callback of '{sub.topic_name}'", sub.callback, msg)
+                done += 1
+        for timer in list(self.timers):
+            if timer.is_ready():
+                timer.schedule.call(timer.clock.now_ns())
+                guard("timer callback", timer.callback)
+                done += 1
+        return done
+
+    def _next_wall_deadline_ns(self) -> int | None:
+        """Time [ns] until the earliest wall-clock timer is due; None if only sim timers."""
+        best = None
+        for timer in self.timers:
+            if timer.canceled or not timer.clock.uses_wall_time():
+                continue
+            left = timer.schedule.time_until_ns(timer.clock.now_ns())
+            best = left if best is None else min(best, left)
+        return best
+
+    def destroy_node(self) -> None:
+        if self._destroyed:
+            return
+        self._destroyed = True
+        self._logger.sink = None
+        for sub in list(self.subscriptions):
+            sub.destroy()
+        for pub in list(self.publishers):
+            pub.destroy()
+        self.timers.clear()
+        if self in self.context.nodes:
+            self.context.nodes.remove(self)
+        self.context.publish_graph()
