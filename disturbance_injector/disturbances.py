@@ -67,6 +67,7 @@ __all__ = [
     "NoDisturbance",
     "RandomDisturbance",
     "SineDisturbance",
+    "disturbance_from_params",
     "make_disturbance",
 ]
 
@@ -433,3 +434,18 @@ def make_disturbance(kind: str, dim: int, **params: Any) -> Disturbance:
     dim = _check_dim(dim)
     given = {k: v for k, v in params.items() if v is not None}
     return _KINDS[key](dim, **given)
+
+
+def disturbance_from_params(params: dict[str, Any], dim: int) -> Disturbance:
+    """A disturbance from node/scenario parameters: ``kind`` and the kind's parameters
+    (``amplitude``, ``frequency``, ``rate``, ``phase``, ``low``, ``high``: lists, empty = the
+    paper's default; ``seed``, ``period`` for random; ``start_time``)."""
+    kind = str(params.get("kind", "none"))
+    allowed = _ALLOWED.get(kind.strip().lower(), frozenset())
+    kw: dict[str, Any] = {}
+    for key in ("amplitude", "frequency", "rate", "phase", "low", "high", "seed", "period", "start_time"):
+        v = params.get(key)
+        if v is None or (isinstance(v, (list, tuple)) and len(v) == 0) or key not in allowed:
+            continue
+        kw[key] = v
+    return make_disturbance(kind, dim, **kw)

@@ -15,7 +15,7 @@ from rnn_controller.qp import QP10
 from rnn_controller.scheme import build_qp
 
 from .scenario import load_scenario
-from .sim import build_setup
+from .sim import build_setup, step_ns
 
 __all__ = ["RecordedInstant", "record_instances"]
 
@@ -36,7 +36,7 @@ def record_instances(scenario_file, *, duration: float | None = None, every: int
     steps = setup.steps if duration is None else int(round(duration / setup.dt))
     out: list[RecordedInstant] = []
     for k in range(steps):
-        t = k * setup.dt
+        t = (k * step_ns(setup.dt)) * 1e-9
         ps = setup.path(t)
         w = setup.disturbance(t)
         q, v = plant.q.copy(), plant.v.copy()

@@ -18,70 +18,18 @@ from typing import Any, Callable
 
 import numpy as np
 
-from disturbance_injector.disturbances import Disturbance, make_disturbance
+from disturbance_injector.disturbances import Disturbance, disturbance_from_params
 from plant_sim.plant import Plant
-from rnn_controller.config import PARAMETERS as CONTROLLER_PARAMETERS
-from rnn_controller.config import ControllerConfig
+from rnn_controller.config import ControllerConfig, controller_params
 from rnn_controller.controller import Controller, Reference
-from robot_model import RobotModel
+from robot_model import RobotModel, model_from_params
 from trajectory_publisher.paths import Path as TaskPath
-from trajectory_publisher.paths import make_path
+from trajectory_publisher.paths import path_from_params
 
 from .scenario import Scenario, ScenarioError
 from .timeseries import TimeSeries, TimeSeriesBuilder
 
-__all__ = ["Setup", "build_setup", "run", "run_scenario", "make_model", "make_task_path",
-           "make_scenario_disturbance", "controller_params"]
-
-
-def make_model(params: dict[str, Any], scenario: Scenario | None = None) -> RobotModel:
-    """The robot of a node's parameters: ``robot`` (packaged) or ``robot_description_file``."""
-    kw: dict[str, Any] = {}
-    if params.get("tip_frame"):
-        kw["tip_frame"] = params["tip_frame"]
-    if params.get("task"):
-        kw["task"] = params["task"]
-    if params.get("joints"):
-        kw["joint_names"] = list(params["joints"])
-    urdf = params.get("robot_description_file")
-    if urdf:
-        path = scenario.resolve_file(urdf) if scenario is not None else urdf
-        if "tip_frame" not in kw:
-            raise ScenarioError("robot_description_file needs tip_frame")
-        return RobotModel(path, **kw)
-    return RobotModel.from_name(str(params.get("robot", "puma560")), **kw)
-
-
-def make_task_path(params: dict[str, Any], scenario: Scenario | None = None) -> TaskPath:
-    name = str(params.get("path", "butterfly"))
-    kw: dict[str, Any] = {}
-    if name == "sampled":
-        f = params.get("path_file")
-        kw["file"] = scenario.resolve_file(f) if (scenario is not None and f) else f
-    elif "path_time_scale" in params:
-        kw["time_scale"] = float(params["path_time_scale"])
-    return make_path(name, **kw)
-
-
-def make_scenario_disturbance(params: dict[str, Any], dim: int) -> Disturbance:
-    kind = str(params.get("kind", "none"))
-    kw: dict[str, Any] = {}
-    for key in ("amplitude", "frequency", "rate", "phase", "low", "high"):
-        v = params.get(key)
-        if v is not None and not (isinstance(v, (list, tuple)) and len(v) == 0):
-            kw[key] = v
-    if kind == "random":
-        kw["seed"] = int(params.get("seed", 0))
-        if "period" in params:
-            kw["period"] = float(params["period"])
-    if kind != "none" and "start_time" in params:
-        kw["start_time"] = float(params["start_time"])
-    return make_disturbance(kind, dim, **kw)
-
-
-def controller_params(params: dict[str, Any]) -> dict[str, Any]:
-    """The subset of a node's merged parameters that configures the controller."""
-    return {k: v for k, v in params.items() if k in CONTROLLER_PARAMETERS}
+__all__ = ["Setup", "build_setup", "run", "run_scenario", "step_ns"]
 
 
 @dataclass
@@ -103,22 +51,30 @@ class Setup:
 
 
 def build_setup(scenario: Scenario) -> Setup:
+    base = scenario.file.parent
     cparams = scenario.params("rnn_controller")
-    model = make_model(cparams, scenario)
+    model = model_from_params(cparams, base)
     config = ControllerConfig.from_params(model, controller_params(cparams))
     tparams = scenario.params("trajectory_publisher")
-    path = make_task_path(tparams, scenario)
+    path = path_from_params(tparams, base)
     if path.dim != model.m:
         raise ScenarioError(f"scenario {scenario.name}: path {path.name!r} is {path.dim}-D but the "
                             f"robot's task ({model.task}) is {model.m}-D")
-    dist = make_scenario_disturbance(scenario.params("disturbance_injector"), model.m)
+    dist = disturbance_from_params(scenario.params("disturbance_injector"), model.m)
     pparams = scenario.params("plant_sim")
-    pmodel = make_model(pparams, scenario)
+    pmodel = model_from_params(pparams, base)
     q0 = pparams.get("initial_position", [0.0] * pmodel.n)
     plant = Plant(pmodel, q0, pparams.get("initial_velocity"), substeps=int(pparams.get("substeps", 1)))
-    dt = config.dt
+    dt = step_ns(config.dt) / 1e9
     steps = int(round(scenario.duration / dt))
     return Setup(scenario, model, path, dist, Controller(model, config), plant, dt, steps)
+
+
+def step_ns(dt: float) -> int:
+    """The control period as integer nanoseconds: instants are t_k = k·step_ns·1e-9 s, the same
+    stamps a node on ROS time sees, so in-process and node runs evaluate everything at
+    bit-identical times."""
+    return int(round(dt * 1e9))
 
 
 def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeSeries:
@@ -144,10 +100,11 @@ def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeS
     }
     out = TimeSeriesBuilder(setup.steps, model.n, model.m, meta)
     dt = setup.dt
+    dt_ns = step_ns(dt)
     t_wall = time.monotonic()
     next_report = t_wall + 2.0
     for k in range(setup.steps):
-        t = k * dt
+        t = (k * dt_ns) * 1e-9
         q, v = plant.q, plant.v
         ps = setup.path(t)
         w = setup.disturbance(t)

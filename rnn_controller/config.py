@@ -18,7 +18,7 @@ from .joint_bounds import JointBounds
 from .rnn import RNN_MODES, RNNSettings
 from .scheme import Gains
 
-__all__ = ["ControllerConfig", "SCHEMES", "PARAMETERS", "per_joint"]
+__all__ = ["ControllerConfig", "SCHEMES", "PARAMETERS", "PER_JOINT", "per_joint", "controller_params"]
 
 FloatArray = NDArray[np.float64]
 
@@ -52,6 +52,16 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "fallback_to_exact": (True, "if the RNN does not converge, use the exact solver for that instant"),
     "safe_damping": (1.0, "damping of the safe command τ = clip(g(θ) − D θ̇) [Nm·s/rad]"),
 }
+
+
+#: Parameters given per joint (a list of n numbers; the simulator also takes one number for all).
+PER_JOINT = ("position_lower", "position_upper", "velocity_lower", "velocity_upper", "acceleration_lower",
+             "acceleration_upper", "torque_lower", "torque_upper")
+
+
+def controller_params(params: Mapping[str, Any]) -> dict[str, Any]:
+    """The subset of a node's (merged) parameters that configures the controller."""
+    return {k: v for k, v in params.items() if k in PARAMETERS}
 
 
 def per_joint(name: str, value: Any, n: int) -> FloatArray:

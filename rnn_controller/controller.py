@@ -63,6 +63,9 @@ class ControlOutput:
     safe: bool = False
     box_adjusted: int = 0
     fallback: str = ""
+    xi_lower: FloatArray | None = None
+    """ξ⁻ of the instant's QP (None for the velocity baseline and invalid input)."""
+    xi_upper: FloatArray | None = None
 
     @property
     def lambdas(self) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -156,10 +159,12 @@ class Controller:
             qdd = (vcmd - v) / cfg.dt
             res = QPResult(qdd, (np.zeros(m), np.zeros(n), np.zeros(n)), status, solver="daqp")
             box_adj = 0
+            xi = (None, None)
         else:
             qp, inst = build_qp(cfg.scheme, terms, v, q, r_d, rd_d, rdd_d, self.e_int, w, cfg.gains,
                                 cfg.bounds, cfg.tau_lower, cfg.tau_upper)
             box_adj = inst.box_adjusted
+            xi = (qp.lower, qp.upper)
             res = solve(qp, cfg.solver, self._warm, settings=cfg.rnn, exact_backend=cfg.exact_backend)
             if (res.status == Status.NOT_CONVERGED and cfg.solver == "rnn" and cfg.rnn.mode == "converge"
                     and cfg.fallback_to_exact):
@@ -182,4 +187,4 @@ class Controller:
         if not np.all(np.isfinite(tau)):
             tau, safe = self.safe_torque(q, v), True
         return ControlOutput(tau, qdd, res.status, res, terms.r, e, solve_us, safe=safe,
-                             box_adjusted=box_adj, fallback=res.fallback)
+                             box_adjusted=box_adj, fallback=res.fallback, xi_lower=xi[0], xi_upper=xi[1])

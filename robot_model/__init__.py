@@ -16,10 +16,13 @@ from robot_model.errors import (
     UnknownRobotError,
 )
 from robot_model.model import PACKAGED_ROBOTS, TASKS, JointLimits, ModelTerms, RobotModel
+from robot_model.params import ROBOT_PARAMETERS, model_from_params
 from robot_model.sidecar import Sidecar, load_sidecar, sidecar_path
 
 __all__ = [
     "PACKAGED_ROBOTS",
+    "ROBOT_PARAMETERS",
+    "model_from_params",
     "TASKS",
     "JointLimits",
     "ModelInputError",

@@ -10,6 +10,7 @@
     duration: 15.0
     transient: 5.0
     control_rate_hz: 1000.0
+    task_dim: 2
     omega_placement: plant
 trajectory_publisher:
   ros__parameters:
@@ -34,14 +35,14 @@ rnn_controller:
     kappa2: 20.0
     margin: 0.1
     epsilon: 0.002
-    position_lower: -2.0
-    position_upper: 2.0
-    velocity_lower: -4.0
-    velocity_upper: 4.0
-    acceleration_lower: -4.0
-    acceleration_upper: 4.0
-    torque_lower: -0.3
-    torque_upper: 2.0
+    position_lower: [-2.0, -2.0, -2.0, -2.0]
+    position_upper: [2.0, 2.0, 2.0, 2.0]
+    velocity_lower: [-4.0, -4.0, -4.0, -4.0]
+    velocity_upper: [4.0, 4.0, 4.0, 4.0]
+    acceleration_lower: [-4.0, -4.0, -4.0, -4.0]
+    acceleration_upper: [4.0, 4.0, 4.0, 4.0]
+    torque_lower: [-0.3, -0.3, -0.3, -0.3]
+    torque_upper: [2.0, 2.0, 2.0, 2.0]
 plant_sim:
   ros__parameters:
     initial_position: [1.5707963267948966, -1.0471975511965976, -0.7853981633974483, 0.0]

@@ -7,6 +7,7 @@
     duration: 20.0
     transient: 5.0
     control_rate_hz: 1000.0
+    task_dim: 3
     omega_placement: plant
 trajectory_publisher:
   ros__parameters:
@@ -31,14 +32,14 @@ rnn_controller:
     kappa2: 20.0
     margin: 0.1
     epsilon: 0.002
-    position_lower: -4.0
-    position_upper: 4.0
-    velocity_lower: -4.0
-    velocity_upper: 4.0
-    acceleration_lower: -4.0
-    acceleration_upper: 4.0
-    torque_lower: -40.0
-    torque_upper: 40.0
+    position_lower: [-4.0, -4.0, -4.0, -4.0, -4.0, -4.0]
+    position_upper: [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]
+    velocity_lower: [-4.0, -4.0, -4.0, -4.0, -4.0, -4.0]
+    velocity_upper: [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]
+    acceleration_lower: [-4.0, -4.0, -4.0, -4.0, -4.0, -4.0]
+    acceleration_upper: [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]
+    torque_lower: [-40.0, -40.0, -40.0, -40.0, -40.0, -40.0]
+    torque_upper: [40.0, 40.0, 40.0, 40.0, 40.0, 40.0]
 plant_sim:
   ros__parameters:
     initial_position: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -63,6 +63,7 @@ import numpy.typing as npt
 from scipy.interpolate import CubicSpline
 
 __all__ = [
+    "path_from_params",
     "PATHS",
     "Butterfly",
     "CallablePath",
@@ -613,3 +614,18 @@ def make_path(name: str, **params: Any) -> Path:
         return SampledPath(times, points, bc_type=bc_type)
     msg = f"unknown path {name!r}; known paths: {', '.join(PATHS)}"
     raise PathError(msg)
+
+
+def path_from_params(params: dict[str, Any], base_dir: str | FilePath | None = None) -> Path:
+    """A path from node/scenario parameters: ``path`` (a :data:`PATHS` name), ``path_file``
+    (CSV of a sampled path, relative to ``base_dir``), ``path_time_scale``."""
+    name = str(params.get("path", "butterfly"))
+    kw: dict[str, Any] = {}
+    if name == "sampled":
+        f = params.get("path_file")
+        if f and base_dir is not None and not FilePath(f).is_absolute():
+            f = FilePath(base_dir) / f
+        kw["file"] = f
+    elif params.get("path_time_scale") is not None:
+        kw["time_scale"] = float(params["path_time_scale"])
+    return make_path(name, **kw)

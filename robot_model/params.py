@@ -1,0 +1,40 @@
+"""A robot model from node/scenario parameters (shared by the controller and the plant)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+from .errors import RobotFileError
+from .model import RobotModel
+
+__all__ = ["ROBOT_PARAMETERS", "model_from_params"]
+
+#: name → (default, description) of the parameters that choose the robot.
+ROBOT_PARAMETERS: dict[str, tuple[Any, str]] = {
+    "robot": ("puma560", "packaged robot: puma560 | planar4 (ignored if robot_description_file is set)"),
+    "robot_description_file": ("", "path of a URDF file (relative to base_dir)"),
+    "tip_frame": ("", "frame whose origin tracks the path (default: the robot's)"),
+    "task": ("", "position (x, y, z) | xy (planar); default: the robot's"),
+    "joints": ([], "actuated joints in command order (default: every joint of the URDF)"),
+}
+
+
+def model_from_params(params: Mapping[str, Any], base_dir: str | Path | None = None) -> RobotModel:
+    """``RobotModel`` from ``robot`` or ``robot_description_file`` (+ ``tip_frame``, ``task``, ``joints``)."""
+    kw: dict[str, Any] = {}
+    if params.get("tip_frame"):
+        kw["tip_frame"] = str(params["tip_frame"])
+    if params.get("task"):
+        kw["task"] = str(params["task"])
+    if params.get("joints"):
+        kw["joint_names"] = [str(j) for j in params["joints"]]
+    urdf = params.get("robot_description_file")
+    if urdf:
+        path = Path(urdf)
+        if not path.is_absolute() and base_dir is not None:
+            path = Path(base_dir) / path
+        if "tip_frame" not in kw:
+            raise RobotFileError(f"robot_description_file {str(path)!r} needs the tip_frame parameter")
+        return RobotModel(path, **kw)
+    return RobotModel.from_name(str(params.get("robot") or "puma560"), **kw)

@@ -1,0 +1,184 @@
+"""What the node shells of this suite share, on top of the runtime interface.
+
+- :func:`run_node`: the ``main()`` of a node: init, build, spin until done or SIGINT/SIGTERM,
+  clean shutdown; a start-up error is one line on stderr and exit code 2.
+- :func:`declare`: declare a table of parameters (name → default) and return their values.
+- :class:`Ready` / :class:`ReadyWatch`: the start-up handshake (``/sim/ready``, latched
+  std_msgs/String with the node's name) by which the plant starts a run only once every node
+  has matched its own publishers and subscriptions.
+- :class:`ClockTicks`: one callback per new ``/clock`` value on a node's period grid (t = 0
+  included): how the publishers of a lock-step run publish exactly one sample per instant.
+- stamp helpers (integer nanoseconds ↔ builtin_interfaces/Time).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any, Callable, Mapping, Sequence
+
+import ros2_runtime as rt
+from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
+
+__all__ = ["run_node", "start_nodes", "wait_until", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
+           "set_stamp", "QOS_RELIABLE", "QOS_LATCHED", "QOS_CLOCK_PUB"]
+
+READY_TOPIC = "/sim/ready"
+
+#: Reliable, volatile, keep last ``depth`` (the suite's data topics).
+def QOS_RELIABLE(depth: int = 10) -> rt.QoSProfile:  # noqa: N802
+    return rt.qos_profile_default.with_(depth=depth)
+
+
+QOS_LATCHED = rt.qos_profile_transient_local
+#: /clock is published reliable so that both reliable and best-effort (ROS ClockQoS) readers match.
+QOS_CLOCK_PUB = rt.qos_profile_default.with_(depth=10)
+
+
+def stamp_ns(header_stamp: Any) -> int:
+    return int(stamp_to_ns(header_stamp))
+
+
+def set_stamp(header_stamp: Any, ns: int) -> None:
+    stamp_from_ns(header_stamp, int(ns))
+
+
+def declare(node: Any, table: Mapping[str, Any], types: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Declare every ``name: default`` of ``table`` (``types[name]`` where the default is None or
+    an empty list) and return ``{name: value}`` after overrides."""
+    out: dict[str, Any] = {}
+    types = types or {}
+    for name, default in table.items():
+        if node.has_parameter(name):
+            out[name] = node.get_parameter(name).value
+            continue
+        t = types.get(name)
+        if t is not None:
+            p = node.declare_parameter(name, default, type_=t)
+        else:
+            p = node.declare_parameter(name, default)
+        out[name] = p.value
+    return out
+
+
+class Ready:
+    """Announce on ``/sim/ready`` (latched) that this node has matched all it needs."""
+
+    def __init__(self, node: Any) -> None:
+        self._String = rt.get_message_type("std_msgs/msg/String")
+        self._pub = node.create_publisher(self._String, READY_TOPIC, QOS_LATCHED)
+        self._node = node
+        self.sent = False
+
+    def announce(self) -> None:
+        if not self.sent:
+            msg = self._String()
+            msg.data = self._node.get_fully_qualified_name()
+            self._pub.publish(msg)
+            self.sent = True
+
+
+class ReadyWatch:
+    """Collects the names announced on ``/sim/ready``."""
+
+    def __init__(self, node: Any) -> None:
+        String = rt.get_message_type("std_msgs/msg/String")
+        self.names: set[str] = set()
+        node.create_subscription(String, READY_TOPIC, lambda m: self.names.add(str(m.data)), QOS_LATCHED.with_(depth=32))
+
+    def missing(self, expected: Sequence[str]) -> list[str]:
+        have = {n.rsplit("/", 1)[-1] for n in self.names} | self.names
+        return [e for e in expected if e not in have]
+
+
+class ClockTicks:
+    """Calls ``callback(t_ns)`` once for each new ``/clock`` value that is a multiple of
+    ``period_ns`` (and not older than the last one called)."""
+
+    def __init__(self, node: Any, period_ns: int, callback: Callable[[int], None]) -> None:
+        Clock = rt.get_message_type("rosgraph_msgs/msg/Clock")
+        self.period_ns = int(period_ns)
+        self.last: int | None = None
+        self.active = False
+        self._cb = callback
+        self.sub = node.create_subscription(Clock, "/clock", self._on_clock, QOS_RELIABLE(100))
+
+    def _on_clock(self, msg: Any) -> None:
+        if not self.active:
+            return
+        t = stamp_ns(msg.clock)
+        if t % self.period_ns != 0 or (self.last is not None and t <= self.last):
+            return
+        self.last = t
+        self._cb(t)
+
+
+def start_nodes(objs: Sequence[Any], nodes: Sequence[Any], timeout: float, settle: float = 0.15) -> float:
+    """Spin ``nodes`` and ``start()`` each object once its ``matched()`` has held for ``settle``
+    s (a volatile reader drops samples of a writer it has not matched yet; the settle covers the
+    other side's match). Objects start independently, so several nodes of one process can wait
+    on each other's ``/sim/ready``. Returns the seconds until all started; raises
+    ``TimeoutError`` naming what is still unmatched."""
+    t0 = time.monotonic()
+    since: dict[int, float] = {}
+    started: set[int] = set()
+
+    def cond() -> bool:
+        now = time.monotonic()
+        for i, o in enumerate(objs):
+            if i in started:
+                continue
+            if o.matched():
+                since.setdefault(i, now)
+                if now - since[i] >= settle:
+                    o.start()
+                    started.add(i)
+            else:
+                since.pop(i, None)
+        return len(started) == len(objs)
+
+    if not wait_until(cond, nodes, timeout):
+        waiting = "; ".join(w for i, o in enumerate(objs) if i not in started
+                            for w in getattr(o, "unmatched", lambda: [])())
+        raise TimeoutError(f"not matched within {timeout:g} s: {waiting or 'unknown'}")
+    return time.monotonic() - t0
+
+
+def run_node(name: str, factory: Callable[[Any], Any], argv: Sequence[str] | None = None) -> int:
+    """Run one node: ``factory(node)`` builds the node's object, which provides ``matched()``,
+    ``unmatched()``, ``start()``, ``match_timeout``, and may set ``done``/``exit_code`` and
+    provide ``close()``. Spins until ``done``, SIGINT or SIGTERM; exit code 0 on a clean end."""
+    args = list(sys.argv if argv is None else argv)
+    try:
+        rt.init(args)
+    except Exception as exc:  # noqa: BLE001 - one clear line, not a traceback
+        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    obj = None
+    try:
+        node = rt.create_node(name, args=args)
+        obj = factory(node)
+        took = start_nodes([obj], [node], float(getattr(obj, "match_timeout", 30.0)))
+        node.get_logger().info(f"matched and started after {took:.2f} s")
+    except Exception as exc:  # noqa: BLE001
+        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+        rt.shutdown()
+        return 2
+    try:
+        rt.spin_until(lambda: bool(getattr(obj, "done", False)), [node])
+    finally:
+        close = getattr(obj, "close", None)
+        if close is not None:
+            close()
+        rt.shutdown()
+    return int(getattr(obj, "exit_code", 0))
+
+
+def wait_until(cond: Callable[[], bool], nodes: Sequence[Any], timeout: float) -> bool:
+    """Spin ``nodes`` until ``cond()`` or ``timeout`` [s]."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        rt.spin_once(list(nodes), timeout_sec=0.02)
+    return cond()

@@ -1,0 +1,107 @@
+"""ROS 2 node ``trajectory_publisher``: publishes r_d, ṙ_d, r̈_d of the configured path on
+``/reference`` (trajectory_msgs/MultiDOFJointTrajectory, msgs_conventions.md), stamped, at
+``publish_rate_hz`` on the node's clock. In lock-step mode: one sample per ``/clock`` value on
+its period grid (t = 0 included); otherwise a timer.
+
+    trajectory_publisher --ros-args --params-file scenarios/puma_butterfly.yaml
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import ros2_runtime as rt
+from ros2_runtime.suite import QOS_RELIABLE, ClockTicks, Ready, declare, run_node, set_stamp
+
+from .paths import Path, path_from_params
+
+__all__ = ["TrajectoryPublisherNode", "main", "PARAMETERS", "fill_reference"]
+
+PARAMETERS: dict[str, Any] = {
+    "path": "butterfly",
+    "path_file": "",
+    "path_time_scale": 1.0,
+    "publish_rate_hz": 1000.0,
+    "lockstep": True,
+    "base_dir": ".",
+    "match_timeout": 30.0,
+}
+
+
+def fill_reference(msg: Any, t_ns: int, r, rd, rdd, types: dict[str, type]) -> Any:  # noqa: ANN001
+    """Fill a MultiDOFJointTrajectory with one sample (planar paths: z = 0)."""
+    def vec(v, x):  # noqa: ANN001, ANN202
+        v.x = float(x[0])
+        v.y = float(x[1])
+        v.z = float(x[2]) if len(x) > 2 else 0.0
+        return v
+
+    set_stamp(msg.header.stamp, t_ns)
+    msg.joint_names = ["tip"]
+    pt = types["point"]()
+    tf = types["transform"]()
+    vec(tf.translation, r)
+    vel = types["twist"]()
+    vec(vel.linear, rd)
+    acc = types["twist"]()
+    vec(acc.linear, rdd)
+    pt.transforms = [tf]
+    pt.velocities = [vel]
+    pt.accelerations = [acc]
+    msg.points = [pt]
+    return msg
+
+
+class TrajectoryPublisherNode:
+    def __init__(self, node: Any) -> None:
+        self.node = node
+        p = declare(node, PARAMETERS)
+        self.path: Path = path_from_params(p, p["base_dir"])
+        rate = float(p["publish_rate_hz"])
+        if not rate > 0:
+            raise ValueError(f"parameter 'publish_rate_hz' must be > 0, got {rate}")
+        self.period_ns = int(round(1e9 / rate))
+        self.types = {
+            "msg": rt.get_message_type("trajectory_msgs/msg/MultiDOFJointTrajectory"),
+            "point": rt.get_message_type("trajectory_msgs/msg/MultiDOFJointTrajectoryPoint"),
+            "transform": rt.get_message_type("geometry_msgs/msg/Transform"),
+            "twist": rt.get_message_type("geometry_msgs/msg/Twist"),
+        }
+        self.pub = node.create_publisher(self.types["msg"], "/reference", QOS_RELIABLE(100))
+        self.ready = Ready(node)
+        self.published = 0
+        self.lockstep = bool(p["lockstep"])
+        node.get_logger().info(f"path {self.path.name!r} ({self.path.dim}-D) at {rate:g} Hz on /reference")
+        self.lockstep = bool(p["lockstep"])
+        self.match_timeout = float(p["match_timeout"])
+        # Lock-step: listen to /clock from the start (so it is matched before the plant's first
+        # tick), act only once started.
+        self.ticks = ClockTicks(node, self.period_ns, self.publish_at) if self.lockstep else None
+
+    def matched(self) -> bool:
+        clock_ok = self.ticks is None or self.ticks.sub.get_publisher_count() >= 1
+        return self.pub.get_subscription_count() >= 1 and clock_ok
+
+    def unmatched(self) -> list[str]:
+        out = [] if self.pub.get_subscription_count() >= 1 else ["no subscriber on /reference"]
+        if self.ticks is not None and self.ticks.sub.get_publisher_count() < 1:
+            out.append("no publisher on /clock")
+        return out
+
+    def start(self) -> None:
+        node = self.node
+        if self.ticks is not None:
+            self.ticks.active = True
+        else:
+            self.timer = node.create_timer(self.period_ns * 1e-9,
+                                           lambda: self.publish_at(node.get_clock().now().nanoseconds))
+        self.ready.announce()
+
+    def publish_at(self, t_ns: int) -> None:
+        s = self.path(t_ns * 1e-9)
+        self.pub.publish(fill_reference(self.types["msg"](), t_ns, s.r, s.rd, s.rdd, self.types))
+        self.published += 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node("trajectory_publisher", TrajectoryPublisherNode, argv)
