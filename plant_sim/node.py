@@ -127,6 +127,7 @@ class PlantSimNode:
 
     def start(self) -> None:
         self.t_start = time.monotonic()
+        self._next_report = self.t_start + 2.0
         self.watchdog = self.node.create_timer(0.05, self.on_watchdog)
         if self.lockstep:
             self._publish_step()
@@ -167,6 +168,13 @@ class PlantSimNode:
 
     def _publish_step(self) -> None:
         t = self._t_ns()
+        if self.k % 500 == 0:
+            now = time.monotonic()
+            if now >= self._next_report:
+                wall = now - self.t_start
+                self.log.info(f"t = {t * 1e-9:6.2f} / {self.steps * self.dt:.2f} s "
+                              f"({t * 1e-9 / max(wall, 1e-9):.2f}x real time)")
+                self._next_report = now + 2.0
         c = self.Clock()
         set_stamp(c.clock, t)
         self.clock_pub.publish(c)

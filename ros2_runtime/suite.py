@@ -92,12 +92,16 @@ class ReadyWatch:
 
 
 class ClockTicks:
-    """Calls ``callback(t_ns)`` once for each new ``/clock`` value that is a multiple of
-    ``period_ns`` (and not older than the last one called)."""
+    """Calls ``callback(t_ns)`` once for every point t of the ``period_ns`` grid up to
+    ``/clock`` + ``ahead`` periods, in order, t = 0 included: with ``ahead = 1`` a publisher of
+    a lock-step run sends the sample for the next instant as soon as the current one begins, so
+    it is already at its subscribers when their state for that instant arrives (the path and
+    the disturbance are known in advance; only the stamps matter)."""
 
-    def __init__(self, node: Any, period_ns: int, callback: Callable[[int], None]) -> None:
+    def __init__(self, node: Any, period_ns: int, callback: Callable[[int], None], ahead: int = 1) -> None:
         Clock = rt.get_message_type("rosgraph_msgs/msg/Clock")
         self.period_ns = int(period_ns)
+        self.ahead = int(ahead)
         self.last: int | None = None
         self.active = False
         self._cb = callback
@@ -107,10 +111,14 @@ class ClockTicks:
         if not self.active:
             return
         t = stamp_ns(msg.clock)
-        if t % self.period_ns != 0 or (self.last is not None and t <= self.last):
-            return
-        self.last = t
-        self._cb(t)
+        upto = (t // self.period_ns + self.ahead) * self.period_ns
+        k = 0 if self.last is None else self.last + self.period_ns
+        if self.last is None:
+            k = (t // self.period_ns) * self.period_ns if t % self.period_ns == 0 else (t // self.period_ns + 1) * self.period_ns
+        while k <= upto:
+            self._cb(k)
+            self.last = k
+            k += self.period_ns
 
 
 def start_nodes(objs: Sequence[Any], nodes: Sequence[Any], timeout: float, settle: float = 0.15) -> float:
