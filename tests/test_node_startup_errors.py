@@ -1,0 +1,34 @@
+"""A node that cannot start says why in one line on stderr and exits 2 (no traceback)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+BIN = Path(sys.executable).parent
+
+
+@pytest.mark.parametrize(("exe", "args", "match"), [
+    ("rnn_controller", ["-p", "robot:=ur3"], "unknown robot 'ur3'"),
+    ("rnn_controller", ["-p", "tip_frame:=gripper"], "gripper"),
+    ("plant_sim", ["-p", "robot_description_file:=no/such/arm.urdf", "-p", "tip_frame:=tool"], "arm.urdf"),
+    ("rnn_controller", ["-p", "joints:=[joint1,joint9]"], "joint9"),
+    ("plant_sim", ["-p", "initial_position:=[0.0,0.0]"], "initial_position: expected 6 values"),
+    ("rnn_controller", ["-p", "alpha:=-1.0"], "parameter 'alpha'"),
+    ("rnn_controller", ["-p", "alpha:=fast"], "alpha"),
+    ("trajectory_publisher", ["-p", "path:=spiral"], "unknown path 'spiral'"),
+    ("disturbance_injector", ["-p", "kind:=storm"], "unknown disturbance kind 'storm'"),
+    ("rnn_controller", ["--params-file", "no/such/scenario.yaml"], "scenario.yaml"),
+])
+def test_start_up_errors_are_one_clear_line(exe: str, args: list[str], match: str) -> None:
+    r = subprocess.run([str(BIN / exe), "--ros-args", *args], capture_output=True, text=True, timeout=60,
+                       cwd=ROOT, check=False)
+    assert r.returncode == 2, r.stderr
+    err = [ln for ln in r.stderr.splitlines() if ln.strip() and "[INFO]" not in ln]
+    assert len(err) == 1, r.stderr
+    assert err[0].startswith(f"{exe}: error: ") and match in err[0], err[0]
+    assert "Traceback" not in r.stderr

@@ -1,0 +1,88 @@
+"""plant_sim as a node: bad commands are ignored (not applied), stale commands time out to zero
+torque, a lock-step run without a controller stops with a clear message."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import ros2_runtime as rt
+from node_harness import Collector, make_suite, runtime, scenario_args, start_nodes, wait_until
+from ros2_runtime.convert import float64_multi_array_from_numpy
+from ros2_runtime.suite import QOS_RELIABLE, Ready
+
+
+class FakeController:
+    def __init__(self, node, realtime: bool) -> None:  # noqa: ANN001
+        self.F = rt.get_message_type("std_msgs/msg/Float64MultiArray")
+        self.pub = node.create_publisher(self.F, "/effort_controller/commands", QOS_RELIABLE(10))
+        self.states = Collector(node, "sensor_msgs/msg/JointState", "/joint_states")
+        self.ready = Ready(node)
+        self.node = node
+
+    def matched(self) -> bool:
+        return self.pub.get_subscription_count() >= 1 and self.states.sub.get_publisher_count() >= 1
+
+    def unmatched(self) -> list[str]:
+        return [] if self.matched() else ["fake controller"]
+
+    def start(self) -> None:
+        self.ready.announce()
+
+    def send(self, values) -> None:  # noqa: ANN001
+        msg = self.F()
+        msg.data = [float(x) for x in values]
+        self.pub.publish(msg)
+
+
+def _plant(*extra: str):  # noqa: ANN202
+    nodes, objs = make_suite(scenario_args("planar_circle", "-p", "expected_nodes:=[fake_controller]", *extra),
+                             which=("plant_sim",))
+    n = rt.create_node("fake_controller")
+    fake = FakeController(n, realtime=True)
+    start_nodes([objs["plant_sim"], fake], nodes + [n], timeout=20)
+    return nodes + [n], objs["plant_sim"], fake
+
+
+def test_nonfinite_and_wrong_length_commands_are_ignored_in_lockstep() -> None:
+    with runtime():
+        nodes, plant, fake = _plant("-p", "duration:=0.005")
+        assert wait_until(lambda: len(fake.states.msgs) == 1, nodes, 10)
+        q_before = plant.plant.q.copy()
+        fake.send([np.nan, 0, 0, 0])
+        fake.send([1.0, 2.0])
+        assert wait_until(lambda: plant.ignored == 2, nodes, 10)
+        assert plant.k == 0 and np.array_equal(plant.plant.q, q_before)  # nothing applied
+        good = [0.5, -0.1, 0.0, 0.0]
+        for _ in range(5):
+            k = plant.k
+            fake.send(good)
+            assert wait_until(lambda k=k: plant.k == k + 1 or plant.done, nodes, 10)
+        assert plant.done and plant.exit_code == 0
+        np.testing.assert_array_equal(plant.tau, good)
+
+
+def test_lockstep_without_commands_stops_with_a_message() -> None:
+    with runtime():
+        nodes, plant, fake = _plant("-p", "command_timeout:=0.3")
+        assert wait_until(lambda: plant.done, nodes, 10)
+        assert plant.exit_code == 1 and plant.k == 0
+
+
+def test_realtime_stale_command_falls_back_to_zero_torque() -> None:
+    with runtime():
+        nodes, plant, fake = _plant("-p", "lockstep:=false", "-p", "stale_command_timeout:=0.02",
+                                    "-p", "duration:=5.0")
+        fake.send([2.0, 0.0, 0.0, 0.0])
+        assert wait_until(lambda: plant.tau_stamp is not None, nodes, 5)
+        k0 = plant.k
+        assert wait_until(lambda: plant.k > k0 + 200, nodes, 10)
+        # Joint 1 was driven while the command was fresh; afterwards zero torque: with no gravity
+        # in the plane the arm coasts, so its kinetic energy ½θ̇ᵀMθ̇ stays (up to integration error).
+        def energy() -> float:
+            M, _h = plant.model.dynamics(plant.plant.q, plant.plant.v)
+            return 0.5 * float(plant.plant.v @ M @ plant.plant.v)
+
+        e1 = energy()
+        assert wait_until(lambda: plant.k > k0 + 400, nodes, 10)
+        assert e1 > 1e-4
+        assert abs(energy() - e1) < 2e-3 * e1
