@@ -105,6 +105,8 @@ class PlantSimNode:
         self.exit_code = 0
         self.ignored = 0
         self.t_start = 0.0
+        self.latency_us: list[float] = []
+        self._state_tx_ns = 0
         self.log.info(f"{self.model.urdf_path.stem}: {n} joints, step {self.dt * 1e3:g} ms, "
                       f"{self.steps} steps, {'lock-step' if self.lockstep else 'real-time'}, "
                       f"ω {'on the robot' if self.omega_on_plant else 'not applied here'}")
@@ -146,6 +148,8 @@ class PlantSimNode:
             return
         self.tau = tau
         self.tau_stamp = self.k
+        if self._state_tx_ns and len(self.latency_us) < 1_000_000:
+            self.latency_us.append((time.monotonic_ns() - self._state_tx_ns) / 1e3)
         if self.lockstep and self.waiting:
             self.waiting = False
             self._advance_when_ready()
@@ -182,6 +186,7 @@ class PlantSimNode:
             msg = joint_state_from_numpy(self.JointState, self.model.joint_names, self.plant.q, self.plant.v,
                                          self.tau, stamp_ns=t)
             self.state_pub.publish(msg)
+            self._state_tx_ns = time.monotonic_ns()
         if self.lockstep:
             self.waiting = True
             self.wait_since = time.monotonic()
@@ -247,8 +252,11 @@ class PlantSimNode:
     def _finish(self) -> None:
         wall = time.monotonic() - self.t_start
         sim = self.k * self.dt
+        lat = np.asarray(self.latency_us)
+        lat_txt = (f"; state→command {np.percentile(lat, 50):.0f} µs median, {np.percentile(lat, 99):.0f} µs p99"
+                   if lat.size else "")
         self.log.info(f"done: {self.k} steps, {sim:.3f} s of sim time in {wall:.2f} s of wall time "
-                      f"({sim / max(wall, 1e-9):.2f}x real time); {self.ignored} commands ignored")
+                      f"({sim / max(wall, 1e-9):.2f}x real time); {self.ignored} commands ignored{lat_txt}")
         self.done = True
 
 

@@ -17,6 +17,7 @@ newest state; if none is newer than ``state_timeout`` it sends the safe command.
 from __future__ import annotations
 
 import json
+import time
 from typing import Any
 
 import numpy as np
@@ -99,6 +100,8 @@ class RnnControllerNode:
                        "dropped_samples": 0, "safe": 0}
         self.level = 0
         self.message = "starting"
+        self.timing = Timing(self.config.dt)
+        self._state_rx_ns = 0
 
         self.cmd_pub = node.create_publisher(self.Float64MultiArray, str(p["command_topic"]), QOS_RELIABLE(10))
         self.state_pub = node.create_publisher(self.Float64MultiArray, "/rnn_controller/state", QOS_RELIABLE(100))
@@ -166,6 +169,7 @@ class RnnControllerNode:
                 self._publish_tau(self._safe(), None)
             return
         self.latest = (stamp, q, v)
+        self._state_rx_ns = time.monotonic_ns()
         self.last_good = (q, v)
         self.stale.seen(self.node.get_clock().now().nanoseconds)
         if self.lockstep:
@@ -224,6 +228,7 @@ class RnnControllerNode:
         return Reference(*advance_reference(*hit[1], (stamp - hit[0]) * 1e-9))
 
     def on_timer(self) -> None:
+        self.timing.tick(time.monotonic_ns())
         now = self.node.get_clock().now().nanoseconds
         if self.latest is None or self.stale.stale(now):
             self.counts["stale"] += 1
@@ -259,6 +264,7 @@ class RnnControllerNode:
         elif out.status == Status.NOT_CONVERGED:
             self.counts["not_converged"] += 1
         self._publish_tau(out.tau, (stamp, q, v, ref, omega, out))
+        self.timing.latency(time.monotonic_ns() - self._state_rx_ns)
 
     def _publish_tau(self, tau: np.ndarray, record: tuple | None) -> None:
         tau = np.clip(np.where(np.isfinite(tau), tau, 0.0), self.config.tau_lower, self.config.tau_upper) \
@@ -336,7 +342,7 @@ class RnnControllerNode:
         st.message = self.message
         st.hardware_id = self.model.urdf_path.stem
         vals = []
-        for k, v in self.counts.items():
+        for k, v in {**self.counts, **self.timing.summary()}.items():
             kv = self.KeyValue()
             kv.key, kv.value = k, str(v)
             vals.append(kv)
@@ -345,6 +351,47 @@ class RnnControllerNode:
         set_stamp(arr.header.stamp, self.node.get_clock().now().nanoseconds)
         arr.status = [st]
         self.diag_pub.publish(arr)
+
+
+class Timing:
+    """Wall-clock timing of the control loop: timer periods and state→command latency [µs]."""
+
+    def __init__(self, period_s: float, keep: int = 200_000) -> None:
+        self.period_ns = period_s * 1e9
+        self.ticks = np.zeros(keep, dtype=np.int64)
+        self.lat = np.zeros(keep, dtype=np.int64)
+        self.nt = 0
+        self.nl = 0
+
+    def tick(self, t_ns: int) -> None:
+        self.ticks[self.nt % self.ticks.size] = t_ns
+        self.nt += 1
+
+    def latency(self, dt_ns: int) -> None:
+        self.lat[self.nl % self.lat.size] = dt_ns
+        self.nl += 1
+
+    def summary(self) -> dict[str, str]:
+        out: dict[str, str] = {}
+        n = min(self.nt, self.ticks.size)
+        if n > 2:
+            t = np.sort(self.ticks[:n]) if self.nt > self.ticks.size else self.ticks[:n]
+            per = np.diff(t) / 1e3
+            span = (t[-1] - t[0]) / 1e9
+            out.update({"timer_rate_hz": f"{(n - 1) / span:.2f}",
+                        "period_p50_us": f"{np.percentile(per, 50):.1f}",
+                        "period_p99_us": f"{np.percentile(per, 99):.1f}",
+                        "period_max_us": f"{per.max():.1f}",
+                        "period_jitter_p99_us": f"{np.percentile(np.abs(per - self.period_ns / 1e3), 99):.1f}",
+                        "missed_deadlines": str(int(np.count_nonzero(per > 1.5 * self.period_ns / 1e3))),
+                        "periods": str(n - 1)})
+        m = min(self.nl, self.lat.size)
+        if m:
+            lat = self.lat[:m] / 1e3
+            out.update({"latency_p50_us": f"{np.percentile(lat, 50):.1f}",
+                        "latency_p99_us": f"{np.percentile(lat, 99):.1f}",
+                        "latency_max_us": f"{lat.max():.1f}"})
+        return out
 
 
 def main(argv: list[str] | None = None) -> int:

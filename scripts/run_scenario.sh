@@ -45,8 +45,9 @@ runner() {  # runner PKG EXE
 }
 common=(--ros-args --params-file "$scenario" -p "base_dir:=$(dirname "$scenario")")
 [ -n "$duration" ] && common+=(-p "duration:=$duration")
-# Real-time: everyone follows the plant's /clock (wall-paced sim time). Lock-step: stamps carry
-# time; the publishers listen to /clock themselves and nobody else needs it.
+# Real-time: the publishers follow the plant's /clock (wall-paced sim time); the controller
+# keeps its own wall-clock timer. Lock-step: stamps carry time; the publishers listen to
+# /clock themselves and nobody else needs it.
 if [ $realtime = 1 ]; then mode=(-p lockstep:=false); simtime=(-p use_sim_time:=true)
 else mode=(-p lockstep:=true); simtime=(); fi
 expected="[trajectory_publisher,disturbance_injector,rnn_controller$([ $bag = 1 ] && echo ,bag_recorder)]"
@@ -63,7 +64,8 @@ if [ $bag = 1 ]; then
     $(runner experiments rnn-record) "${common[@]}" ${simtime[@]+"${simtime[@]}"} -p "output:=$out/bag" > "$out/bag_recorder.log" 2>&1 &
     rec_pid=$!
 fi
-$(runner rnn_controller rnn_controller) "${common[@]}" "${mode[@]}" ${simtime[@]+"${simtime[@]}"} > "$out/rnn_controller.log" 2>&1 &
+# The controller runs its own wall-clock timer in real-time mode, as on a real arm.
+$(runner rnn_controller rnn_controller) "${common[@]}" "${mode[@]}" > "$out/rnn_controller.log" 2>&1 &
 pids+=($!)
 $(runner trajectory_publisher trajectory_publisher) "${common[@]}" "${mode[@]}" ${simtime[@]+"${simtime[@]}"} > "$out/trajectory_publisher.log" 2>&1 &
 pids+=($!)

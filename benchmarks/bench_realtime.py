@@ -1,0 +1,125 @@
+#!/usr/bin/env python3
+"""Real-time and lock-step speed of the node suite (one process per node, DDS on loopback).
+
+    .venv/bin/python benchmarks/bench_realtime.py [--duration 60] [--scenario scenarios/puma_butterfly.yaml]
+
+1. Real-time mode at 1 kHz for ``--duration`` s: the plant integrates on a wall-clock timer and
+   publishes ``/clock`` + ``/joint_states``; the controller acts on its 1 kHz timer. Printed from
+   the controller's own measurements (its last ``/diagnostics``): achieved timer rate, period
+   p50/p99/max and |period − 1 ms| p99, periods longer than 1.5 ms ("missed deadlines"),
+   state-receive→command-publish latency inside the controller; and from the plant: end-to-end
+   state-publish→command-receive latency.
+2. Lock-step mode over the scenario's duration: sim time / wall time (the plant's "done" line).
+
+Times are wall clock on whatever machine runs it; on a shared 2-core machine other load shows
+in the tails. Not measured: a real-time kernel, CPU pinning, the rclpy backend.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BIN = Path(sys.executable).parent
+LOOPBACK = ('<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface address="127.0.0.1"/>'
+            '</Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto'
+            '</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers><Peer '
+            'Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>')
+
+
+def run_suite(scenario: Path, realtime: bool, duration: float, env: dict, diag_out: Path | None) -> str:
+    common = ["--ros-args", "--params-file", str(scenario), "-p", f"base_dir:={scenario.parent}",
+              "-p", f"duration:={duration}", "-p", f"lockstep:={'false' if realtime else 'true'}"]
+    sim = ["-p", "use_sim_time:=true"] if realtime else []
+    procs = []
+    for exe in ("rnn_controller", "trajectory_publisher", "disturbance_injector"):
+        # The controller runs its own wall-clock timer (as on a real arm); the publishers follow
+        # the plant's wall-paced /clock.
+        extra = [] if exe == "rnn_controller" else sim
+        procs.append(subprocess.Popen([str(BIN / exe), *common, *extra], env=env, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL))
+    spy = None
+    if diag_out is not None:
+        spy = subprocess.Popen([str(BIN / "ros2-dds"), "topic", "echo", "/diagnostics",
+                                "diagnostic_msgs/msg/DiagnosticArray"], env=env,
+                               stdout=open(diag_out, "w"), stderr=subprocess.DEVNULL)  # noqa: SIM115
+    plant = subprocess.run([str(BIN / "plant_sim"), *common], env=env, capture_output=True, text=True,
+                           timeout=duration * 20 + 120, check=False)
+    for p in procs + ([spy] if spy else []):
+        p.send_signal(signal.SIGINT)
+    for p in procs + ([spy] if spy else []):
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            p.kill()
+    if plant.returncode != 0:
+        raise SystemExit(f"plant_sim failed ({plant.returncode}):\n{plant.stderr[-2000:]}")
+    return plant.stderr
+
+
+def last_controller_diag(path: Path) -> dict[str, str]:
+    text = path.read_text()
+    docs = [d for d in text.split("\n---") if "rnn_controller" in d and "timer_rate_hz" in d]
+    if not docs:
+        return {}
+    vals = dict(re.findall(r"key: '?([a-z0-9_]+)'?\s+value: '?([0-9.]+)'?", docs[-1]))
+    return vals
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "puma_butterfly.yaml"))
+    ap.add_argument("--duration", type=float, default=60.0, help="real-time run length [s]")
+    ap.add_argument("--lockstep-duration", type=float, default=None, help="default: the scenario's")
+    args = ap.parse_args()
+    env = dict(os.environ)
+    env.setdefault("CYCLONEDDS_URI", LOOPBACK)
+    env.setdefault("ROS_DOMAIN_ID", str(40 + os.getpid() % 50))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    scenario = Path(args.scenario).resolve()
+    diag = Path(f"/tmp/bench_realtime_diag_{os.getpid()}.yaml")
+
+    print(f"real-time run: {scenario.name}, {args.duration:g} s at 1 kHz ...", flush=True)
+    t0 = time.monotonic()
+    log = run_suite(scenario, True, args.duration, env, diag)
+    d = last_controller_diag(diag)
+    diag.unlink(missing_ok=True)
+    m = re.search(r"done: .*?\(([0-9.]+)x real time\).*?state→command ([0-9]+) µs median, ([0-9]+) µs p99", log)
+    print(f"  wall {time.monotonic() - t0:.1f} s")
+    if d:
+        periods = int(d.get("periods", "0"))
+        missed = int(d.get("missed_deadlines", "0"))
+        print(f"  controller timer rate      {float(d['timer_rate_hz']):8.1f} Hz over {periods} periods")
+        print(f"  period p50 / p99 / max     {d['period_p50_us']} / {d['period_p99_us']} / {d['period_max_us']} µs")
+        print(f"  |period − 1 ms| p99        {d['period_jitter_p99_us']} µs")
+        print(f"  periods > 1.5 ms (missed)  {missed} ({100.0 * missed / max(periods, 1):.3f} %); "
+              f"on time {100.0 * (1 - missed / max(periods, 1)):.3f} %")
+        print(f"  state rx → command tx      {d.get('latency_p50_us', '?')} µs median, "
+              f"{d.get('latency_p99_us', '?')} µs p99 (inside the controller)")
+    else:
+        print("  (no controller diagnostics received)")
+    if m:
+        print(f"  plant: sim/wall            {m.group(1)}x; state tx → command rx {m.group(2)} µs median, "
+              f"{m.group(3)} µs p99 (end to end)")
+
+    sc_dur = args.lockstep_duration
+    if sc_dur is None:
+        import yaml
+        sc_dur = float(yaml.safe_load(scenario.read_text())["/**"]["ros__parameters"].get("duration", 20.0))
+    print(f"lock-step run: {scenario.name}, {sc_dur:g} s of sim time ...", flush=True)
+    log = run_suite(scenario, False, sc_dur, env, None)
+    m = re.search(r"done: .*? in ([0-9.]+) s of wall time \(([0-9.]+)x real time\)", log)
+    if m:
+        print(f"  lock-step speed            {m.group(2)}x real time ({sc_dur:g} s in {m.group(1)} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
