@@ -1,0 +1,41 @@
+"""The layers of design.md: domain code never imports the runtime (or DDS, or the experiments
+package); node shells never import another package's node shell."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+DOMAIN = ("robot_model", "rnn_controller", "plant_sim", "trajectory_publisher", "disturbance_injector")
+SHELLS = {"node.py"}
+
+
+def imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module)
+    return out
+
+
+@pytest.mark.parametrize("pkg", DOMAIN)
+def test_domain_code_does_not_import_middleware(pkg: str) -> None:
+    files = [p for p in (ROOT / pkg).rglob("*.py") if p.name not in SHELLS]
+    assert files
+    for f in files:
+        bad = {m for m in imports(f) if m.split(".")[0] in ("ros2_runtime", "cyclonedds", "rclpy", "experiments")}
+        assert not bad, f"{f.relative_to(ROOT)} imports {sorted(bad)}"
+
+
+@pytest.mark.parametrize("pkg", DOMAIN[1:])
+def test_node_shells_do_not_import_each_other(pkg: str) -> None:
+    shell = ROOT / pkg / "node.py"
+    others = {f"{o}.node" for o in DOMAIN if o != pkg}
+    bad = imports(shell) & others
+    assert not bad, f"{shell.relative_to(ROOT)} imports {sorted(bad)}"
