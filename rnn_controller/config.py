@@ -42,6 +42,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "k1": (10.0, "k1 of (11) [1/s]"), "k2": (20.0, "k2 of (11) [1/s]"),
     "kappa1": (20.0, "κ1 of (5) [1/s²]"), "kappa2": (20.0, "κ2 of (5) [1/s]"),
     "margin": (0.1, "ϑ of (5) [rad]"),
+    "position_bound": ("paper", "paper: the κ1/κ2 terms of (5); viability: discrete-time viability bounds"),
     "position_lower": (None, "θ⁻ [rad] (default: URDF)"), "position_upper": (None, "θ⁺ [rad] (URDF)"),
     "velocity_lower": (None, "θ̇⁻ [rad/s] (URDF −velocity)"), "velocity_upper": (None, "θ̇⁺ [rad/s] (URDF)"),
     "acceleration_lower": (-4.0, "θ̈⁻ [rad/s²] (URDF has none; default the paper's)"),
@@ -147,6 +148,8 @@ class ControllerConfig:
             kappa1=_positive("kappa1", get("kappa1")),
             kappa2=_positive("kappa2", get("kappa2")),
             margin=float(per_joint("margin", get("margin"), 1)[0]),
+            mode=_choice("position_bound", get("position_bound"), ("paper", "viability")),
+            dt=1.0 / _positive("control_rate_hz", get("control_rate_hz")),
         )
         for lo_name, hi_name in (("position_lower", "position_upper"), ("velocity_lower", "velocity_upper"),
                                  ("acceleration_lower", "acceleration_upper")):

@@ -10,6 +10,13 @@ documented: the angle and velocity terms are first clipped into the hard acceler
 [θ̈⁻, θ̈⁺] (the actuator cannot do more, so a soft bound asking for more is read as "as much as
 allowed"); if the two soft terms still conflict, both bounds collapse onto their midpoint.
 The number of joints so adjusted is reported.
+
+Beyond the paper, ``mode="viability"`` replaces the two soft terms by the discrete-time bounds
+of Del Prete (IEEE RA-L 2018, "Joint position and velocity bounds in discrete-time
+acceleration/torque control of robot manipulators"): θ̈ such that after one step of Δt the
+joint can still stop before its angle limit with the hard deceleration θ̈⁻/θ̈⁺, and reaches no
+velocity beyond θ̇±. Unlike the κ1 spring of (5) this keeps θ inside [θ⁻, θ⁺] whenever the
+commanded θ̈ is realised (undisturbed plant, or ω entering b0).
 """
 
 from __future__ import annotations
@@ -40,6 +47,10 @@ class JointBounds:
     """Gain of the velocity term [1/s]."""
     margin: float = 0.1
     """ϑ: safety margin inside the angle limits [rad]."""
+    mode: str = "paper"
+    """``paper``: (5) as printed; ``viability``: the discrete-time viability bounds."""
+    dt: float = 0.001
+    """Control period [s] (``viability`` mode)."""
 
 
 def acceleration_box(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray, int]:
@@ -48,8 +59,11 @@ def acceleration_box(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[Floa
     The result always satisfies θ̈⁻ ≤ ξ⁻ ≤ ξ⁺ ≤ θ̈⁺ (given θ̈⁻ ≤ θ̈⁺).
     """
     a_lo, a_hi = b.acceleration_lower, b.acceleration_upper
-    up = np.minimum(b.kappa1 * (b.position_upper - b.margin - q), b.kappa2 * (b.velocity_upper - v))
-    lo = np.maximum(b.kappa1 * (b.position_lower + b.margin - q), b.kappa2 * (b.velocity_lower - v))
+    if b.mode == "viability":
+        up, lo = _viability(b, q, v)
+    else:
+        up = np.minimum(b.kappa1 * (b.position_upper - b.margin - q), b.kappa2 * (b.velocity_upper - v))
+        lo = np.maximum(b.kappa1 * (b.position_lower + b.margin - q), b.kappa2 * (b.velocity_lower - v))
     up = np.clip(up, a_lo, a_hi)
     lo = np.clip(lo, a_lo, a_hi)
     bad = lo > up
@@ -59,3 +73,27 @@ def acceleration_box(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[Floa
         lo = np.where(bad, mid, lo)
         up = np.where(bad, mid, up)
     return lo, up, adjusted
+
+
+def _viability(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+    dt = b.dt
+    q_hi = b.position_upper - b.margin
+    q_lo = b.position_lower + b.margin
+    # Upper side: stop before q_hi with the hard deceleration a_max = −θ̈⁻.
+    a_max = np.maximum(-b.acceleration_lower, 1e-9)
+    up_pos = 2.0 * (q_hi - q - dt * v) / dt**2
+    A = dt * dt
+    B = dt * (2.0 * v + a_max * dt)
+    C = v * v - 2.0 * a_max * (q_hi - q - dt * v)
+    disc = B * B - 4.0 * A * C
+    up_via = np.where(disc >= 0, np.maximum(-v / dt, (-B + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * A)), -v / dt)
+    up = np.minimum.reduce([up_pos, up_via, (b.velocity_upper - v) / dt])
+    # Lower side, mirrored: stop before q_lo with the hard acceleration θ̈⁺.
+    a_max = np.maximum(b.acceleration_upper, 1e-9)
+    lo_pos = 2.0 * (q_lo - q - dt * v) / dt**2
+    B = dt * (-2.0 * v + a_max * dt)
+    C = v * v - 2.0 * a_max * (q - q_lo + dt * v)
+    disc = B * B - 4.0 * A * C
+    lo_via = np.where(disc >= 0, np.minimum(-v / dt, -(-B + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * A)), -v / dt)
+    lo = np.maximum.reduce([lo_pos, lo_via, (b.velocity_lower - v) / dt])
+    return up, lo
