@@ -61,7 +61,9 @@ trap 'echo "run_scenario.sh: interrupted" >&2; kill -INT "${plant_pid:-}" 2>/dev
 
 echo "[run_scenario] $name: $([ $realtime = 1 ] && echo real-time || echo lock-step), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, output $out"
 if [ $bag = 1 ]; then
-    $(runner experiments rnn-record) "${common[@]}" ${simtime[@]+"${simtime[@]}"} -p "output:=$out/bag" > "$out/bag_recorder.log" 2>&1 &
+    $(runner experiments rnn-record) "${common[@]}" ${simtime[@]+"${simtime[@]}"} -p "output:=$out/bag" \
+        -p "ready_topics:=[/joint_states,/effort_controller/commands,/reference,/disturbance,/rnn_controller/state,/rnn_controller/config,/clock]" \
+        > "$out/bag_recorder.log" 2>&1 &
     rec_pid=$!
 fi
 # The controller runs its own wall-clock timer in real-time mode, as on a real arm.

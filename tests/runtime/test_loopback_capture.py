@@ -33,6 +33,7 @@ class Capture:
             self.socks.append((name, s))
         self.hits: list[str] = []
         self.frames = 0
+        self.mirrored = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -43,6 +44,12 @@ class Capture:
         ihl = (frame[14] & 0x0F) * 4
         proto = frame[23]
         dst = socket.inet_ntoa(frame[30:34])
+        src = socket.inet_ntoa(frame[26:30])
+        if src.startswith("127.") and dst.startswith("127."):
+            # A loopback datagram shown on a mirror device (an ifb attached to lo by tc, as
+            # some sandboxes do): 127.0.0.0/8 never leaves the host, whatever device shows it.
+            self.mirrored += 1
+            return
         if proto == 2:
             self.hits.append(f"{iface}: IGMP to {dst}")
         elif dst.startswith("239.255."):

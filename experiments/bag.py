@@ -1,0 +1,290 @@
+"""The labelled ``/rnn_controller/state`` record, the config JSON, and reading runs from bags.
+
+The record layout (msgs_conventions.md, "/rnn_controller/state") has exactly one
+implementation, here: the controller node builds each message from :func:`state_record`
+and the bag reader decodes it with :func:`parse_state_record`. A record is a
+``std_msgs/msg/Float64MultiArray`` whose ``layout.dim`` lists the fields in order, each as
+``{label, size, stride=size}`` with ``data_offset = 0``, and whose ``data`` is their
+concatenation. Readers look fields up by label, so fields appended later do not break them.
+The ``/rnn_controller/config`` payload is the run's ``meta`` as JSON (:func:`config_json`,
+:func:`parse_config_json`).
+
+Reading: :func:`read_run` turns a recorded bag (``rnn-record``, or ``ros2 bag record`` of
+the same topics) into a :class:`~experiments.timeseries.TimeSeries` — ``meta`` from the
+config, one row per state record, ``t = stamp_ns · 1e-9`` [s] from the record itself (not
+the bag's receive time), sorted by stamp; :func:`bag_summary` lists topics, types, counts
+and the time span. Messages are decoded with rosbags' Jazzy typestore.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from experiments.timeseries import ExperimentError, TimeSeries
+
+from rnn_controller.state_record import STATE_FIELDS, StateRecordError, parse_state_record, state_record
+
+__all__ = [
+    "CONFIG_TOPIC",
+    "STATE_FIELDS",
+    "STATE_TOPIC",
+    "BagError",
+    "StateRecordError",
+    "bag_summary",
+    "config_json",
+    "parse_config_json",
+    "parse_state_record",
+    "read_run",
+    "state_record",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+class BagError(ExperimentError):
+    """A bag that cannot be written, read or interpreted as a run."""
+
+
+def config_json(meta: Mapping[str, Any]) -> str:
+    """The ``/rnn_controller/config`` payload: the run's ``meta`` as JSON (keys sorted).
+
+    Non-finite floats are written as JSON's NaN/Infinity extensions, as ``TimeSeries.save``
+    does, so :func:`parse_config_json` gives the same dict back.
+
+    Raises:
+        BagError: ``meta`` is not JSON-serialisable.
+    """
+    try:
+        return json.dumps(dict(meta), allow_nan=True, sort_keys=True)
+    except (TypeError, ValueError) as exc:
+        msg = f"config_json: meta is not JSON-serialisable: {exc}"
+        raise BagError(msg) from exc
+
+
+def parse_config_json(text: str) -> dict[str, Any]:
+    """Decode a ``/rnn_controller/config`` payload.
+
+    Raises:
+        BagError: Not valid JSON, or not a JSON object.
+    """
+    try:
+        meta = json.loads(text)
+    except json.JSONDecodeError as exc:
+        msg = f"parse_config_json: /rnn_controller/config is not valid JSON: {exc}"
+        raise BagError(msg) from exc
+    if not isinstance(meta, dict):
+        msg = f"parse_config_json: expected a JSON object, got {type(meta).__name__}"
+        raise BagError(msg)
+    return meta
+
+
+# -- reading runs from bags ----------------------------------------------------------------
+STATE_TOPIC = "/rnn_controller/state"
+CONFIG_TOPIC = "/rnn_controller/config"
+_STATE_TYPE = "std_msgs/msg/Float64MultiArray"
+_CONFIG_TYPE = "std_msgs/msg/String"
+_RECOVER_HINT = (
+    "if the recorder was killed, run experiments.recorder.recover_bag(path) "
+    "(or `ros2 bag reindex`) first"
+)
+
+# TimeSeries field → state-record label (same names) and dtype conversion done by TimeSeries.
+_TS_FROM_RECORD: tuple[str, ...] = (
+    "q", "qd", "qdd", "tau", "r", "r_d", "omega", "lam1", "lam2", "lam3",
+    "status", "iterations", "residual", "solve_time_us",
+)  # fmt: skip
+_SCALARS = frozenset({"status", "iterations", "residual", "solve_time_us"})
+
+
+def _open_reader(bag_path: str | Path) -> Any:
+    """A rosbags Reader on ``bag_path``, with the errors turned into :class:`BagError`."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.rosbag2.errors import ReaderError
+
+    path = Path(bag_path)
+    if not path.exists():
+        msg = f"{str(path)!r} does not exist"
+        raise BagError(msg)
+    if not path.is_dir():
+        msg = f"{str(path)!r} is not a rosbag2 bag (a bag is a directory with metadata.yaml)"
+        raise BagError(msg)
+    if not (path / "metadata.yaml").is_file():
+        storage = [*path.glob("*.mcap"), *path.glob("*.db3"), *path.glob(".partial/*/*.mcap")]
+        if storage:
+            msg = (
+                f"{str(path)!r} has storage files but no metadata.yaml: a truncated bag; "
+                f"{_RECOVER_HINT}"
+            )
+        else:
+            msg = f"{str(path)!r} is not a rosbag2 bag (no metadata.yaml)"
+        raise BagError(msg)
+    reader = Reader(path)
+    try:
+        reader.open()
+    except ReaderError as exc:
+        msg = f"{str(path)!r} cannot be read as a rosbag2 bag ({exc}); {_RECOVER_HINT}"
+        raise BagError(msg) from exc
+    return reader
+
+
+def bag_summary(bag_path: str | Path) -> dict[str, Any]:
+    """Topics, types, message counts and time span of a bag.
+
+    Returns:
+        ``{"path", "storage", "files", "message_count", "start_ns", "end_ns",
+        "duration_s", "topics": {topic: {"type", "count"}}, "partial"}`` — ``partial`` is
+        true when a recorder's unfinished file is still in the bag (see ``recover_bag``).
+
+    Raises:
+        BagError: not a bag, or unreadable.
+    """
+    import yaml
+
+    reader = _open_reader(bag_path)
+    try:
+        topics: dict[str, dict[str, Any]] = {}
+        for conn in reader.connections:
+            entry = topics.setdefault(conn.topic, {"type": conn.msgtype, "count": 0})
+            entry["count"] += conn.msgcount
+        count = reader.message_count
+    finally:
+        reader.close()
+    path = Path(bag_path)
+    info = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
+    info = info["rosbag2_bagfile_information"]
+    start = int(info["starting_time"]["nanoseconds_since_epoch"]) if count else 0
+    duration = int(info["duration"]["nanoseconds"]) if count else 0
+    return {
+        "path": str(path),
+        "storage": info.get("storage_identifier", ""),
+        "files": list(info.get("relative_file_paths", [])),
+        "message_count": count,
+        "start_ns": start,
+        "end_ns": start + duration,
+        "duration_s": duration * 1e-9,
+        "topics": topics,
+        "partial": (path / ".partial").is_dir(),
+    }
+
+
+def read_run(
+    bag_path: str | Path,
+    *,
+    state_topic: str = STATE_TOPIC,
+    config_topic: str = CONFIG_TOPIC,
+) -> TimeSeries:
+    """The run recorded in a bag, as a :class:`~experiments.timeseries.TimeSeries`.
+
+    ``meta`` is the JSON of the last ``config_topic`` message; one row per
+    ``state_topic`` record, fields looked up by label, ``t = stamp_ns · 1e-9`` [s] (stamps
+    as they are, not shifted), rows sorted by stamp.
+
+    Raises:
+        BagError: not a bag, truncated or unreadable (the message suggests ``recover_bag``),
+            no config or no state records, invalid config JSON, two records with the same
+            stamp.
+        StateRecordError: a record lacks a needed label or its sizes change between records.
+    """
+    from rosbags.rosbag2.errors import ReaderError
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    reader = _open_reader(bag_path)
+    try:
+        state_conns = [c for c in reader.connections if c.topic == state_topic]
+        config_conns = [c for c in reader.connections if c.topic == config_topic]
+        for conns, topic, want in (
+            (state_conns, state_topic, _STATE_TYPE),
+            (config_conns, config_topic, _CONFIG_TYPE),
+        ):
+            if not conns or sum(c.msgcount for c in conns) == 0:
+                msg = (
+                    f"{str(bag_path)!r} has no messages on {topic} (topics: "
+                    + ", ".join(sorted({c.topic for c in reader.connections}))
+                    + ")"
+                )
+                raise BagError(msg)
+            bad = [c.msgtype for c in conns if c.msgtype != want]
+            if bad:
+                msg = f"{str(bag_path)!r}: {topic} has type {bad[0]}, expected {want}"
+                raise BagError(msg)
+        config_text: str | None = None
+        stamps: list[int] = []
+        rows: list[dict[str, FloatArray]] = []
+        try:
+            for conn, _t, raw in reader.messages(connections=[*state_conns, *config_conns]):
+                msg_obj: Any = typestore.deserialize_cdr(raw, conn.msgtype)
+                if conn.topic == config_topic:
+                    config_text = msg_obj.data
+                    continue
+                fields = parse_state_record(
+                    [(d.label, int(d.size)) for d in msg_obj.layout.dim],
+                    msg_obj.data[int(msg_obj.layout.data_offset) :],
+                )
+                if "stamp_ns" not in fields or fields["stamp_ns"].size != 1:
+                    msg = f"state record {len(rows)} has no one-element 'stamp_ns' field"
+                    raise StateRecordError(msg)
+                stamps.append(round(float(fields["stamp_ns"][0])))
+                rows.append(fields)
+        except ReaderError as exc:
+            msg = f"{str(bag_path)!r} is truncated or corrupt ({exc}); {_RECOVER_HINT}"
+            raise BagError(msg) from exc
+    finally:
+        reader.close()
+    if config_text is None or not rows:
+        msg = (
+            f"{str(bag_path)!r}: metadata.yaml counts messages on {config_topic} and "
+            f"{state_topic} that its files do not hold; {_RECOVER_HINT}"
+        )
+        raise BagError(msg)
+    meta = parse_config_json(config_text)
+    return _rows_to_timeseries(stamps, rows, meta, str(bag_path))
+
+
+def _rows_to_timeseries(
+    stamps: list[int], rows: list[dict[str, FloatArray]], meta: dict[str, Any], where: str
+) -> TimeSeries:
+    stamp_arr = np.asarray(stamps, dtype=np.int64)
+    order = np.argsort(stamp_arr, kind="stable")
+    sorted_stamps = stamp_arr[order]
+    dup = np.flatnonzero(np.diff(sorted_stamps) == 0)
+    if dup.size:
+        first = int(sorted_stamps[dup[0]])
+        msg = (
+            f"{where}: {dup.size} state records repeat a stamp (first: stamp_ns {first}); "
+            "a run has one record per control instant"
+        )
+        raise BagError(msg)
+    needed = [*_TS_FROM_RECORD]
+    first_row = rows[int(order[0])]
+    missing = [label for label in needed if label not in first_row]
+    if missing:
+        msg = f"{where}: state records lack the labels {missing}"
+        raise StateRecordError(msg)
+    sizes = {label: first_row[label].size for label in needed}
+    columns: dict[str, list[FloatArray]] = {label: [] for label in needed}
+    for k in order:
+        row = rows[int(k)]
+        for label in needed:
+            value = row.get(label)
+            if value is None or value.size != sizes[label]:
+                got = "missing" if value is None else f"size {value.size}"
+                msg = (
+                    f"{where}: record with stamp_ns {stamps[int(k)]}: field {label!r} is "
+                    f"{got}, the first record has size {sizes[label]}"
+                )
+                raise StateRecordError(msg)
+            columns[label].append(value)
+    arrays: dict[str, Any] = {}
+    for label in needed:
+        stacked = np.vstack(columns[label])
+        arrays[label] = stacked[:, 0] if label in _SCALARS else stacked
+    arrays["status"] = np.rint(arrays["status"]).astype(np.int8)
+    arrays["iterations"] = np.rint(arrays["iterations"]).astype(np.int32)
+    t = sorted_stamps.astype(np.float64) * 1e-9
+    return TimeSeries(t=t, **arrays, meta=meta)
