@@ -528,6 +528,10 @@ def _write_split(
 
 # -- the node ------------------------------------------------------------------------------
 def _serialize(msg: Any) -> bytes:
+    from ros2_runtime.dds.node import RawSample  # noqa: PLC0415
+
+    if isinstance(msg, RawSample):  # dds backend, raw subscription: the bytes off the wire
+        return bytes(msg.data)
     """CDR bytes (with the 4-byte encapsulation header) of a received message."""
     serialize = getattr(msg, "serialize", None)
     if serialize is not None:  # dds backend: cyclonedds IdlStruct, XCDR1 = rosbags' CDR
@@ -585,7 +589,7 @@ def _default_output() -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``rnn-record [--ros-args -p topics:="[...]" -p output:=DIR -p storage:=mcap
-    -p duration:=S -p split_duration:=S]``; exit 0 after a clean stop (SIGINT/SIGTERM or
+    -p max_duration:=S -p split_duration:=S]``; exit 0 after a clean stop (SIGINT/SIGTERM or
     ``duration``), 2 on a bad parameter, 1 when writing failed."""
     import ros2_runtime as rt
 
@@ -608,7 +612,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "storage", "mcap", validators=[rt.one_of("mcap", "sqlite3")]
             ).value
             duration = node.declare_parameter(
-                "duration",
+                # Not "duration": a scenario's /** section sets that for the run (sim time); the
+                # recorder must not stop on it.
+                "max_duration",
                 0.0,
                 validators=[rt.in_range(0.0, 1e9)],
                 description="stop after this many seconds [s]; 0: until SIGINT/SIGTERM",
@@ -639,6 +645,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         log = node.get_logger()
         writer = _WriterThread(recorder)
         clock = node.get_clock()
+        stats: dict[str, Any] = {"received": 0, "last": None}
         subs = []
         for topic, spec in specs.items():
             cls = rt.get_message_type(spec.msgtype)
@@ -654,11 +661,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
 
             def on_msg(msg: Any, _topic: str = topic) -> None:
+                stats["received"] += 1
+                stats["last"] = time.monotonic()
                 writer.put(_topic, clock.now_ns(), msg)
                 if writer.error is not None:  # the disk side failed: stop rather than hoard
                     rt.request_shutdown()
 
-            subs.append(node.create_subscription(cls, topic, on_msg, qos))
+            # On the dds backend the samples are taken as the CDR bytes that came off the wire:
+            # nothing is decoded or re-encoded, so recording keeps up with a 1 kHz run.
+            kw = {"raw": True} if rt.backend_name() == "dds" else {}
+            subs.append(node.create_subscription(cls, topic, on_msg, qos, **kw))
         log.info(f"recording {len(specs)} topics into '{recorder.path}' ({storage})")
         from ros2_runtime.suite import Ready  # noqa: PLC0415
 
@@ -680,6 +692,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     since = None
             if deadline is not None and now >= deadline:
                 break
+        stopped = time.monotonic()
+        idle = "" if stats["last"] is None else f", the last {stopped - stats['last']:.2f} s before the stop"
+        log.info(f"stopping: {stats['received']} messages received{idle}")
         # Deliver what DDS already holds before finalising (dds backend: Subscription.take).
         for sub, topic in zip(subs, specs):
             while hasattr(sub, "take") and (batch := sub.take()):

@@ -20,7 +20,7 @@ from typing import Any, Callable, Mapping, Sequence
 import ros2_runtime as rt
 from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
 
-__all__ = ["run_node", "start_nodes", "wait_until", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
+__all__ = ["run_node", "start_nodes", "wait_until", "flush", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
            "set_stamp", "QOS_RELIABLE", "QOS_LATCHED", "QOS_CLOCK_PUB"]
 
 READY_TOPIC = "/sim/ready"
@@ -178,8 +178,21 @@ def run_node(name: str, factory: Callable[[Any], Any], argv: Sequence[str] | Non
         close = getattr(obj, "close", None)
         if close is not None:
             close()
+        flush(node)
         rt.shutdown()
     return int(getattr(obj, "exit_code", 0))
+
+
+def flush(node: Any, timeout: float = 5.0) -> bool:
+    """Before a node goes away: wait until every matched reader has acknowledged what its
+    reliable publishers wrote (so a recorder gets the last samples too). False on timeout."""
+    deadline = time.monotonic() + timeout
+    ok = True
+    for pub in list(getattr(node, "publishers", [])):
+        wait = getattr(pub, "wait_for_acknowledgments", None)
+        if wait is not None and pub.qos.reliability is rt.ReliabilityPolicy.RELIABLE:
+            ok &= bool(wait(max(0.0, deadline - time.monotonic())))
+    return ok
 
 
 def wait_until(cond: Callable[[], bool], nodes: Sequence[Any], timeout: float) -> bool:

@@ -400,7 +400,7 @@ def test_recover_bag_salvages_the_chunks_of_a_cut_file(tmp_path: Path) -> None:
 
 
 def test_node_duration_parameter_and_bad_parameters(tmp_path: Path) -> None:
-    rec = _start_recorder(tmp_path / "timed", "-p", "duration:=0.3")
+    rec = _start_recorder(tmp_path / "timed", "-p", "max_duration:=0.3")
     out, err = rec.communicate(timeout=TIMEOUT)
     assert rec.returncode == 0, err
     assert "bag_recorder: wrote" in out and (tmp_path / "timed" / "metadata.yaml").is_file()

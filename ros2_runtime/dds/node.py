@@ -5,8 +5,15 @@ import traceback
 from collections.abc import Callable
 from typing import Any, Sequence
 
-from cyclonedds.core import InstanceState, Listener, ReadCondition, SampleState, ViewState
-from cyclonedds.internal import InvalidSample
+from cyclonedds._clayer import ddspy_take, ddspy_write
+from cyclonedds.core import (
+    DDSException,
+    InstanceState,
+    Listener,
+    ReadCondition,
+    SampleState,
+    ViewState,
+)
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 
@@ -24,6 +31,7 @@ from ..names import (
 from ..params import Parameter, ParameterStore, ParameterType, Validator, resolve_overrides
 from ..msgs import Time as TimeMsg
 from ..qos import QoSProfile, as_profile, qos_profile_clock, qos_profile_rosout
+from . import fastcdr
 from .context import Context
 from .qos import reader_qos, writer_qos
 from .typehash import user_data_for
@@ -41,6 +49,7 @@ _MATCH_POLL_S = 0.002
 #: Extra wait after a writer-side match, for the reader to match the writer [s].
 MATCH_SETTLE_S = 0.1
 _TAKE_BATCH = 256
+_ANY_STATE = int(SampleState.Any | ViewState.Any | InstanceState.Any)
 
 
 def _wait_count(
@@ -74,6 +83,13 @@ class Publisher:
             ctx.participant, dds_topic, writer_qos(qos, user_data_for(ros_type)), listener
         )
         self.gid = self._writer.guid.bytes
+        # Hand-written XCDR1 encoder (dds/fastcdr.py) when the type has one and the writer
+        # is pinned to XCDR1 (it always is: dds/qos.py); None -> DataWriter.write.
+        self._encode = (
+            fastcdr.encoder_for(msg_type)
+            if getattr(self._writer, "_use_version_2", None) is False
+            else None
+        )
 
     def _on_incompatible(self, writer: object, status: Any) -> None:
         self.incompatible_qos_count = status.total_count
@@ -85,7 +101,26 @@ class Publisher:
         )
 
     def publish(self, msg: Any) -> None:
-        """Serialize (XCDR1) and send ``msg``; never blocks on best-effort or KEEP_LAST."""
+        """Serialize (XCDR1) and send ``msg``; never blocks on best-effort or KEEP_LAST.
+
+        Hot types go through their hand-written encoder and the same C call
+        ``DataWriter.write`` makes (bytes padded to 4); everything else, and any value the
+        fast encoder refuses, through ``DataWriter.write`` (which raises its usual errors).
+        """
+        encode = self._encode
+        if encode is not None and type(msg) is self.msg_type:
+            try:
+                data = encode(msg)
+            except Exception:  # noqa: BLE001 - let the generic path raise its own error
+                data = None
+            if data is not None:
+                pad = -len(data) & 3
+                if pad:
+                    data += b"\0" * pad
+                ret = ddspy_write(self._writer._ref, data)
+                if ret < 0:
+                    raise DDSException(ret, f"Occurred while writing sample in {self._writer!r}")
+                return
         self._writer.write(msg)
 
     def get_subscription_count(self) -> int:
@@ -123,8 +158,21 @@ class Publisher:
         self._writer.__del__()
 
 
+class RawSample:
+    """A sample as it came off the wire (``raw=True`` subscriptions): ``data`` is the CDR
+    payload with its 4-byte encapsulation header (what a rosbag2 bag stores), ``sample_info``
+    the DDS sample info (``source_timestamp``, ``reception_timestamp`` [ns])."""
+
+    __slots__ = ("data", "sample_info")
+
+    def __init__(self, data: bytes, sample_info: Any) -> None:
+        self.data = data
+        self.sample_info = sample_info
+
+
 class Subscription:
-    """Calls ``callback(msg)`` from the executor for each message received."""
+    """Calls ``callback(msg)`` from the executor for each message received (``callback(RawSample)``
+    when created with ``raw=True``: no decoding at all)."""
 
     def __init__(
         self,
@@ -133,7 +181,9 @@ class Subscription:
         topic: str,
         callback: Callable[[Any], None],
         qos: QoSProfile,
+        raw: bool = False,
     ) -> None:
+        self.raw = raw
         self.msg_type = msg_type
         self.topic_name = node.resolve_topic_name(topic)
         self.qos = qos
@@ -152,6 +202,10 @@ class Subscription:
             self._reader, SampleState.Any | ViewState.Any | InstanceState.Any
         )
         ctx.waitset.attach(self.condition)
+        self._decode = fastcdr.decoder_for(msg_type)
+        self._deserialize = msg_type.deserialize
+        self.malformed_count = 0  # samples neither decoder could decode (dropped)
+        self.fallback_count = 0  # samples the fast decoder refused, decoded generically
 
     def _on_incompatible(self, reader: object, status: Any) -> None:
         self.incompatible_qos_count = status.total_count
@@ -163,9 +217,51 @@ class Subscription:
         )
 
     def take(self) -> list[Any]:
-        """Messages waiting (not yet delivered), oldest first; skips writer-gone markers."""
-        samples = self._reader.take(N=_TAKE_BATCH)
-        return [s for s in samples if not isinstance(s, InvalidSample)]
+        """Messages waiting (not yet delivered), oldest first; skips writer-gone markers.
+
+        Takes the serialized samples (``ddspy_take``, what ``DataReader.take`` calls) and
+        decodes them here: hot types with their hand-written decoder, falling back to the
+        generic deserializer on bytes it does not accept; a sample neither can decode is
+        dropped, counted (``malformed_count``) and logged (throttled) -- never raised.
+        Each message carries ``sample_info`` as ``DataReader.take`` sets it.
+        """
+        ret = ddspy_take(self._reader._ref, _ANY_STATE, _TAKE_BATCH)
+        if type(ret) is int:
+            raise DDSException(ret, f"Occurred while taking data in {self._reader!r}")
+        decode = self._decode
+        out = []
+        for data, info in ret:
+            if not info.valid_data:
+                continue
+            if self.raw:
+                out.append(RawSample(data, info))
+                continue
+            msg = None
+            if decode is not None:
+                try:
+                    msg = decode(data)
+                except Exception:  # noqa: BLE001 - CdrError; anything else: generic decides
+                    msg = None
+                    self.fallback_count += 1
+            if msg is None:
+                try:
+                    msg = self._deserialize(data)
+                except Exception as exc:  # noqa: BLE001 - a bad sample must not stop spin
+                    self._on_malformed(data, exc)
+                    continue
+            msg.sample_info = info
+            out.append(msg)
+        return out
+
+    def _on_malformed(self, data: bytes, exc: Exception) -> None:
+        self.malformed_count += 1
+        self._node.get_logger().error(
+            f"dropped a sample on '{self.topic_name}' that does not decode as"
+            f" {self.msg_type.__name__} ({len(data)} bytes; #{self.malformed_count}):"
+            f" {type(exc).__name__}: {exc}",
+            throttle_duration_sec=1.0,
+            key=hash(("malformed", id(self))),
+        )
 
     def get_publisher_count(self) -> int:
         return self._reader.get_subscription_matched_status().current_count
@@ -363,8 +459,10 @@ class DdsNode:
         topic: str,
         callback: Callable[[Any], None],
         qos: QoSProfile | int,
+        *,
+        raw: bool = False,
     ) -> Subscription:
-        sub = Subscription(self, msg_type, topic, callback, as_profile(qos))
+        sub = Subscription(self, msg_type, topic, callback, as_profile(qos), raw=raw)
         self.subscriptions.append(sub)
         self.context.publish_graph()
         self.context.guard.set(True)  # let a blocked spin pick up the new condition

@@ -41,10 +41,13 @@ def main() -> int:
     ap.add_argument("--wait-subs", type=int, default=1)
     ap.add_argument("--timeout", type=float, default=30.0)
     ap.add_argument("--linger", action="store_true")
+    ap.add_argument("--keep-all", action="store_true", help="writer history KEEP_ALL (no overwrite before ack)")
     opts, rest = ap.parse_known_args()
     qos = PROFILES[opts.profile]
     if opts.depth:
         qos = qos.with_(depth=opts.depth)
+    if opts.keep_all:
+        qos = qos.with_(history=rt.HistoryPolicy.KEEP_ALL)
     rt.init(sys.argv[:1] + rest)
     node = rt.create_node(f"peer_{opts.role}", args=sys.argv[:1] + rest)
     try:

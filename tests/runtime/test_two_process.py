@@ -43,7 +43,10 @@ def test_ten_thousand_messages(node, profile: str) -> None:  # noqa: ANN001
     got: list[float] = []
     sub = node.create_subscription(JointState, topic, lambda m: got.append(m.position[0]), sub_qos)
     try:
-        with Peer("pub", "--topic", topic, "--profile", profile, "--count", str(N)) as pub:
+        # Likewise on the writer: a KEEP_LAST writer (depth 1 for transient local) may replace a
+        # sample before it is acknowledged, which DDS allows; "none lost" is asked of KEEP_ALL.
+        extra = ["--keep-all"] if reliable else []
+        with Peer("pub", "--topic", topic, "--profile", profile, "--count", str(N), *extra) as pub:
             pub.expect("READY")
             assert sub.wait_for_publishers(1, timeout=20.0)
             rt.spin_until(
