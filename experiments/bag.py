@@ -37,6 +37,7 @@ __all__ = [
     "BagError",
     "StateRecordError",
     "bag_summary",
+    "compress_bag",
     "config_json",
     "parse_config_json",
     "parse_state_record",
@@ -288,3 +289,38 @@ def _rows_to_timeseries(
     arrays["iterations"] = np.rint(arrays["iterations"]).astype(np.int32)
     t = sorted_stamps.astype(np.float64) * 1e-9
     return TimeSeries(t=t, **arrays, meta=meta)
+
+
+def compress_bag(src: str | Path, dst: str | Path) -> Path:
+    """Copy the bag ``src`` to a new bag ``dst`` with file-level zstd compression (rosbag2's
+    ``compression_mode: file``, ``compression_format: zstd``; ``ros2 bag info``/``play`` and
+    rosbags read it). Messages, connections and offered QoS are kept byte for byte."""
+    import yaml
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+
+    dst = Path(dst)
+    if dst.exists():
+        raise BagError(f"compress_bag: {str(dst)!r} exists already")
+    writer = Writer(dst, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
+    reader = _open_reader(src)
+    try:
+        writer.open()
+        conns = {}
+        for c in reader.connections:
+            conns[c.id] = writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data if c.msgdef else None,
+                                                rihs01=c.digest, offered_qos_profiles=c.ext.offered_qos_profiles)
+        for c, t, raw in reader.messages():
+            writer.write(conns[c.id], t, raw)
+        writer.close()
+    finally:
+        reader.close()
+    # As the recorder does: rosbag2's metadata reader wants a map in custom_data.
+    meta_file = dst / "metadata.yaml"
+    meta = yaml.safe_load(meta_file.read_text())
+    info = meta["rosbag2_bagfile_information"]
+    info["ros_distro"] = "jazzy"
+    info["custom_data"] = info.get("custom_data") or {}
+    meta_file.write_text(yaml.safe_dump(meta, sort_keys=False))
+    return dst

@@ -1,0 +1,62 @@
+"""The node suite as separate processes (scripts/run_scenario.sh: one process per node over DDS
+on loopback, lock-step, bag recorded, then rnn-analyze) against the in-process simulator."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# Keys whose values are wall-clock measurements of the machine, not results of the run.
+TIMING = {"solve_time_us_median", "solve_time_us_p99"}
+
+
+def comparable(m: dict) -> dict:
+    out = {k: v for k, v in m.items() if k != "solver"}
+    out["solver"] = {k: v for k, v in m["solver"].items() if k not in TIMING}
+    return out
+
+
+def sim_metrics(name: str) -> dict:
+    from experiments.metrics import compute_metrics
+    from experiments.sim import run_scenario
+
+    return compute_metrics(run_scenario(ROOT / "scenarios" / f"{name}.yaml"))
+
+
+@pytest.mark.parametrize("name", ["puma_butterfly", "puma_triangle_constant", "planar_circle"])
+def test_four_process_lockstep_run_gives_rnn_sims_metrics(tmp_path: Path, name: str) -> None:
+    out = tmp_path / name
+    r = subprocess.run(["bash", str(ROOT / "scripts" / "run_scenario.sh"), str(ROOT / "scenarios" / f"{name}.yaml"),
+                        "--out", str(out)], capture_output=True, text=True, timeout=600, env=dict(os.environ),
+                       check=False)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    live = json.loads((out / "metrics.json").read_text())
+    ref = sim_metrics(name)
+    # Same code on the same integer-ns instants and doubles carried intact: equal, not close.
+    assert comparable(live) == comparable(ref)
+
+    # The bag: every message published on the reliable topics is in it, readable by rosbags
+    # and by the mcap library, with the Jazzy metadata.
+    from mcap.reader import make_reader
+
+    from experiments.bag import bag_summary
+
+    steps = ref["steps"]
+    topics = bag_summary(out / "bag")["topics"]
+    for topic in ("/joint_states", "/effort_controller/commands", "/rnn_controller/state", "/clock"):
+        assert topics[topic]["count"] == steps, topic
+    assert topics["/reference"]["count"] == steps + 1  # published one period ahead
+    assert topics["/rnn_controller/config"]["count"] == 1
+    n = 0
+    for f in sorted((out / "bag").glob("*.mcap")):
+        with f.open("rb") as fh:
+            reader = make_reader(fh)
+            assert reader.get_header().profile == "ros2"
+            n += sum(1 for _ in reader.iter_messages(topics=["/rnn_controller/state"]))
+    assert n == steps
