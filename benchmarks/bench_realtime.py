@@ -34,9 +34,11 @@ LOOPBACK = ('<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface
             'Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>')
 
 
-def run_suite(scenario: Path, realtime: bool, duration: float, env: dict, diag_out: Path | None) -> str:
+def run_suite(scenario: Path, realtime: bool, duration: float, env: dict, diag_out: Path | None,
+              priority: int = 0) -> str:
     common = ["--ros-args", "--params-file", str(scenario), "-p", f"base_dir:={scenario.parent}",
-              "-p", f"duration:={duration}", "-p", f"lockstep:={'false' if realtime else 'true'}"]
+              "-p", f"duration:={duration}", "-p", f"lockstep:={'false' if realtime else 'true'}",
+              "-p", f"sched_fifo_priority:={priority}"]
     sim = ["-p", "use_sim_time:=true"] if realtime else []
     procs = []
     for exe in ("rnn_controller", "trajectory_publisher", "disturbance_injector"):
@@ -78,6 +80,8 @@ def main() -> int:
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "puma_butterfly.yaml"))
     ap.add_argument("--duration", type=float, default=60.0, help="real-time run length [s]")
     ap.add_argument("--lockstep-duration", type=float, default=None, help="default: the scenario's")
+    ap.add_argument("--sched-fifo", type=int, default=0,
+                    help="SCHED_FIFO priority for every node (0: normal scheduling; needs root)")
     args = ap.parse_args()
     env = dict(os.environ)
     env.setdefault("CYCLONEDDS_URI", LOOPBACK)
@@ -88,7 +92,8 @@ def main() -> int:
 
     print(f"real-time run: {scenario.name}, {args.duration:g} s at 1 kHz ...", flush=True)
     t0 = time.monotonic()
-    log = run_suite(scenario, True, args.duration, env, diag)
+    print(f"  scheduling: {'SCHED_FIFO priority %d' % args.sched_fifo if args.sched_fifo else 'normal (CFS)'}")
+    log = run_suite(scenario, True, args.duration, env, diag, args.sched_fifo)
     d = last_controller_diag(diag)
     diag.unlink(missing_ok=True)
     m = re.search(r"done: .*?\(([0-9.]+)x real time\).*?state→command ([0-9]+) µs median, ([0-9]+) µs p99", log)
@@ -96,7 +101,8 @@ def main() -> int:
     if d:
         periods = int(d.get("periods", "0"))
         missed = int(d.get("missed_deadlines", "0"))
-        print(f"  controller timer rate      {float(d['timer_rate_hz']):8.1f} Hz over {periods} periods")
+        print(f"  controller timer rate      {float(d['timer_rate_hz']):8.1f} Hz over {periods} periods "
+              f"(start-up included)")
         print(f"  period p50 / p99 / max     {d['period_p50_us']} / {d['period_p99_us']} / {d['period_max_us']} µs")
         print(f"  |period − 1 ms| p99        {d['period_jitter_p99_us']} µs")
         print(f"  periods > 1.5 ms (missed)  {missed} ({100.0 * missed / max(periods, 1):.3f} %); "
@@ -114,7 +120,7 @@ def main() -> int:
         import yaml
         sc_dur = float(yaml.safe_load(scenario.read_text())["/**"]["ros__parameters"].get("duration", 20.0))
     print(f"lock-step run: {scenario.name}, {sc_dur:g} s of sim time ...", flush=True)
-    log = run_suite(scenario, False, sc_dur, env, None)
+    log = run_suite(scenario, False, sc_dur, env, None, args.sched_fifo)
     m = re.search(r"done: .*? in ([0-9.]+) s of wall time \(([0-9.]+)x real time\)", log)
     if m:
         print(f"  lock-step speed            {m.group(2)}x real time ({sc_dur:g} s in {m.group(1)} s)")

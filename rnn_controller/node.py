@@ -156,6 +156,10 @@ class RnnControllerNode:
         self.message = "running"
         self.ready.announce()
 
+    def on_running(self) -> None:
+        """Start-up is over (matching, tuning): measure the loop's timing from here on."""
+        self.timing = Timing(self.config.dt)
+
     # -- inputs --------------------------------------------------------------------------------
     def on_state(self, msg: Any) -> None:
         stamp = stamp_ns(msg.header.stamp)

@@ -166,8 +166,13 @@ def run_node(name: str, factory: Callable[[Any], Any], argv: Sequence[str] | Non
     try:
         node = rt.create_node(name, args=args)
         obj = factory(node)
+        prio = node.declare_parameter("sched_fifo_priority", 0, validators=[rt.in_range(0, 99)]).value
         took = start_nodes([obj], [node], float(getattr(obj, "match_timeout", 30.0)))
         node.get_logger().info(f"matched and started after {took:.2f} s")
+        tune_for_realtime(node, int(prio))
+        running = getattr(obj, "on_running", None)
+        if running is not None:
+            running()
     except Exception as exc:  # noqa: BLE001
         print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
         rt.shutdown()
@@ -181,6 +186,24 @@ def run_node(name: str, factory: Callable[[Any], Any], argv: Sequence[str] | Non
         flush(node)
         rt.shutdown()
     return int(getattr(obj, "exit_code", 0))
+
+
+def tune_for_realtime(node: Any, priority: int = 0) -> None:
+    """Once a node runs: move everything allocated so far out of the garbage collector's way
+    (``gc.freeze``: collections then only scan what the loop allocates), and, if ``priority`` >
+    0, ask for SCHED_FIFO at that priority (as ros2_control does for its loop; needs root or
+    CAP_SYS_NICE, logged and skipped otherwise)."""
+    import gc
+    import os
+
+    gc.collect()
+    gc.freeze()
+    if priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+            node.get_logger().info(f"SCHED_FIFO priority {priority}")
+        except (OSError, AttributeError) as exc:
+            node.get_logger().warning(f"could not set SCHED_FIFO priority {priority}: {exc}")
 
 
 def flush(node: Any, timeout: float = 5.0) -> bool:
