@@ -28,10 +28,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
-LOOPBACK = ('<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface address="127.0.0.1"/>'
-            '</Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto'
-            '</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers><Peer '
-            'Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>')
+from ros2_runtime.dds.config import LOOPBACK_XML as LOOPBACK
 
 
 def run_suite(scenario: Path, realtime: bool, duration: float, env: dict, diag_out: Path | None,

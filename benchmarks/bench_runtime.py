@@ -16,13 +16,7 @@ import subprocess
 import sys
 import time
 
-LOOPBACK_XML = (
-    '<CycloneDDS><Domain Id="any"><General><Interfaces>'
-    '<NetworkInterface address="127.0.0.1"/></Interfaces>'
-    "<AllowMulticast>false</AllowMulticast></General><Discovery>"
-    "<ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex>"
-    '<Peers><Peer Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
-)
+from ros2_runtime.dds.config import LOOPBACK_XML  # a constant; importing it starts no DDS
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 101)))
 os.environ["CYCLONEDDS_URI"] = LOOPBACK_XML
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 import ros2_runtime as rt
-from ros2_runtime.suite import QOS_RELIABLE, ClockTicks, Ready, declare, run_node, set_stamp
+from ros2_runtime.suite import QOS_RELIABLE, GridPublisher, declare, run_node, set_stamp
 
 from .disturbances import Disturbance, disturbance_from_params
 
@@ -46,37 +46,15 @@ class DisturbanceInjectorNode:
         self.period_ns = int(round(1e9 / rate))
         self.Accel = rt.get_message_type("geometry_msgs/msg/AccelStamped")
         self.pub = node.create_publisher(self.Accel, "/disturbance", QOS_RELIABLE(100))
-        self.ready = Ready(node)
         self.published = 0
         node.get_logger().info(f"disturbance {self.disturbance.kind!r} ({self.disturbance.dim}-D) at "
                                f"{rate:g} Hz on /disturbance")
-        self.lockstep = bool(p["lockstep"])
         self.match_timeout = float(p["match_timeout"])
-        # Lock-step: listen to /clock from the start (so it is matched before the plant's first
-        # tick), act only once started.
-        self.ticks = ClockTicks(node, self.period_ns, self.publish_at) if self.lockstep else None
+        self.grid = GridPublisher(node, self.pub, "/disturbance", self.period_ns, self.publish_at, bool(p["lockstep"]))
+        self.matched, self.unmatched, self.start = self.grid.matched, self.grid.unmatched, self.grid.start
 
-    def matched(self) -> bool:
-        clock_ok = self.ticks is None or self.ticks.sub.get_publisher_count() >= 1
-        return self.pub.get_subscription_count() >= 1 and clock_ok
-
-    def unmatched(self) -> list[str]:
-        out = [] if self.pub.get_subscription_count() >= 1 else ["no subscriber on /disturbance"]
-        if self.ticks is not None and self.ticks.sub.get_publisher_count() < 1:
-            out.append("no publisher on /clock")
-        return out
-
-    def start(self) -> None:
-        node = self.node
-        if self.ticks is not None:
-            self.ticks.active = True
-        else:
-            self.timer = node.create_timer(self.period_ns * 1e-9,
-                                           lambda: self.publish_at(node.get_clock().now().nanoseconds))
-        self.ready.announce()
-
-    def publish_at(self, t_ns: int) -> None:
-        w = self.disturbance(t_ns * 1e-9)
+    def publish_at(self, t_ns: int, t: float) -> None:
+        w = self.disturbance(t)
         msg = self.Accel()
         set_stamp(msg.header.stamp, t_ns)
         msg.accel.linear.x = float(w[0])

@@ -20,7 +20,7 @@ import numpy as np
 
 from disturbance_injector.disturbances import Disturbance, disturbance_from_params
 from plant_sim.plant import Plant
-from rnn_controller.config import ControllerConfig, controller_params
+from rnn_controller.config import ControllerConfig, controller_params, run_meta
 from rnn_controller.controller import Controller, Reference
 from robot_model import RobotModel, model_from_params
 from trajectory_publisher.paths import Path as TaskPath
@@ -81,23 +81,8 @@ def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeS
     """Run the closed loop for the scenario's duration; one row per control instant."""
     sc, model, ctrl, plant = setup.scenario, setup.model, setup.controller, setup.plant
     cfg = ctrl.config
-    b = cfg.bounds
-    meta = {
-        "scenario": sc.name, "scheme": cfg.scheme, "robot": model.urdf_path.stem,
-        "joint_names": list(model.joint_names), "dt": setup.dt, "transient_s": sc.transient,
-        "omega_placement": cfg.omega_placement, "disturbance": setup.disturbance.kind,
-        "path": setup.path.name,
-        "solver": {"name": "daqp (velocity QP)" if cfg.scheme == "scheme11" else
-                   ("rnn" if cfg.solver == "rnn" else cfg.exact_backend),
-                   "mode": cfg.rnn.mode if cfg.solver == "rnn" and cfg.scheme != "scheme11" else "exact"},
-        "limits": {
-            "position_lower": b.position_lower.tolist(), "position_upper": b.position_upper.tolist(),
-            "velocity_lower": b.velocity_lower.tolist(), "velocity_upper": b.velocity_upper.tolist(),
-            "acceleration_lower": b.acceleration_lower.tolist(),
-            "acceleration_upper": b.acceleration_upper.tolist(),
-            "torque_lower": cfg.tau_lower.tolist(), "torque_upper": cfg.tau_upper.tolist(),
-        },
-    }
+    meta = run_meta(cfg, model, scenario=sc.name, transient_s=sc.transient, disturbance=setup.disturbance.kind,
+                    path=setup.path.name)
     out = TimeSeriesBuilder(setup.steps, model.n, model.m, meta)
     dt = setup.dt
     dt_ns = step_ns(dt)

@@ -18,7 +18,7 @@ from .joint_bounds import JointBounds
 from .rnn import RNN_MODES, RNNSettings
 from .scheme import Gains
 
-__all__ = ["ControllerConfig", "SCHEMES", "PARAMETERS", "PER_JOINT", "per_joint", "controller_params"]
+__all__ = ["ControllerConfig", "SCHEMES", "PARAMETERS", "PER_JOINT", "per_joint", "controller_params", "run_meta"]
 
 FloatArray = NDArray[np.float64]
 
@@ -191,3 +191,24 @@ class ControllerConfig:
 
     def with_(self, **changes: Any) -> "ControllerConfig":
         return replace(self, **changes)
+
+
+def run_meta(config: ControllerConfig, model, **extra: Any) -> dict[str, Any]:  # noqa: ANN001
+    """The metadata of a run (the time series' ``meta``, the ``/rnn_controller/config`` JSON):
+    scheme, robot, joints, step, solver and the limits the metrics are measured against, plus
+    ``extra`` (scenario, transient_s, path, disturbance, ...)."""
+    b = config.bounds
+    baseline = config.scheme == "scheme11"
+    return {
+        "scheme": config.scheme, "robot": model.urdf_path.stem, "joint_names": list(model.joint_names),
+        "tip_frame": model.tip_frame, "dt": config.dt, "omega_placement": config.omega_placement,
+        "solver": {"name": "daqp (velocity QP)" if baseline else ("rnn" if config.solver == "rnn" else config.exact_backend),
+                   "mode": config.rnn.mode if config.solver == "rnn" and not baseline else "exact"},
+        "limits": {
+            "position_lower": b.position_lower.tolist(), "position_upper": b.position_upper.tolist(),
+            "velocity_lower": b.velocity_lower.tolist(), "velocity_upper": b.velocity_upper.tolist(),
+            "acceleration_lower": b.acceleration_lower.tolist(), "acceleration_upper": b.acceleration_upper.tolist(),
+            "torque_lower": config.tau_lower.tolist(), "torque_upper": config.tau_upper.tolist(),
+        },
+        **extra,
+    }

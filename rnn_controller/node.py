@@ -28,7 +28,7 @@ from ros2_runtime.convert import float64_multi_array_from_numpy
 from ros2_runtime.suite import QOS_LATCHED, QOS_RELIABLE, Ready, declare, run_node, set_stamp, stamp_ns
 
 from .config import PARAMETERS as CONTROL_PARAMETERS
-from .config import PER_JOINT, ControllerConfig
+from .config import PER_JOINT, ControllerConfig, run_meta
 from .controller import Controller, ControlOutput, Reference
 from .inputs import InputError, JointMap, StampedBuffer, StaleMonitor, advance_reference
 from .qp import Status
@@ -315,22 +315,7 @@ class RnnControllerNode:
         return lay
 
     def _meta(self, scenario: str, transient: float) -> dict[str, Any]:
-        cfg, b = self.config, self.config.bounds
-        return {
-            "scenario": scenario, "scheme": cfg.scheme, "robot": self.model.urdf_path.stem,
-            "joint_names": list(self.model.joint_names), "dt": cfg.dt, "transient_s": transient,
-            "omega_placement": cfg.omega_placement, "tip_frame": self.model.tip_frame,
-            "solver": {"name": "daqp (velocity QP)" if cfg.scheme == "scheme11" else
-                       ("rnn" if cfg.solver == "rnn" else cfg.exact_backend),
-                       "mode": cfg.rnn.mode if cfg.solver == "rnn" and cfg.scheme != "scheme11" else "exact"},
-            "limits": {
-                "position_lower": b.position_lower.tolist(), "position_upper": b.position_upper.tolist(),
-                "velocity_lower": b.velocity_lower.tolist(), "velocity_upper": b.velocity_upper.tolist(),
-                "acceleration_lower": b.acceleration_lower.tolist(),
-                "acceleration_upper": b.acceleration_upper.tolist(),
-                "torque_lower": cfg.tau_lower.tolist(), "torque_upper": cfg.tau_upper.tolist(),
-            },
-        }
+        return run_meta(self.config, self.model, scenario=scenario, transient_s=transient)
 
     def _set_level(self, level: int, message: str) -> None:
         if level != self.level or message != self.message:

@@ -20,7 +20,7 @@ from typing import Any, Callable, Mapping, Sequence
 import ros2_runtime as rt
 from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
 
-__all__ = ["run_node", "start_nodes", "wait_until", "flush", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
+__all__ = ["run_node", "start_nodes", "wait_until", "flush", "GridPublisher", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
            "set_stamp", "QOS_RELIABLE", "QOS_LATCHED", "QOS_CLOCK_PUB"]
 
 READY_TOPIC = "/sim/ready"
@@ -119,6 +119,51 @@ class ClockTicks:
             self._cb(k)
             self.last = k
             k += self.period_ns
+
+
+class GridPublisher:
+    """Publishing one sample per instant of a ``period_ns`` grid: in lock-step mode per ``/clock``
+    value (:class:`ClockTicks`, one period ahead; its /clock subscription exists from the start so
+    that it is matched before the plant's first tick), otherwise on a timer of the node's clock.
+    Provides the ``matched``/``unmatched``/``start`` protocol of :func:`start_nodes` for the node
+    that owns it, and announces the node on ``/sim/ready`` when started.
+
+    ``publish_at(stamp_ns, t)`` gets the sample's stamp and the time ``t`` [s] at which to evaluate
+    it: the stamp itself on sim time (lock-step, or ``use_sim_time``), else the seconds since the
+    node started, so that a path started on a real arm's wall clock begins at t = 0."""
+
+    def __init__(self, node: Any, publisher: Any, topic: str, period_ns: int,
+                 publish_at: Callable[[int], None], lockstep: bool) -> None:
+        self.node = node
+        self.pub = publisher
+        self.topic = topic
+        self.period_ns = int(period_ns)
+        self.publish_at = publish_at
+        self.origin_ns = 0
+        self.ticks = ClockTicks(node, self.period_ns, self._at) if lockstep else None
+        self.ready = Ready(node)
+
+    def _at(self, stamp_ns: int) -> None:
+        self.publish_at(stamp_ns, (stamp_ns - self.origin_ns) * 1e-9)
+
+    def matched(self) -> bool:
+        return not self.unmatched()
+
+    def unmatched(self) -> list[str]:
+        out = [] if self.pub.get_subscription_count() >= 1 else [f"no subscriber on {self.topic}"]
+        if self.ticks is not None and self.ticks.sub.get_publisher_count() < 1:
+            out.append("no publisher on /clock")
+        return out
+
+    def start(self) -> None:
+        if self.ticks is not None:
+            self.ticks.active = True
+        else:
+            clock = self.node.get_clock()
+            sim = self.node.has_parameter("use_sim_time") and bool(self.node.get_parameter("use_sim_time").value)
+            self.origin_ns = 0 if sim else clock.now().nanoseconds
+            self.timer = self.node.create_timer(self.period_ns * 1e-9, lambda: self._at(clock.now().nanoseconds))
+        self.ready.announce()
 
 
 def start_nodes(objs: Sequence[Any], nodes: Sequence[Any], timeout: float, settle: float = 0.15) -> float:

@@ -8,13 +8,7 @@ first participant is created).
 import os
 import random
 
-LOOPBACK_XML = (
-    '<CycloneDDS><Domain Id="any"><General><Interfaces>'
-    '<NetworkInterface address="127.0.0.1"/></Interfaces>'
-    "<AllowMulticast>false</AllowMulticast></General><Discovery>"
-    "<ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex>"
-    '<Peers><Peer Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
-)
+from ros2_runtime.dds.config import LOOPBACK_XML  # a constant; importing it starts no DDS
 
 # Domain 0 may carry other participants on a shared machine; 1..101 are the safe ids
 # (docs.ros.org/en/jazzy/Concepts/Intermediate/About-Domain-ID.html).

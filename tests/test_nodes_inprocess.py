@@ -182,3 +182,24 @@ def test_stale_joint_states_switch_to_the_safe_command_and_recover() -> None:
         assert ctrl.counts["stale"] > stale0 and ctrl.stale.reported
         _M, g = model.dynamics(q, np.zeros(6))
         np.testing.assert_allclose(np.asarray(arm.cmds.msgs[-1].data), np.clip(g, -40, 40), atol=1e-9)
+
+
+def test_realtime_publisher_on_the_wall_clock_starts_the_path_at_its_start() -> None:
+    from trajectory_publisher.paths import make_path
+
+    with runtime():
+        nodes, objs = make_suite(scenario_args("puma_butterfly", "-p", "lockstep:=false"),
+                                 which=("trajectory_publisher",))
+        spy = rt.create_node("spy")
+        col = Collector(spy, "trajectory_msgs/msg/MultiDOFJointTrajectory", "/reference")
+        start_nodes(list(objs.values()), nodes + [spy], timeout=20)
+        assert wait_until(lambda: len(col.msgs) >= 20, nodes + [spy], timeout=10)
+    first = col.msgs[0]
+    stamp = first.header.stamp.sec + first.header.stamp.nanosec * 1e-9
+    assert stamp > 1e9  # wall-clock (ROS) time
+    p = first.points[0].transforms[0].translation
+    path = make_path("butterfly")
+    # Evaluated at the seconds since the node started (within its first 50 ms), not at 1.7e9 s.
+    ts = np.linspace(0.0, 0.05, 501)
+    r = path.sample(ts)[0]
+    assert np.min(np.linalg.norm(r - np.array([p.x, p.y, p.z]), axis=1)) < 1e-6

@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 import ros2_runtime as rt
-from ros2_runtime.suite import QOS_RELIABLE, ClockTicks, Ready, declare, run_node, set_stamp
+from ros2_runtime.suite import QOS_RELIABLE, GridPublisher, declare, run_node, set_stamp
 
 from .paths import Path, path_from_params
 
@@ -68,37 +68,13 @@ class TrajectoryPublisherNode:
             "twist": rt.get_message_type("geometry_msgs/msg/Twist"),
         }
         self.pub = node.create_publisher(self.types["msg"], "/reference", QOS_RELIABLE(100))
-        self.ready = Ready(node)
         self.published = 0
-        self.lockstep = bool(p["lockstep"])
-        node.get_logger().info(f"path {self.path.name!r} ({self.path.dim}-D) at {rate:g} Hz on /reference")
-        self.lockstep = bool(p["lockstep"])
         self.match_timeout = float(p["match_timeout"])
-        # Lock-step: listen to /clock from the start (so it is matched before the plant's first
-        # tick), act only once started.
-        self.ticks = ClockTicks(node, self.period_ns, self.publish_at) if self.lockstep else None
+        self.grid = GridPublisher(node, self.pub, "/reference", self.period_ns, self.publish_at, bool(p["lockstep"]))
+        self.matched, self.unmatched, self.start = self.grid.matched, self.grid.unmatched, self.grid.start
 
-    def matched(self) -> bool:
-        clock_ok = self.ticks is None or self.ticks.sub.get_publisher_count() >= 1
-        return self.pub.get_subscription_count() >= 1 and clock_ok
-
-    def unmatched(self) -> list[str]:
-        out = [] if self.pub.get_subscription_count() >= 1 else ["no subscriber on /reference"]
-        if self.ticks is not None and self.ticks.sub.get_publisher_count() < 1:
-            out.append("no publisher on /clock")
-        return out
-
-    def start(self) -> None:
-        node = self.node
-        if self.ticks is not None:
-            self.ticks.active = True
-        else:
-            self.timer = node.create_timer(self.period_ns * 1e-9,
-                                           lambda: self.publish_at(node.get_clock().now().nanoseconds))
-        self.ready.announce()
-
-    def publish_at(self, t_ns: int) -> None:
-        s = self.path(t_ns * 1e-9)
+    def publish_at(self, t_ns: int, t: float) -> None:
+        s = self.path(t)
         self.pub.publish(fill_reference(self.types["msg"](), t_ns, s.r, s.rd, s.rdd, self.types))
         self.published += 1
 
