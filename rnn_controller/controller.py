@@ -93,6 +93,18 @@ class Controller:
         self._t_prev: float | None = None
         self._warm: QPResult | None = None
 
+    def warm_up(self) -> None:
+        """Run every solver path once on made-up instants (compiled kernels load or compile on
+        first use: ~0.3 s that must not fall into the first control period), then reset."""
+        n, m = self.model.n, self.model.m
+        q = np.clip(np.zeros(n), self.config.bounds.position_lower, self.config.bounds.position_upper)
+        terms = self.model.terms(q, np.zeros(n))
+        for offset in (1e-3, 10.0):  # a feasible and an infeasible (relaxed fallback) instant
+            ref = Reference(terms.r + offset, np.zeros(m), np.zeros(m))
+            self.step(0.0, q, np.zeros(n), ref)
+            self.step(0.001, q, np.zeros(n), ref)
+        self.reset()
+
     # -- helpers -----------------------------------------------------------------------------
     def _clip_tau(self, tau: FloatArray) -> FloatArray:
         return np.clip(tau, self.config.tau_lower, self.config.tau_upper)

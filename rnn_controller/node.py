@@ -74,6 +74,7 @@ class RnnControllerNode:
         cparams = declare(node, table, types)
         self.config = ControllerConfig.from_params(self.model, cparams)
         self.controller = Controller(self.model, self.config)
+        self.controller.warm_up()
         self.joints = JointMap(self.model.joint_names)
         self.lockstep = bool(p["lockstep"])
         self.state_timeout_ns = int(float(p["state_timeout"]) * 1e9)
