@@ -6,6 +6,7 @@ Checked twice: in the test environment (CYCLONEDDS_URI bound to 127.0.0.1) and w
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST alone (rmw_cyclonedds's XML, no interface chosen).
 """
 
+import ipaddress
 import os
 import socket
 import struct
@@ -52,7 +53,7 @@ class Capture:
             return
         if proto == 2:
             self.hits.append(f"{iface}: IGMP to {dst}")
-        elif dst.startswith("239.255."):
+        elif ipaddress.ip_address(dst).is_multicast:  # SPDP's default group is in 239/8
             self.hits.append(f"{iface}: multicast to {dst}")
         elif proto == 17 and frame[14 + ihl + 8 : 14 + ihl + 12] == b"RTPS":
             self.hits.append(f"{iface}: RTPS to {dst}")

@@ -64,7 +64,7 @@ RANGE_TABLE = [
     ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}, DiscoveryRange.LOCALHOST, ()),
     ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}, DiscoveryRange.OFF, ()),
     ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "bogus"}, DiscoveryRange.LOCALHOST, ()),
-    ({"ROS_STATIC_PEERS": "10.0.0.2; host.b"}, DiscoveryRange.SUBNET, ("10.0.0.2", "host.b")),
+    ({"ROS_STATIC_PEERS": "192.0.2.2; host.b"}, DiscoveryRange.SUBNET, ("192.0.2.2", "host.b")),
     ({"ROS_LOCALHOST_ONLY": "1", "ROS_STATIC_PEERS": "x"}, DiscoveryRange.LOCALHOST, ()),
 ]
 
@@ -77,12 +77,12 @@ def test_discovery_options(env: dict, rng: DiscoveryRange, peers: tuple) -> None
 
 def test_cyclone_config_as_rmw() -> None:
     local = cyclone_config(discovery_options_from_env(
-        {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": "10.1.1.1"}), env={})  # fmt: skip
+        {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": "192.0.2.11"}), env={})  # fmt: skip
     assert local == (
         "<CycloneDDS><Domain><General><AllowMulticast>false</AllowMulticast></General>"
         "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
         "<MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers>"
-        '<Peer address="localhost"/><Peer address="10.1.1.1"/></Peers>'
+        '<Peer address="localhost"/><Peer address="192.0.2.11"/></Peers>'
         "</Discovery></Domain></CycloneDDS>,"
     )
     off = cyclone_config(discovery_options_from_env({"ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}),
