@@ -71,7 +71,10 @@ class PlantSimNode:
         self.step_ns = int(round(1e9 / rate))
         self.dt = self.step_ns / 1e9
         self.steps = int(round(float(p["duration"]) / self.dt))
-        self.publish_every = max(1, int(round(float(p["publish_rate_hz"]) and rate / float(p["publish_rate_hz"]))))
+        pub_rate = float(p["publish_rate_hz"])
+        if not 0 < pub_rate <= rate:
+            raise PlantError(f"parameter 'publish_rate_hz' must be in (0, control_rate_hz = {rate:g}], got {pub_rate:g}")
+        self.publish_every = max(1, int(round(rate / pub_rate)))
         self.lockstep = bool(p["lockstep"])
         self.command_timeout = float(p["command_timeout"])
         self.stale_ns = int(float(p["stale_command_timeout"]) * 1e9)
@@ -87,6 +90,7 @@ class PlantSimNode:
         self.Clock = T("rosgraph_msgs/msg/Clock")
         self.state_pub = node.create_publisher(self.JointState, "/joint_states", QOS_RELIABLE(10))
         self.clock_pub = node.create_publisher(self.Clock, "/clock", QOS_CLOCK_PUB)
+        self.command_topic = node.resolve_topic_name(str(p["command_topic"]))
         self.cmd_sub = node.create_subscription(T("std_msgs/msg/Float64MultiArray"), str(p["command_topic"]),
                                                 self.on_command, QOS_RELIABLE(10))
         self.omegas: dict[int, np.ndarray] = {}
@@ -100,6 +104,7 @@ class PlantSimNode:
         self.tau = np.zeros(n)
         self.tau_stamp: int | None = None
         self.waiting = False
+        self._blocked_on_omega = False
         self.wait_since = 0.0
         self.done = False
         self.exit_code = 0
@@ -163,7 +168,7 @@ class PlantSimNode:
             if len(self.omegas) > 4000:
                 for key in sorted(self.omegas)[:2000]:
                     del self.omegas[key]
-        if self.lockstep and not self.waiting and getattr(self, "_blocked_on_omega", False):
+        if self.lockstep and not self.waiting and self._blocked_on_omega:
             self._advance_when_ready()
 
     # -- stepping ------------------------------------------------------------------------------
@@ -237,17 +242,13 @@ class PlantSimNode:
     def on_watchdog(self) -> None:
         if self.done or not self.lockstep:
             return
-        if (self.waiting or getattr(self, "_blocked_on_omega", False)) and \
+        if (self.waiting or self._blocked_on_omega) and \
                 time.monotonic() - self.wait_since > self.command_timeout:
-            what = ("ω on /disturbance" if getattr(self, "_blocked_on_omega", False)
-                    else f"an effort command on {self.node.resolve_topic_name(self.cmd_sub_topic())}")
+            what = "ω on /disturbance" if self._blocked_on_omega else f"an effort command on {self.command_topic}"
             self.log.error(f"no {what} for the state at t = {self._t_ns() * 1e-9:.3f} s (step {self.k}) "
                            f"within command_timeout = {self.command_timeout:g} s; stopping")
             self.exit_code = 1
             self.done = True
-
-    def cmd_sub_topic(self) -> str:
-        return "/effort_controller/commands"
 
     def _finish(self) -> None:
         wall = time.monotonic() - self.t_start

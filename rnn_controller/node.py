@@ -104,6 +104,7 @@ class RnnControllerNode:
         self.timing = Timing(self.config.dt)
         self._state_rx_ns = 0
 
+        self.command_topic = node.resolve_topic_name(str(p["command_topic"]))
         self.cmd_pub = node.create_publisher(self.Float64MultiArray, str(p["command_topic"]), QOS_RELIABLE(10))
         self.state_pub = node.create_publisher(self.Float64MultiArray, "/rnn_controller/state", QOS_RELIABLE(100))
         self.config_pub = node.create_publisher(self.String, "/rnn_controller/config", QOS_LATCHED)
@@ -130,15 +131,12 @@ class RnnControllerNode:
 
     # -- start-up ------------------------------------------------------------------------------
     def _needed(self) -> dict[str, bool]:
-        need = {f"a subscriber on {self.cmd_pub_topic()}": self.cmd_pub.get_subscription_count() >= 1,
+        need = {f"a subscriber on {self.command_topic}": self.cmd_pub.get_subscription_count() >= 1,
                 "a publisher on /joint_states": self.subs["/joint_states"].get_publisher_count() >= 1,
                 "a publisher on /reference": self.subs["/reference"].get_publisher_count() >= 1}
         if self.need_omega:
             need["a publisher on /disturbance"] = self.subs["/disturbance"].get_publisher_count() >= 1
         return need
-
-    def cmd_pub_topic(self) -> str:
-        return "the command topic"
 
     def matched(self) -> bool:
         return all(self._needed().values())

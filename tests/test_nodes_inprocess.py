@@ -23,7 +23,7 @@ def sim_run(name: str, duration: float):  # noqa: ANN201
     return run(build_setup(sc))
 
 
-@pytest.mark.parametrize("name", ["planar_circle", "puma_triangle_constant"])
+@pytest.mark.parametrize("name", ["planar_circle", "puma_triangle_constant", "puma_butterfly_linear_plantside"])
 def test_lockstep_nodes_in_one_process_give_the_simulators_numbers(name: str) -> None:
     duration = 0.4
     with runtime():
