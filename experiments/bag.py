@@ -19,7 +19,7 @@ and the time span. Messages are decoded with rosbags' Jazzy typestore.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -296,7 +296,7 @@ def compress_bag(src: str | Path, dst: str | Path) -> Path:
     ``compression_mode: file``, ``compression_format: zstd``; ``ros2 bag info``/``play`` and
     rosbags read it). Messages, connections and offered QoS are kept byte for byte."""
     import yaml
-    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+    from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
     dst = Path(dst)

@@ -57,7 +57,7 @@ class RnnControllerNode:
                      {"joints": rt.ParameterType.STRING_ARRAY})
         p = declare(node, NODE_PARAMETERS)
         self.model = model_from_params(rp, p["base_dir"])
-        n, m = self.model.n, self.model.m
+        n = self.model.n
         lim = self.model.limits
         urdf_default = {"position_lower": lim.position_lower, "position_upper": lim.position_upper,
                         "velocity_lower": -lim.velocity, "velocity_upper": lim.velocity,

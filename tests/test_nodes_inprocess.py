@@ -100,7 +100,6 @@ def _controller_and_arm(extra: tuple[str, ...] = ()):  # noqa: ANN202
 
 def test_joint_states_with_shuffled_names_and_an_extra_joint_give_the_right_effort_per_joint() -> None:
     from robot_model import RobotModel
-    from rnn_controller.config import ControllerConfig
     from rnn_controller.controller import Controller, Reference
 
     rng = np.random.default_rng(3)

@@ -7,7 +7,6 @@ import numpy as np
 
 import ros2_runtime as rt
 from node_harness import Collector, make_suite, runtime, scenario_args, start_nodes, wait_until
-from ros2_runtime.convert import float64_multi_array_from_numpy
 from ros2_runtime.suite import QOS_RELIABLE, Ready
 
 

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rnn_controller import QP10, RNNSettings, Status, kkt_residual, solve, solve_qp10
-from rnn_controller.exact import EXACT_BACKENDS, solve_exact
+from rnn_controller.exact import solve_exact
 
 from qp_instances import random_any, random_feasible, random_vertex
 

@@ -7,7 +7,6 @@ Run as ``python -m tests.runtime.test_fastcodec_dds echo`` it is the echo peer.
 """
 
 import os
-import random
 import subprocess
 import sys
 from pathlib import Path
