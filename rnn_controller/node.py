@@ -32,7 +32,7 @@ from .config import PER_JOINT, ControllerConfig, run_meta
 from .controller import Controller, ControlOutput, Reference
 from .inputs import InputError, JointMap, StampedBuffer, StaleMonitor, advance_reference
 from .qp import Status
-from .state_record import state_record
+from .state_record import StatePacker
 
 __all__ = ["RnnControllerNode", "main", "NODE_PARAMETERS"]
 
@@ -121,7 +121,8 @@ class RnnControllerNode:
         self.ready = Ready(node)
         self.meta = self._meta(str(p["scenario"]), float(p["transient"]))
         self.cmd_layout = self._layout([("joints", n)])
-        self.state_layout = None
+        self.packer = StatePacker(self.model.n, self.model.m)
+        self.state_layout = self._layout(self.packer.layout)
         self.started = False
         self.log.info(f"{self.model.urdf_path.stem}: joints {list(self.model.joint_names)}, tip "
                       f"{self.model.tip_frame!r}, scheme {self.config.scheme}, solver {self.config.solver}"
@@ -287,15 +288,13 @@ class RnnControllerNode:
         else:
             box = np.zeros(n)
         tq = np.where(tau <= self.config.tau_lower + 1e-9, -1.0, np.where(tau >= self.config.tau_upper - 1e-9, 1.0, 0.0))
-        layout, data = state_record({
+        data = self.packer.pack({
             "stamp_ns": float(stamp), "q": q, "qd": v, "qdd": out.qdd, "tau": tau, "r": out.r, "r_d": ref.r,
             "e": out.e, "omega": omega if omega is not None else np.zeros(m), "lam1": l1, "lam2": l2, "lam3": l3,
             "residual": res.residual if res is not None else np.nan,
             "iterations": res.iterations if res is not None else 0, "solve_time_us": out.solve_time_us,
             "status": int(out.status), "box_adjusted": out.box_adjusted, "active_box": box, "active_torque": tq,
         })
-        if self.state_layout is None:
-            self.state_layout = self._layout(layout)
         msg = float64_multi_array_from_numpy(self.Float64MultiArray, data)
         msg.layout = self.state_layout
         self.state_pub.publish(msg)

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["STATE_FIELDS", "StateRecordError", "parse_state_record", "state_record"]
+__all__ = ["STATE_FIELDS", "StatePacker", "StateRecordError", "parse_state_record", "state_record"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -163,3 +163,25 @@ def parse_state_record(
     return out
 
 
+
+
+class StatePacker:
+    """The hot-path twin of :func:`state_record` for a fixed (n, m): the layout is computed once
+    and each record is written into preallocated slices (a wrong-size field still raises)."""
+
+    def __init__(self, n: int, m: int) -> None:
+        sizes = {"1": 1, "n": int(n), "m": int(m)}
+        self.layout: list[tuple[str, int]] = [(label, sizes[_STATE_KIND[label]]) for label in STATE_FIELDS]
+        self.slices: dict[str, slice] = {}
+        i = 0
+        for label, size in self.layout:
+            self.slices[label] = slice(i, i + size)
+            i += size
+        self.size = i
+
+    def pack(self, fields: Mapping[str, Any]) -> FloatArray:
+        """A new flat record (the caller may keep it) from every field of STATE_FIELDS."""
+        out = np.empty(self.size)
+        for label, sl in self.slices.items():
+            out[sl] = fields[label]
+        return out

@@ -227,3 +227,14 @@ def test_rnn_analyze_console_script(tmp_path: Path) -> None:
     assert missing.stderr.strip().splitlines() == [
         f"rnn-analyze: error: {str(tmp_path / 'nope')!r} does not exist"
     ]
+
+
+def test_the_controllers_packer_writes_what_state_record_writes() -> None:
+    from rnn_controller.state_record import StatePacker
+
+    fields = record_fields(synthetic_run(3), 1)
+    n, m = len(fields["q"]), len(fields["r"])
+    packer = StatePacker(n, m)
+    layout, data = state_record(fields)
+    assert packer.layout == layout
+    np.testing.assert_array_equal(packer.pack(fields), data)

@@ -190,10 +190,18 @@ def encode_joint_state(m: Any) -> bytes:
     return b"".join(parts)
 
 
-def encode_float64_multi_array(m: Any) -> bytes:
-    layout = m.layout
+_layout_cache: dict[tuple, bytes] = {}
+
+
+def _layout_block(layout: Any) -> bytes:
+    """The encoded MultiArrayLayout (it starts at payload offset 0, so its bytes do not depend
+    on the data); cached by value: a node sends the same layout with every message."""
     dims = layout.dim
-    parts = [HEADER, _U32(len(dims))]
+    key = (layout.data_offset, *((d.label, d.size, d.stride) for d in dims))
+    block = _layout_cache.get(key)
+    if block is not None:
+        return block
+    parts = [_U32(len(dims))]
     o = 4
     append = parts.append
     for d in dims:
@@ -207,8 +215,17 @@ def encode_float64_multi_array(m: Any) -> bytes:
         o += p + 8
     p = -o & 3
     append(_PAD[p] + _U32(layout.data_offset))
-    o += p + 4
-    _w_f64seq(parts, o, m.data)
+    block = b"".join(parts)
+    if len(_layout_cache) >= _STRSEQ_CACHE_MAX:
+        _layout_cache.clear()
+    _layout_cache[key] = block
+    return block
+
+
+def encode_float64_multi_array(m: Any) -> bytes:
+    block = _layout_block(m.layout)
+    parts = [HEADER, block]
+    _w_f64seq(parts, len(block), m.data)
     return b"".join(parts)
 
 
