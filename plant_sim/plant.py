@@ -37,7 +37,6 @@ class Plant:
             raise PlantError(f"substeps must be ≥ 1, got {substeps}")
         self.substeps = int(substeps)
         self.t = 0.0
-        self.last_qdd = np.zeros(n)
 
     @staticmethod
     def _vec(name: str, x, n: int) -> FloatArray:  # noqa: ANN001
@@ -66,6 +65,5 @@ class Plant:
                 a = a + np.linalg.pinv(J) @ np.asarray(omega, dtype=np.float64)
             self.v = self.v + a * h
             self.q = model.integrate(self.q, self.v, h)
-            self.last_qdd = a
         self.t += dt
         return self.q.copy(), self.v.copy()

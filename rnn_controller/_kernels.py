@@ -309,6 +309,17 @@ def _refine(J, b0, M, b1, b2, lo, hi, box_state, row_state, x, y, z, w, tol, rou
 
 
 @njit(cache=True)
+def _unscale(s0, s1, xs, ys, zs, ws, x, y, z, w):
+    """Equilibrated state → original units: λ = S λ̃ (θ̈ is unchanged by row scaling)."""
+    for i in range(ys.size):
+        y[i] = ys[i] * s0[i]
+    for i in range(zs.size):
+        z[i] = zs[i] * s1[i]
+        w[i] = ws[i] * s1[i]
+    x[:] = xs
+
+
+@njit(cache=True)
 def converge(J, b0, M, b1, b2, lo, hi, x, y, z, w, tol, max_iter, polish, polish_every):
     """Integrate the scaled network to its equilibrium, the KKT point of (10).
 
@@ -395,12 +406,7 @@ def converge(J, b0, M, b1, b2, lo, hi, x, y, z, w, tol, max_iter, polish, polish
         # --- convergence test (scaled residual first, then the original one)
         rs = _natural_residual(lo, hi, xs, ys, zs, ws, Fx, Fy, Fz, Fw)
         if rs < tol_s:
-            for i in range(m):
-                y[i] = ys[i] * s0[i]
-            for i in range(n):
-                z[i] = zs[i] * s1[i]
-                w[i] = ws[i] * s1[i]
-            x[:] = xs
+            _unscale(s0, s1, xs, ys, zs, ws, x, y, z, w)
             res = residual_original(J, b0, M, b1, b2, lo, hi, x, y, z, w)
             if res < tol:
                 return CODE_SOLVED, it, res, False
@@ -466,12 +472,7 @@ def converge(J, b0, M, b1, b2, lo, hi, x, y, z, w, tol, max_iter, polish, polish
         _F(Js, b0s, Ms, b1s, b2s, xs, ys, zs, ws, Fx, Fy, Fz, Fw)
         if rho * nf < 0.3 * nd:
             rho *= 1.5
-    for i in range(m):
-        y[i] = ys[i] * s0[i]
-    for i in range(n):
-        z[i] = zs[i] * s1[i]
-        w[i] = ws[i] * s1[i]
-    x[:] = xs
+    _unscale(s0, s1, xs, ys, zs, ws, x, y, z, w)
     res = residual_original(J, b0, M, b1, b2, lo, hi, x, y, z, w)
     return CODE_NOT_CONVERGED, it, res, False
 

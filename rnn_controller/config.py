@@ -7,7 +7,7 @@ values in the model's joint order; joint limits default to the URDF's.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
@@ -188,9 +188,6 @@ class ControllerConfig:
             fallback_to_exact=_bool("fallback_to_exact", get("fallback_to_exact")),
             safe_damping=float(per_joint("safe_damping", get("safe_damping"), 1)[0]),
         )
-
-    def with_(self, **changes: Any) -> "ControllerConfig":
-        return replace(self, **changes)
 
 
 def run_meta(config: ControllerConfig, model, **extra: Any) -> dict[str, Any]:  # noqa: ANN001

@@ -72,9 +72,6 @@ class QP10:
 
         return int(check_instance(self.J, self.b0, self.M, self.b1, self.b2, self.lower, self.upper))
 
-    def is_finite(self) -> bool:
-        return self.check() != 1
-
     def as_dict(self) -> dict[str, FloatArray]:
         return {k: np.asarray(getattr(self, k)) for k in ("J", "b0", "M", "b1", "b2", "lower", "upper")}
 

@@ -110,25 +110,22 @@ def solve(qp: QP10, solver: str = "rnn", warm_start: QPResult | None = None, *,
         if probe.status == Status.INFEASIBLE:
             return _infeasible(qp, name)
         warm_start = None  # the fallback's θ̈ is no KKT guess for the network; start cold
-    if settings.mode == "converge" and settings.max_iter > _WATCHDOG_ITER:
+    if settings.mode == "realtime":
+        res = solve_rnn(qp, settings, warm_start)
+    else:
         # Watchdog: a network that has not settled after a few hundred steps is asked whether
-        # the instance is feasible at all before it spends its whole iteration budget.
-        res = solve_rnn(qp, replace(settings, max_iter=_WATCHDOG_ITER), warm_start)
+        # the instance is feasible at all before it spends the rest of its iteration budget.
+        first = min(settings.max_iter, _WATCHDOG_ITER)
+        res = solve_rnn(qp, replace(settings, max_iter=first), warm_start)
         if res.status == Status.NOT_CONVERGED:
             if solve_exact(qp, "daqp").status == Status.INFEASIBLE:
                 out = _infeasible(qp, name)
                 out.iterations = res.iterations
                 return out
-            first = res.iterations
-            res = solve_rnn(qp, replace(settings, max_iter=settings.max_iter - first), res)
-            res.iterations += first
-    else:
-        res = solve_rnn(qp, settings, warm_start)
-        if res.status == Status.NOT_CONVERGED and settings.mode == "converge":
-            if solve_exact(qp, "daqp").status == Status.INFEASIBLE:
-                out = _infeasible(qp, name)
-                out.iterations = res.iterations
-                return out
+            if settings.max_iter > first:
+                done = res.iterations
+                res = solve_rnn(qp, replace(settings, max_iter=settings.max_iter - done), res)
+                res.iterations += done
     if not np.all(np.isfinite(res.qdd)):  # cannot happen on finite data; belt and braces
         return _infeasible(qp, name, "non_finite")
     return res

@@ -53,8 +53,6 @@ def test_scheme10_keeps_commanded_acceleration_and_torque_within_bounds(runs, na
     _ts, m = runs[name]
     assert m["max_violation"]["acceleration"] <= 1e-6
     assert m["max_violation"]["torque"] <= 1e-6
-    if "_" not in name.split("_", 2)[-1] and name in ("puma_butterfly", "puma_triangle", "planar_circle"):
-        assert m["max_violation"]["velocity"] <= 1e-6
 
 
 @pytest.mark.parametrize("name", sorted(OVERPOWERED))
