@@ -23,7 +23,7 @@ paper's defaults), ``seed`` [0], ``period`` [s, 0.001], ``start_time`` [s, 0],
 ``rnn_controller``: every key of :data:`rnn_controller.config.PARAMETERS`.
 
 ``plant_sim``: ``initial_position`` [0], ``initial_velocity`` [0], ``substeps`` [1],
-``publish_rate_hz``, ``lockstep`` [true], ``command_timeout`` [s].
+``integrator`` [rk4 | euler], ``publish_rate_hz``, ``lockstep`` [true], ``command_timeout`` [s].
 """
 
 from __future__ import annotations
@@ -52,8 +52,8 @@ NODE_KEYS: dict[str, frozenset[str]] = {
     "disturbance_injector": frozenset({"kind", "amplitude", "frequency", "rate", "phase", "low", "high",
                                        "seed", "period", "start_time", "publish_rate_hz"}),
     "rnn_controller": frozenset(CONTROLLER_PARAMETERS) | {"state_timeout", "lockstep"},
-    "plant_sim": frozenset({"initial_position", "initial_velocity", "substeps", "publish_rate_hz",
-                            "lockstep", "command_timeout", "stale_command"}),
+    "plant_sim": frozenset({"initial_position", "initial_velocity", "substeps", "integrator",
+                            "publish_rate_hz", "lockstep", "command_timeout", "stale_command"}),
 }
 
 

@@ -64,7 +64,8 @@ def build_setup(scenario: Scenario) -> Setup:
     pparams = scenario.params("plant_sim")
     pmodel = model_from_params(pparams, base)
     q0 = pparams.get("initial_position", [0.0] * pmodel.n)
-    plant = Plant(pmodel, q0, pparams.get("initial_velocity"), substeps=int(pparams.get("substeps", 1)))
+    plant = Plant(pmodel, q0, pparams.get("initial_velocity"), substeps=int(pparams.get("substeps", 1)),
+                  integrator=str(pparams.get("integrator", "rk4")))
     dt = step_ns(config.dt) / 1e9
     steps = int(round(scenario.duration / dt))
     return Setup(scenario, model, path, dist, Controller(model, config), plant, dt, steps)

@@ -37,6 +37,7 @@ PARAMETERS: dict[str, Any] = {
     "initial_position": [],
     "initial_velocity": [],
     "substeps": 1,
+    "integrator": "rk4",
     "control_rate_hz": 1000.0,
     "publish_rate_hz": 1000.0,
     "lockstep": True,
@@ -64,7 +65,8 @@ class PlantSimNode:
         n = self.model.n
         q0 = p["initial_position"] or [0.0] * n
         v0 = p["initial_velocity"] or [0.0] * n
-        self.plant = Plant(self.model, q0, v0, substeps=int(p["substeps"]))
+        self.plant = Plant(self.model, q0, v0, substeps=int(p["substeps"]),
+                           integrator=str(p["integrator"]))
         rate = float(p["control_rate_hz"])
         if not rate > 0:
             raise PlantError(f"parameter 'control_rate_hz' must be > 0, got {rate}")

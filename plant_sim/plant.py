@@ -1,24 +1,37 @@
 """The simulated robot: forward dynamics integrated under a commanded torque.
 
-Integrator (semi-implicit Euler, as Pinocchio's own examples; the torque is held over the step):
+The plant's ODE, with the torque τ (and ω, when given) held over the step:
 
-    θ̈ = ABA(θ, θ̇, τ) + J⁺ω        (J⁺ω only when the disturbance acts on the robot)
-    θ̇ ← θ̇ + θ̈ Δt
-    θ ← integrate(θ, θ̇ Δt)
+    θ̈ = f(θ, θ̇) = ABA(θ, θ̇, τ) + J⁺(θ) ω     (J⁺ω only when the disturbance acts on the robot)
 
-with Δt the plant step divided into ``substeps`` equal parts. The second term models the
-physical reading of the paper's (8): an interference ω on the task acceleration,
-r̈ = Jθ̈ + J̇θ̇ + ω; J⁺ is the Moore–Penrose pseudo-inverse of the task Jacobian.
+The second term models the physical reading of the paper's (8): an interference ω on the task
+acceleration, r̈ = Jθ̈ + J̇θ̇ + ω; J⁺ is the Moore–Penrose pseudo-inverse of the task Jacobian,
+evaluated wherever f is.
+
+Integrators (``integrator``; each plant step Δt is divided into ``substeps`` equal parts h):
+
+- ``"rk4"`` (default): classical fourth-order Runge–Kutta on (θ, θ̇), f evaluated at the four
+  stages, stage configurations reached with the model's ``integrate`` from the step's start.
+  Global error O(h⁴); at h = 1 ms on the PUMA it is within 1e-10 rad of the converged solution
+  after 10 s (``tests/test_plant.py``).
+- ``"euler"``: semi-implicit (symplectic) Euler, as Pinocchio's own examples:
+  θ̇ ← θ̇ + f(θ, θ̇) h, θ ← integrate(θ, θ̇ h). First order: its error collects in the
+  self-motion that no controller term damps (0.15 rad on the PUMA butterfly after 10 s at 1 ms).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Plant", "PlantError"]
+__all__ = ["INTEGRATORS", "Plant", "PlantError"]
 
 FloatArray = NDArray[np.float64]
+
+INTEGRATORS: tuple[str, ...] = ("rk4", "euler")
+"""Names accepted by :class:`Plant`'s ``integrator``."""
 
 
 class PlantError(ValueError):
@@ -26,20 +39,31 @@ class PlantError(ValueError):
 
 
 class Plant:
-    """Forward-dynamics simulation of one :class:`robot_model.RobotModel`."""
+    """Forward-dynamics simulation of one :class:`robot_model.RobotModel`.
 
-    def __init__(self, model, q0, v0=None, *, substeps: int = 1) -> None:  # noqa: ANN001
+    State: ``q`` [rad], ``v`` [rad/s], ``t`` [s]. After each :meth:`step`,
+    ``mean_acceleration`` [rad/s²] is the acceleration the robot actually had over that step,
+    (θ̇_{k+1} − θ̇_k)/Δt (zeros before the first step).
+    """
+
+    def __init__(self, model: Any, q0: Any, v0: Any = None, *, substeps: int = 1,
+                 integrator: str = "rk4") -> None:
         n = model.n
         self.model = model
         self.q = self._vec("initial_position", q0, n)
         self.v = self._vec("initial_velocity", np.zeros(n) if v0 is None else v0, n)
-        if int(substeps) < 1:
-            raise PlantError(f"substeps must be ≥ 1, got {substeps}")
+        if isinstance(substeps, bool) or int(substeps) != substeps or int(substeps) < 1:
+            raise PlantError(f"substeps must be an integer ≥ 1, got {substeps}")
         self.substeps = int(substeps)
+        if integrator not in INTEGRATORS:
+            raise PlantError(f"integrator: expected one of {', '.join(INTEGRATORS)}, "
+                             f"got {integrator!r}")
+        self.integrator = str(integrator)
         self.t = 0.0
+        self.mean_acceleration: FloatArray = np.zeros(n)
 
     @staticmethod
-    def _vec(name: str, x, n: int) -> FloatArray:  # noqa: ANN001
+    def _vec(name: str, x: Any, n: int) -> FloatArray:
         a = np.asarray(x, dtype=np.float64).reshape(-1) if np.ndim(x) <= 1 else None
         if a is None or a.shape != (n,):
             raise PlantError(f"{name}: expected {n} values, got shape {np.shape(x)}")
@@ -47,23 +71,55 @@ class Plant:
             raise PlantError(f"{name}: values must be finite, got {a.tolist()}")
         return a.copy()
 
-    def check_command(self, tau) -> FloatArray:  # noqa: ANN001
+    def check_command(self, tau: Any) -> FloatArray:
         """The command as an (n,) array, or :class:`PlantError` saying why it is unusable."""
         return self._vec("effort command", tau, self.model.n)
 
-    def step(self, tau, dt: float, omega=None) -> tuple[FloatArray, FloatArray]:  # noqa: ANN001
-        """Advance by ``dt`` [s] under torque ``tau`` [Nm]; ``omega`` [m/s²] acts on the tip if given."""
+    def acceleration(self, q: FloatArray, v: FloatArray, tau: FloatArray,
+                     omega: FloatArray | None = None) -> FloatArray:
+        """θ̈ = ABA(θ, θ̇, τ) [+ J⁺(θ) ω] [rad/s²] at ``q`` [rad], ``v`` [rad/s] under ``tau`` [Nm]
+        and, if given, the task-space disturbance ``omega`` [m/s²] acting on the robot."""
+        a = self.model.forward_dynamics(q, v, tau)
+        if omega is not None:
+            _r, J, _jv = self.model.kinematics(q, v)
+            a = a + np.linalg.pinv(J) @ omega
+        return a
+
+    def step(self, tau: Any, dt: float, omega: Any = None) -> tuple[FloatArray, FloatArray]:
+        """Advance by ``dt`` [s] under torque ``tau`` [Nm] held over the step; ``omega`` [m/s²]
+        (held too) acts on the tip if given. Returns copies of the new ``(q, v)``."""
         tau = self.check_command(tau)
+        w = None if omega is None else self._vec("disturbance ω", omega, self.model.m)
         if not (np.isfinite(dt) and dt > 0):
             raise PlantError(f"step dt must be positive and finite, got {dt}")
         h = dt / self.substeps
-        model = self.model
+        q, v = self.q, self.v
+        sub = self._rk4 if self.integrator == "rk4" else self._euler
         for _ in range(self.substeps):
-            a = model.forward_dynamics(self.q, self.v, tau)
-            if omega is not None:
-                _r, J, _jv = model.kinematics(self.q, self.v)
-                a = a + np.linalg.pinv(J) @ np.asarray(omega, dtype=np.float64)
-            self.v = self.v + a * h
-            self.q = model.integrate(self.q, self.v, h)
+            q, v = sub(q, v, tau, w, h)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise PlantError(f"the simulation diverged at t = {self.t:.6f} s (non-finite state)")
+        self.mean_acceleration = (v - self.v) / dt
+        self.q, self.v = q, v
         self.t += dt
         return self.q.copy(), self.v.copy()
+
+    def _euler(self, q: FloatArray, v: FloatArray, tau: FloatArray, w: FloatArray | None,
+               h: float) -> tuple[FloatArray, FloatArray]:
+        v1 = v + self.acceleration(q, v, tau, w) * h
+        return self.model.integrate(q, v1, h), v1
+
+    def _rk4(self, q: FloatArray, v: FloatArray, tau: FloatArray, w: FloatArray | None,
+             h: float) -> tuple[FloatArray, FloatArray]:
+        # Stage velocities are tangent vectors at q (the model's joints are 1-DoF, so the
+        # configuration space is a vector space and integrate(q, u, s) = q + s·u exactly).
+        f, integrate = self.acceleration, self.model.integrate
+        a1 = f(q, v, tau, w)
+        v2 = v + 0.5 * h * a1
+        a2 = f(integrate(q, v, 0.5 * h), v2, tau, w)
+        v3 = v + 0.5 * h * a2
+        a3 = f(integrate(q, v2, 0.5 * h), v3, tau, w)
+        v4 = v + h * a3
+        a4 = f(integrate(q, v3, h), v4, tau, w)
+        q1 = integrate(q, (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0, h)
+        return q1, v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)

@@ -1,0 +1,212 @@
+"""The simulated plant integrates its ODE accurately: against converged solutions computed
+independently (scipy's DOP853 at rtol = atol = 1e-12 on the same held-torque ODE), at fourth
+order, without energy drift, with ω acting through J⁺, and refusing unusable commands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from plant_sim import Plant, PlantError
+from robot_model import RobotModel
+
+ROOT = Path(__file__).resolve().parent.parent
+TOL = {"method": "DOP853", "rtol": 1e-12, "atol": 1e-12}
+
+
+def held_rhs(model: RobotModel, tau: np.ndarray, omega: np.ndarray | None = None):  # noqa: ANN201
+    """(θ, θ̇)' = (θ̇, M⁻¹(τ − c − g) + J⁺ω) with τ and ω held, written from M and c + g (not from
+    the plant's forward dynamics), for scipy."""
+    n = model.n
+
+    def f(_t: float, y: np.ndarray) -> np.ndarray:
+        q, v = y[:n], y[n:]
+        M, h = model.dynamics(q, v)
+        a = np.linalg.solve(M, tau - h)
+        if omega is not None:
+            _r, J, _jv = model.kinematics(q, v)
+            a = a + np.linalg.lstsq(J, omega, rcond=None)[0]  # minimum-norm solution: J⁺ω
+        return np.concatenate([v, a])
+
+    return f
+
+
+def reference_step(model: RobotModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float,
+                   omega: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    sol = solve_ivp(held_rhs(model, tau, omega), (0.0, dt), np.concatenate([q, v]), **TOL)
+    assert sol.success, sol.message
+    return sol.y[:model.n, -1], sol.y[model.n:, -1]
+
+
+def puma() -> RobotModel:
+    return RobotModel.from_name("puma560")
+
+
+Q0_PUMA = np.array([0.0, 0.7854, 3.1416, 0.0, 0.7854, 0.0])
+
+
+# -- (a) the closed loop against a converged solution ------------------------------------------
+
+def closed_loop(duration: float, advance) -> np.ndarray:  # noqa: ANN001
+    """The PUMA butterfly under scheme (10) for ``duration`` s with the plant ``advance``
+    (q, v, τ, Δt) -> (q, v) at the product's 1 ms period; returns θ at the end."""
+    from experiments.scenario import load_scenario
+    from experiments.sim import build_setup
+    from rnn_controller.controller import Reference
+
+    setup = build_setup(load_scenario(ROOT / "scenarios" / "puma_butterfly.yaml"))
+    assert setup.dt == 0.001
+    q, v = setup.plant.q.copy(), setup.plant.v.copy()
+    for k in range(int(round(duration / setup.dt))):
+        t = k * setup.dt
+        ps = setup.path(t)
+        o = setup.controller.step(t, q, v, Reference(ps.r, ps.rd, ps.rdd), setup.disturbance(t))
+        q, v = advance(q, v, o.tau, setup.dt)
+    return q
+
+
+def plant_advance(integrator: str):  # noqa: ANN201
+    plant: Plant | None = None
+
+    def advance(q, v, tau, dt):  # noqa: ANN001, ANN202
+        nonlocal plant
+        if plant is None:
+            plant = Plant(puma(), q, v, integrator=integrator)
+        return plant.step(tau, dt)
+
+    return advance
+
+
+@pytest.mark.parametrize("duration", [1.0, pytest.param(10.0, marks=pytest.mark.slow)])
+def test_closed_loop_puma_matches_the_converged_solution(duration: float) -> None:
+    model = puma()
+    q_ref = closed_loop(duration, lambda q, v, tau, dt: reference_step(model, q, v, tau, dt))
+    q_rk4 = closed_loop(duration, plant_advance("rk4"))
+    assert np.max(np.abs(q_rk4 - q_ref)) < 1e-6
+    if duration >= 10.0:
+        # The first-order scheme is measurably off by then: the test can tell them apart.
+        q_euler = closed_loop(duration, plant_advance("euler"))
+        assert np.max(np.abs(q_euler - q_ref)) > 1e-4
+
+
+# -- (b) fourth order ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("omega", [None, np.array([0.5, -0.3, 1.0])])
+def test_rk4_converges_at_fourth_order_and_euler_at_first(omega: np.ndarray | None) -> None:
+    model = puma()
+    _M, h = model.dynamics(Q0_PUMA, np.zeros(6))
+    tau = h + np.array([3.0, -2.0, 1.0, 0.2, -0.1, 0.05])  # gravity compensation plus a push
+    v0 = np.array([0.5, -0.4, 0.3, 1.0, -0.8, 0.6])
+    span = 0.4
+    q_ref, v_ref = reference_step(model, Q0_PUMA, v0, tau, span, omega)
+
+    def error(integrator: str, substeps: int) -> float:
+        p = Plant(model, Q0_PUMA, v0, substeps=substeps, integrator=integrator)
+        q, v = p.step(tau, span, omega)
+        return float(max(np.max(np.abs(q - q_ref)), np.max(np.abs(v - v_ref))))
+
+    rk4 = [error("rk4", s) for s in (8, 16, 32)]
+    assert rk4[-1] > 1e-10  # still far above the reference's own error
+    for coarse, fine in zip(rk4, rk4[1:]):
+        assert 12.0 < coarse / fine < 20.0, rk4
+    euler = [error("euler", s) for s in (64, 128, 256)]
+    for coarse, fine in zip(euler, euler[1:]):
+        assert 1.7 < coarse / fine < 2.3, euler
+
+
+# -- (c) energy ------------------------------------------------------------------------------
+
+def test_free_planar_arm_keeps_its_kinetic_energy() -> None:
+    arm = RobotModel.from_name("planar4", gravity=[0.0, 0.0, 0.0])
+    q0 = np.array([np.pi / 2, -np.pi / 3, -np.pi / 4, 0.0])
+    v0 = np.array([1.0, -1.5, 2.0, 2.5])
+
+    def energy(q: np.ndarray, v: np.ndarray) -> float:
+        M, h = arm.dynamics(q, v)
+        assert np.allclose(arm.dynamics(q, np.zeros(4))[1], 0.0)  # no gravity torque at all
+        return 0.5 * float(v @ M @ v)
+
+    e0 = energy(q0, v0)
+    plant = Plant(arm, q0, v0)
+    zero = np.zeros(4)
+    drift = 0.0
+    for k in range(10_000):  # 10 s at the product's 1 ms step
+        plant.step(zero, 0.001)
+        if k % 500 == 499:
+            drift = max(drift, abs(energy(plant.q, plant.v) - e0) / e0)
+    assert drift < 1e-9
+    assert np.max(np.abs(plant.v - v0)) > 0.1  # the arm did move: energy moved between joints
+
+
+# -- (d) ω acts through J⁺ -------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["puma560", "planar4"])
+def test_omega_shifts_the_task_acceleration_by_omega(name: str) -> None:
+    model = RobotModel.from_name(name)
+    rng = np.random.default_rng(7)
+    n, m = model.n, model.m
+    plant = Plant(model, np.zeros(n))
+    for _ in range(5):
+        q = rng.uniform(-1.2, 1.2, n)
+        v = rng.uniform(-1.0, 1.0, n)
+        tau = rng.uniform(-5.0, 5.0, n)
+        w = rng.uniform(-1.0, 1.0, m)
+        _r, J, jdot_v = model.kinematics(q, v)
+        rdd_free = J @ plant.acceleration(q, v, tau) + jdot_v
+        rdd = J @ plant.acceleration(q, v, tau, w) + jdot_v
+        np.testing.assert_allclose(rdd - rdd_free, w, atol=1e-9)
+        # The same over real steps: the tip's second difference, with ω minus without.
+        dt = 1e-4
+        tips = []
+        for omega in (None, w):
+            p = Plant(model, q, v)
+            r = [model.forward_kinematics(q)]
+            for _k in range(2):
+                r.append(model.forward_kinematics(p.step(tau, dt, omega)[0]))
+            tips.append((r[0] - 2 * r[1] + r[2]) / dt**2)
+        np.testing.assert_allclose(tips[1] - tips[0], w, atol=5e-3 * max(1.0, np.abs(w).max()))
+
+
+def test_mean_acceleration_is_the_velocity_change_over_the_step() -> None:
+    model = puma()
+    plant = Plant(model, Q0_PUMA, np.full(6, 0.3))
+    tau = np.array([1.0, 30.0, 5.0, 0.1, 0.0, -0.1])
+    v_before = plant.v.copy()
+    _q, v = plant.step(tau, 0.001)
+    np.testing.assert_array_equal(plant.mean_acceleration, (v - v_before) / 0.001)
+    # ≈ the start-of-step ABA value, to O(Δt)
+    a0 = model.forward_dynamics(Q0_PUMA, v_before, tau)
+    np.testing.assert_allclose(plant.mean_acceleration, a0, rtol=0.0, atol=0.05 * np.abs(a0).max())
+
+
+# -- (e) unusable input ----------------------------------------------------------------------
+
+@pytest.mark.parametrize(("tau", "omega", "dt", "match"), [
+    ([np.nan, 0, 0, 0, 0, 0], None, 0.001, "effort command: values must be finite"),
+    ([0, 0, np.inf, 0, 0, 0], None, 0.001, "effort command: values must be finite"),
+    ([0, 0, 0], None, 0.001, "effort command: expected 6 values"),
+    ([[0] * 6], None, 0.001, "effort command: expected 6 values"),
+    ([0] * 6, [0.0, 1.0], 0.001, "disturbance ω: expected 3 values"),
+    ([0] * 6, [0.0, np.nan, 1.0], 0.001, "disturbance ω: values must be finite"),
+    ([0] * 6, None, 0.0, "dt must be positive"),
+    ([0] * 6, None, np.nan, "dt must be positive"),
+])
+def test_unusable_commands_raise_plant_error_and_change_nothing(tau, omega, dt, match: str) -> None:  # noqa: ANN001
+    plant = Plant(puma(), Q0_PUMA)
+    with pytest.raises(PlantError, match=match):
+        plant.step(tau, dt, omega)
+    assert np.array_equal(plant.q, Q0_PUMA) and np.array_equal(plant.v, np.zeros(6))
+    assert plant.t == 0.0
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"integrator": "midpoint"}, "integrator: expected one of rk4, euler"),
+    ({"substeps": 0}, "substeps must be an integer"),
+    ({"substeps": 1.5}, "substeps must be an integer"),
+])
+def test_unusable_settings_raise_plant_error(kwargs: dict, match: str) -> None:
+    with pytest.raises(PlantError, match=match):
+        Plant(puma(), Q0_PUMA, **kwargs)
