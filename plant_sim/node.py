@@ -49,6 +49,7 @@ PARAMETERS: dict[str, Any] = {
     "expected_nodes": ["trajectory_publisher", "disturbance_injector", "rnn_controller"],
     "command_topic": "/effort_controller/commands",
     "match_timeout": 30.0,
+    "publish_clock": True,
     "base_dir": ".",
 }
 _TYPES = {"initial_position": rt.ParameterType.DOUBLE_ARRAY, "initial_velocity": rt.ParameterType.DOUBLE_ARRAY,
@@ -86,6 +87,7 @@ class PlantSimNode:
         self.omega_on_plant = p["omega_placement"] == "plant"
         self.expected = list(p["expected_nodes"])
         self.match_timeout = float(p["match_timeout"])
+        self.publish_clock = bool(p["publish_clock"])
 
         T = rt.get_message_type
         self.JointState = T("sensor_msgs/msg/JointState")
@@ -104,6 +106,7 @@ class PlantSimNode:
 
         self.k = 0
         self.tau = np.zeros(n)
+        self.applied = np.zeros(n)
         self.tau_stamp: int | None = None
         self.waiting = False
         self._blocked_on_omega = False
@@ -120,10 +123,10 @@ class PlantSimNode:
 
     # -- start-up ------------------------------------------------------------------------------
     def _needed(self) -> dict[str, bool]:
-        need = {"a subscriber on /joint_states": self.state_pub.get_subscription_count() >= 1,
-                "a publisher of effort commands": self.cmd_sub.get_publisher_count() >= 1}
+        need = {"subscriber on /joint_states": self.state_pub.get_subscription_count() >= 1,
+                "publisher of effort commands": self.cmd_sub.get_publisher_count() >= 1}
         if self.dist_sub is not None:
-            need["a publisher on /disturbance"] = self.dist_sub.get_publisher_count() >= 1
+            need["publisher on /disturbance"] = self.dist_sub.get_publisher_count() >= 1
         for name in self.ready.missing(self.expected):
             need[f"ready from node {name!r} on /sim/ready"] = False
         return need
@@ -141,7 +144,6 @@ class PlantSimNode:
         if self.lockstep:
             self._publish_step()
         else:
-            self.t0_wall = time.monotonic_ns()
             self.timer = self.node.create_timer(self.dt, self.on_tick)
             self._publish_step()
 
@@ -178,20 +180,26 @@ class PlantSimNode:
         return self.k * self.step_ns
 
     def _publish_step(self) -> None:
-        t = self._t_ns()
+        """Publish /clock and the state at the current step. Lock-step: stamped t_k = k·Δt (the
+        plant owns time). Real-time: stamped with the node's clock (ROS time: the wall clock,
+        or /clock with use_sim_time), as a real arm's joint_state_broadcaster stamps them; /clock
+        then carries that same time, so that use_sim_time nodes stay on the plant's time."""
+        t = self._t_ns() if self.lockstep else self.node.get_clock().now().nanoseconds
         if self.k % 500 == 0:
             now = time.monotonic()
             if now >= self._next_report:
                 wall = now - self.t_start
-                self.log.info(f"t = {t * 1e-9:6.2f} / {self.steps * self.dt:.2f} s "
-                              f"({t * 1e-9 / max(wall, 1e-9):.2f}x real time)")
+                sim = self.k * self.dt
+                self.log.info(f"t = {sim:6.2f} / {self.steps * self.dt:.2f} s "
+                              f"({sim / max(wall, 1e-9):.2f}x real time)")
                 self._next_report = now + 2.0
-        c = self.Clock()
-        set_stamp(c.clock, t)
-        self.clock_pub.publish(c)
+        if self.lockstep or self.publish_clock:
+            c = self.Clock()
+            set_stamp(c.clock, t)
+            self.clock_pub.publish(c)
         if self.k % self.publish_every == 0 or self.lockstep:
-            msg = joint_state_from_numpy(self.JointState, self.model.joint_names, self.plant.q, self.plant.v,
-                                         self.tau, stamp_ns=t)
+            msg = joint_state_from_numpy(self.JointState, self.model.joint_names, self.plant.q,
+                                         self.plant.v, self.applied, stamp_ns=t)
             self.state_pub.publish(msg)
             self._state_tx_ns = time.monotonic_ns()
         if self.lockstep:
@@ -219,8 +227,11 @@ class PlantSimNode:
         self._publish_step()
 
     def _integrate(self, tau: np.ndarray, w: np.ndarray | None) -> None:
+        """One plant step under ``tau``; ``self.applied`` is what the next state reports as
+        JointState.effort: the torque actually applied over the step, not the last command."""
         try:
             self.plant.step(tau, self.dt, w)
+            self.applied = np.array(tau, dtype=np.float64)
         except Exception as exc:  # noqa: BLE001 - a diverged simulation ends the run with a message
             self.log.error(f"simulation failed at t = {self._t_ns() * 1e-9:.3f} s: {exc}")
             self.exit_code = 1

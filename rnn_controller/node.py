@@ -40,7 +40,6 @@ NODE_PARAMETERS: dict[str, Any] = {
     "lockstep": True,
     "state_timeout": 0.1,
     "reference_timeout": 0.05,
-    "disturbance_required": True,
     "match_timeout": 30.0,
     "command_topic": "/effort_controller/commands",
     "scenario": "",
@@ -56,6 +55,11 @@ class RnnControllerNode:
         rp = declare(node, {k: v[0] for k, v in ROBOT_PARAMETERS.items()},
                      {"joints": rt.ParameterType.STRING_ARRAY})
         p = declare(node, NODE_PARAMETERS)
+        # ω is an optional input on a real arm (zero until a sample arrives); a lock-step run
+        # waits for the sample of each instant so that it is deterministic.
+        p.update(declare(node, {"disturbance_required": bool(p["lockstep"])}))
+        self.diag_window_ns = int(float(declare(node, {"diagnostics_window": 1.0})
+                                        ["diagnostics_window"]) * 1e9)
         self.model = model_from_params(rp, p["base_dir"])
         n = self.model.n
         lim = self.model.limits
@@ -101,6 +105,10 @@ class RnnControllerNode:
                        "dropped_samples": 0, "safe": 0}
         self.level = 0
         self.message = "starting"
+        #: problem text -> (level, monotonic ns last seen); the published level is the worst
+        #: one seen within ``diagnostics_window`` s, so it says what is true now.
+        self.problems: dict[str, tuple[int, int]] = {}
+        self.last_problem = ""
         self.timing = Timing(self.config.dt)
         self._state_rx_ns = 0
 
@@ -132,11 +140,11 @@ class RnnControllerNode:
 
     # -- start-up ------------------------------------------------------------------------------
     def _needed(self) -> dict[str, bool]:
-        need = {f"a subscriber on {self.command_topic}": self.cmd_pub.get_subscription_count() >= 1,
-                "a publisher on /joint_states": self.subs["/joint_states"].get_publisher_count() >= 1,
-                "a publisher on /reference": self.subs["/reference"].get_publisher_count() >= 1}
+        need = {f"subscriber on {self.command_topic}": self.cmd_pub.get_subscription_count() >= 1,
+                "publisher on /joint_states": self.subs["/joint_states"].get_publisher_count() >= 1,
+                "publisher on /reference": self.subs["/reference"].get_publisher_count() >= 1}
         if self.need_omega:
-            need["a publisher on /disturbance"] = self.subs["/disturbance"].get_publisher_count() >= 1
+            need["publisher on /disturbance"] = self.subs["/disturbance"].get_publisher_count() >= 1
         return need
 
     def matched(self) -> bool:
@@ -236,9 +244,9 @@ class RnnControllerNode:
         now = self.node.get_clock().now().nanoseconds
         if self.latest is None or self.stale.stale(now):
             self.counts["stale"] += 1
+            self._set_level(1, "no fresh joint state: safe command (gravity compensation + damping)")
             if not self.stale.reported:
                 self.stale.reported = True
-                self._set_level(1, "no fresh joint state: safe command (gravity compensation + damping)")
                 self.log.warning("no joint state newer than state_timeout: sending the safe command")
             self._publish_tau(self._safe(), None)
             return
@@ -316,20 +324,40 @@ class RnnControllerNode:
         return run_meta(self.config, self.model, scenario=scenario, transient_s=transient)
 
     def _set_level(self, level: int, message: str) -> None:
-        if level != self.level or message != self.message:
-            changed = level != self.level
-            self.level, self.message = level, message
-            if changed and self.started:
-                self.publish_diagnostics()
+        """Report a condition: level 1 (WARN) or 2 (ERROR) marks a problem seen now, level 0
+        a change of phase (e.g. "control resumed"). The published level is recomputed from
+        the problems seen within ``diagnostics_window``; a rise is published at once."""
+        if level > 0:
+            self.problems[message] = (level, time.monotonic_ns())
+            self.last_problem = message
+        else:
+            self.message = message
+        before = self.level
+        self._current()
+        if self.level > before and self.started:
+            self.publish_diagnostics()
+
+    def _current(self) -> None:
+        now = time.monotonic_ns()
+        recent = {m: lv for m, (lv, t) in self.problems.items() if now - t <= self.diag_window_ns}
+        self.problems = {m: self.problems[m] for m in recent}
+        if recent:
+            self.level = max(recent.values())
+            self.message = "; ".join(m for m, lv in recent.items() if lv == self.level)
+        else:
+            if self.level > 0:
+                self.message = "running"
+            self.level = 0
 
     def publish_diagnostics(self) -> None:
+        self._current()
         st = self.DiagStatus()
         st.level = bytes([self.level]) if isinstance(getattr(st, "level", 0), bytes) else self.level
         st.name = self.node.get_fully_qualified_name()
         st.message = self.message
         st.hardware_id = self.model.urdf_path.stem
         vals = []
-        for k, v in {**self.counts, **self.timing.summary()}.items():
+        for k, v in {**self.counts, **self.timing.summary(), "last_problem": self.last_problem}.items():
             kv = self.KeyValue()
             kv.key, kv.value = k, str(v)
             vals.append(kv)

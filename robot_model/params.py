@@ -34,6 +34,11 @@ def model_from_params(params: Mapping[str, Any], base_dir: str | Path | None = N
         path = Path(urdf)
         if not path.is_absolute() and base_dir is not None:
             path = Path(base_dir) / path
+        if not path.is_file():
+            raise RobotFileError(f"robot_description_file {str(path)!r}: no such file"
+                                 + (f" (relative paths are resolved against base_dir = "
+                                    f"{str(base_dir)!r})" if not Path(urdf).is_absolute()
+                                    and base_dir is not None else ""))
         if "tip_frame" not in kw:
             raise RobotFileError(f"robot_description_file {str(path)!r} needs the tip_frame parameter")
         return RobotModel(path, **kw)

@@ -38,6 +38,7 @@ __all__ = [
     "parse_yaml_value",
     "positive",
     "resolve_overrides",
+    "own_override_names",
     "type_of",
 ]
 
@@ -267,6 +268,24 @@ def resolve_overrides(rules: list[ParamRule], node_fqn: str) -> dict[str, Any]:
         if _pattern(key).match(node_fqn):
             result.update(params)
     return result
+
+
+def own_override_names(rules: list[ParamRule], node_fqn: str) -> set[str]:
+    """The names of the overrides addressed to this node alone: a params-file section whose
+    key names the node without a wildcard, or ``-p node:name:=value``. A name there that the
+    node never declares is almost certainly a typo (ROS 2 ignores it silently); wildcard
+    sections (``/**``) and plain ``-p`` carry keys meant for other nodes too."""
+    names: set[str] = set()
+    for rule in rules:
+        if rule.file is not None:
+            for key, params in load_params_file(rule.file):
+                if "*" not in key and key in (node_fqn, "/" + node_fqn.rsplit("/", 1)[-1]):
+                    names.update(params)
+        elif rule.node is not None and "/" + rule.node.lstrip("/") in (
+            node_fqn, "/" + node_fqn.rsplit("/", 1)[-1]
+        ):
+            names.add(rule.name)
+    return names
 
 
 def type_of(value: Any) -> ParameterType:

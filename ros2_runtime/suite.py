@@ -13,9 +13,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import difflib
+import os
+import signal
 import sys
+import threading
 import time
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import ros2_runtime as rt
 from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
@@ -129,8 +134,9 @@ class GridPublisher:
     that owns it, and announces the node on ``/sim/ready`` when started.
 
     ``publish_at(stamp_ns, t)`` gets the sample's stamp and the time ``t`` [s] at which to evaluate
-    it: the stamp itself on sim time (lock-step, or ``use_sim_time``), else the seconds since the
-    node started, so that a path started on a real arm's wall clock begins at t = 0."""
+    it: in lock-step the stamp itself; otherwise the time since the first tick of the node's
+    clock (wall clock, or /clock with ``use_sim_time``), so that a path started on a real arm
+    begins at t = 0 whatever the clock's epoch."""
 
     def __init__(self, node: Any, publisher: Any, topic: str, period_ns: int,
                  publish_at: Callable[[int], None], lockstep: bool) -> None:
@@ -160,9 +166,15 @@ class GridPublisher:
             self.ticks.active = True
         else:
             clock = self.node.get_clock()
-            sim = self.node.has_parameter("use_sim_time") and bool(self.node.get_parameter("use_sim_time").value)
-            self.origin_ns = 0 if sim else clock.now().nanoseconds
-            self.timer = self.node.create_timer(self.period_ns * 1e-9, lambda: self._at(clock.now().nanoseconds))
+            self._origin_set = False
+
+            def tick() -> None:
+                now = clock.now().nanoseconds
+                if not self._origin_set:  # t = 0 at the first tick on the node's clock
+                    self.origin_ns, self._origin_set = now, True
+                self._at(now)
+
+            self.timer = self.node.create_timer(self.period_ns * 1e-9, tick)
         self.ready.announce()
 
 
@@ -197,38 +209,108 @@ def start_nodes(objs: Sequence[Any], nodes: Sequence[Any], timeout: float, settl
     return time.monotonic() - t0
 
 
+class StartupInterrupted(Exception):
+    """SIGINT/SIGTERM arrived while a node was still starting (loading, compiling, matching)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def interruptible_startup() -> Iterator[None]:
+    """While a node starts, SIGINT/SIGTERM raise :class:`StartupInterrupted` at once (a long
+    construction such as compiling the solver, or a 30 s wait for peers, ends within a fraction
+    of a second), instead of only setting the shutdown flag the running loop checks. The
+    handlers in place before (the runtime's) are restored on exit. Main thread only."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def raise_(signum: int, _frame: object) -> None:
+        raise StartupInterrupted(signum)
+
+    old = {sig: signal.signal(sig, raise_) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+
+
+def warn_undeclared(node: Any, name: str) -> None:
+    """One warning line per override given to this node alone that it never declared (ROS 2
+    ignores those silently), with the closest declared names."""
+    unknown = getattr(node, "undeclared_overrides", lambda: [])()
+    if not unknown:
+        return
+    known = getattr(node, "list_parameter_names", lambda: [])()
+    for key in unknown:
+        close = difflib.get_close_matches(key, known, n=3, cutoff=0.6)
+        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+        node.get_logger().warning(f"{name}: unknown parameter {key!r} ignored (not declared by "
+                                  f"this node){hint}")
+
+
 def run_node(name: str, factory: Callable[[Any], Any], argv: Sequence[str] | None = None) -> int:
     """Run one node: ``factory(node)`` builds the node's object, which provides ``matched()``,
     ``unmatched()``, ``start()``, ``match_timeout``, and may set ``done``/``exit_code`` and
-    provide ``close()``. Spins until ``done``, SIGINT or SIGTERM; exit code 0 on a clean end."""
+    provide ``close()``. Spins until ``done``, SIGINT or SIGTERM; exit code 0 on a clean end
+    and on a stop by SIGINT/SIGTERM in any phase (one line, no traceback; a second signal while
+    the node is stopping exits at once with 130). A start-up error is one line and exit 2."""
     args = list(sys.argv if argv is None else argv)
+    obj = None
     try:
         rt.init(args)
     except Exception as exc:  # noqa: BLE001 - one clear line, not a traceback
         print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
         return 2
-    obj = None
     try:
-        node = rt.create_node(name, args=args)
-        obj = factory(node)
-        prio = node.declare_parameter("sched_fifo_priority", 0, validators=[rt.in_range(0, 99)]).value
-        took = start_nodes([obj], [node], float(getattr(obj, "match_timeout", 30.0)))
-        node.get_logger().info(f"matched and started after {took:.2f} s")
-        tune_for_realtime(node, int(prio))
-        running = getattr(obj, "on_running", None)
-        if running is not None:
-            running()
-    except Exception as exc:  # noqa: BLE001
-        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+        with interruptible_startup():
+            try:
+                node = rt.create_node(name, args=args)
+                obj = factory(node)
+                prio = node.declare_parameter("sched_fifo_priority", 0,
+                                              validators=[rt.in_range(0, 99)]).value
+                warn_undeclared(node, name)
+                took = start_nodes([obj], [node], float(getattr(obj, "match_timeout", 30.0)))
+            except StartupInterrupted:
+                raise
+            except Exception as exc:  # noqa: BLE001
+                if not rt.ok():  # the runtime's own handler saw the signal first
+                    raise StartupInterrupted(signal.SIGINT) from None
+                print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+                rt.shutdown()
+                return 2
+    except StartupInterrupted as exc:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the cleanup below is short; let it run
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        print(f"{name}: stopped by {exc} during start-up", file=sys.stderr, flush=True)
         rt.shutdown()
-        return 2
+        return 0
+    if not rt.ok():  # a signal between the end of start-up and here
+        print(f"{name}: stopped during start-up", file=sys.stderr, flush=True)
+        rt.shutdown()
+        return 0
+    node.get_logger().info(f"matched and started after {took:.2f} s")
+    tune_for_realtime(node, int(prio))
+    running = getattr(obj, "on_running", None)
+    if running is not None:
+        running()
     try:
-        rt.spin_until(lambda: bool(getattr(obj, "done", False)), [node])
-    finally:
+        try:
+            rt.spin_until(lambda: bool(getattr(obj, "done", False)), [node])
+        except KeyboardInterrupt:  # the runtime's handler raises it on a second signal
+            pass
         close = getattr(obj, "close", None)
         if close is not None:
             close()
         flush(node)
+    except KeyboardInterrupt:
+        print(f"{name}: second signal while stopping: exiting without flushing", file=sys.stderr,
+              flush=True)
+        os._exit(130)
+    finally:
         rt.shutdown()
     return int(getattr(obj, "exit_code", 0))
 
@@ -266,7 +348,7 @@ def flush(node: Any, timeout: float = 5.0) -> bool:
 def wait_until(cond: Callable[[], bool], nodes: Sequence[Any], timeout: float) -> bool:
     """Spin ``nodes`` until ``cond()`` or ``timeout`` [s]."""
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+    while time.monotonic() < deadline and (rt.backend_name() is None or rt.ok()):
         if cond():
             return True
         rt.spin_once(list(nodes), timeout_sec=0.02)

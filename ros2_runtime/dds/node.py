@@ -28,7 +28,8 @@ from ..names import (
     remap_topic_name,
     validate_node_name,
 )
-from ..params import Parameter, ParameterStore, ParameterType, Validator, resolve_overrides
+from ..params import (Parameter, ParameterStore, ParameterType, Validator, own_override_names,
+                      resolve_overrides)
 from ..msgs import Time as TimeMsg
 from ..qos import QoSProfile, as_profile, qos_profile_clock, qos_profile_rosout
 from . import fastcdr
@@ -348,6 +349,7 @@ class DdsNode:
         overrides = resolve_overrides(ros_args.params, self.get_fully_qualified_name())
         overrides.update(parameter_overrides or {})
         self._params = ParameterStore(overrides)
+        self._own_override_names = own_override_names(ros_args.params, self.get_fully_qualified_name())
         ns = self._namespace.strip("/").replace("/", ".")
         self._logger = Logger(f"{ns}.{self._name}" if ns else self._name)
         self._guard = _Guarded(self._logger)
@@ -436,6 +438,14 @@ class DdsNode:
             validators=tuple(validators),
             description=description,
         )
+
+    def undeclared_overrides(self) -> list[str]:
+        """Names given to this node alone (its own params-file section, ``-p node:name:=``)
+        that it has not declared: ROS 2 ignores them, so they are most likely typos."""
+        return sorted(n for n in self._own_override_names if not self._params.has(n))
+
+    def list_parameter_names(self) -> list[str]:
+        return self._params.names()
 
     def get_parameter(self, name: str) -> Parameter:
         return self._params.get(name)

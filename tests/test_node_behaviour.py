@@ -1,0 +1,237 @@
+"""What a user of the nodes sees from outside: ω is optional on a real arm, stamps follow the
+node's clock, the plant reports the effort it applies, typo'd parameters are named, a signal
+stops a node in every phase, and /diagnostics says what is true now."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ros2_runtime as rt
+from node_harness import Collector, make_suite, runtime, scenario_args, start_nodes, wait_until
+from ros2_runtime.convert import joint_state_from_numpy
+from ros2_runtime.suite import QOS_RELIABLE, Ready, set_stamp
+
+ROOT = Path(__file__).resolve().parent.parent
+BIN = Path(sys.executable).parent
+NAMES = [f"joint{i}" for i in range(1, 7)]
+
+
+class Arm:
+    """Joint states, references and (optionally) disturbances in; commands and diagnostics out."""
+
+    def __init__(self, node, with_disturbance: bool) -> None:  # noqa: ANN001
+        T = rt.get_message_type
+        self.node = node
+        self.JS = T("sensor_msgs/msg/JointState")
+        self.state_pub = node.create_publisher(self.JS, "/joint_states", QOS_RELIABLE(10))
+        self.Ref = T("trajectory_msgs/msg/MultiDOFJointTrajectory")
+        self.ref_pub = node.create_publisher(self.Ref, "/reference", QOS_RELIABLE(100))
+        self.dist_pub = (node.create_publisher(T("geometry_msgs/msg/AccelStamped"), "/disturbance",
+                                               QOS_RELIABLE(100)) if with_disturbance else None)
+        self.cmds = Collector(node, "std_msgs/msg/Float64MultiArray", "/effort_controller/commands")
+        self.diag = Collector(node, "diagnostic_msgs/msg/DiagnosticArray", "/diagnostics")
+        self.ready = Ready(node)
+
+    def matched(self) -> bool:
+        return (self.cmds.sub.get_publisher_count() >= 1
+                and self.state_pub.get_subscription_count() >= 1)
+
+    def unmatched(self) -> list[str]:
+        return [] if self.matched() else ["arm"]
+
+    def start(self) -> None:
+        self.ready.announce()
+
+    def send_state(self, t_ns: int, q: np.ndarray, names: list[str] | None = None) -> None:
+        names = names or NAMES
+        self.state_pub.publish(joint_state_from_numpy(self.JS, names, q, np.zeros(len(q)),
+                                                      np.zeros(len(q)), stamp_ns=t_ns))
+
+    def send_reference(self, t_ns: int, r: np.ndarray) -> None:
+        T = rt.get_message_type
+        msg = self.Ref()
+        set_stamp(msg.header.stamp, t_ns)
+        pt = T("trajectory_msgs/msg/MultiDOFJointTrajectoryPoint")()
+        tf = T("geometry_msgs/msg/Transform")()
+        tf.translation.x, tf.translation.y, tf.translation.z = (float(x) for x in r)
+        pt.transforms = [tf]
+        pt.velocities = [T("geometry_msgs/msg/Twist")()]
+        pt.accelerations = [T("geometry_msgs/msg/Twist")()]
+        msg.points = [pt]
+        self.ref_pub.publish(msg)
+
+
+def _levels(arm: Arm) -> list[int]:
+    out = []
+    for a in arm.diag.msgs:
+        for s in a.status:
+            out.append(s.level[0] if isinstance(s.level, bytes) else int(s.level))
+    return out
+
+
+def test_realtime_controller_runs_without_any_disturbance_publisher_and_diagnostics_clear() -> None:
+    """The real-arm case: no /disturbance on the graph. The controller starts, controls (ω = 0),
+    and /diagnostics goes back to OK once a bad joint state is a second in the past."""
+    from robot_model import RobotModel
+
+    with runtime():
+        nodes, objs = make_suite(scenario_args("puma_butterfly", "-p", "lockstep:=false",
+                                               "-p", "control_rate_hz:=200.0",
+                                               "-p", "diagnostics_window:=0.3"),
+                                 which=("rnn_controller",))
+        ctrl = objs["rnn_controller"]
+        assert not ctrl.need_omega
+        arm_node = rt.create_node("arm")
+        arm = Arm(arm_node, with_disturbance=False)
+        start_nodes([ctrl, arm], nodes + [arm_node], timeout=20)
+        nodes = nodes + [arm_node]
+        model = RobotModel.from_name("puma560")
+        q = np.full(6, 0.2)
+        clock = ctrl.node.get_clock()
+        bad = arm.JS()
+        bad.name = NAMES[:5]
+        bad.position = [0.0] * 5
+        bad.velocity = [0.0] * 5
+        set_stamp(bad.header.stamp, clock.now().nanoseconds)
+        arm.state_pub.publish(bad)
+        assert wait_until(lambda: ctrl.counts["dropped_states"] == 1, nodes, 10)
+        assert wait_until(lambda: 2 in _levels(arm), nodes, 10)
+        n0 = ctrl.counts["instants"]
+
+        def feed() -> bool:
+            t = clock.now().nanoseconds
+            arm.send_reference(t, model.forward_kinematics(q))
+            arm.send_state(t, q)
+            return False
+
+        # Normal control: fresh states and references; the level must come back to OK.
+        assert wait_until(lambda: feed() or (ctrl.counts["instants"] > n0 + 20
+                                             and _levels(arm)[-1] == 0), nodes, 15)
+        st = arm.diag.msgs[-1].status[0]
+        values = {kv.key: kv.value for kv in st.values}
+        assert values["last_problem"]  # the last problem is kept as a value
+        assert st.message == "running"
+        for m in arm.cmds.msgs:
+            d = np.asarray(m.data)
+            assert d.shape == (6,) and np.all(np.isfinite(d)) and np.all(np.abs(d) <= 40.0)
+
+
+def test_lockstep_controller_still_waits_for_the_disturbance_of_each_instant() -> None:
+    with runtime():
+        nodes, objs = make_suite(scenario_args("puma_butterfly"), which=("rnn_controller",))
+        ctrl = objs["rnn_controller"]
+        assert ctrl.need_omega
+        assert "no publisher on /disturbance" in ctrl.unmatched()
+
+
+def test_realtime_plant_stamps_with_its_clock_and_reports_the_effort_it_applies() -> None:
+    with runtime():
+        nodes, objs = make_suite(scenario_args("planar_circle", "-p", "lockstep:=false",
+                                               "-p", "expected_nodes:=[spy]",
+                                               "-p", "stale_command_timeout:=0.02",
+                                               "-p", "duration:=5.0"),
+                                 which=("plant_sim",))
+        plant = objs["plant_sim"]
+        spy = rt.create_node("spy")
+        F = rt.get_message_type("std_msgs/msg/Float64MultiArray")
+        cmd = spy.create_publisher(F, "/effort_controller/commands", QOS_RELIABLE(10))
+        states = Collector(spy, "sensor_msgs/msg/JointState", "/joint_states")
+
+        class Spy:
+            ready = Ready(spy)
+
+            def matched(self) -> bool:
+                return cmd.get_subscription_count() >= 1 and states.sub.get_publisher_count() >= 1
+
+            def unmatched(self) -> list[str]:
+                return []
+
+            def start(self) -> None:
+                self.ready.announce()
+
+        start_nodes([plant, Spy()], nodes + [spy], timeout=20)
+        nodes = nodes + [spy]
+        msg = F()
+        msg.data = [1.5, 0.0, 0.0, 0.0]
+        cmd.publish(msg)
+        assert wait_until(lambda: plant.tau_stamp is not None, nodes, 5)
+        k0 = plant.k
+        assert wait_until(lambda: plant.k > k0 + 200, nodes, 10)
+        wall = time.time_ns()
+        js = states.msgs
+        stamps = np.array([s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in js])
+        # ROS time (wall clock), not seconds since the plant started; increasing.
+        assert np.all(np.abs(stamps - wall) < 60 * 10**9)
+        assert np.all(np.diff(stamps) > 0)
+        efforts = np.array([s.effort for s in js])
+        # While the command was fresh the plant applied it, then zero torque (stale): the
+        # reported effort is what was applied, not the last command.
+        assert np.any(np.all(efforts == [1.5, 0.0, 0.0, 0.0], axis=1))
+        np.testing.assert_array_equal(efforts[-1], np.zeros(4))
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def test_a_typo_in_a_node_section_is_named_with_the_closest_known_names(tmp_path: Path) -> None:
+    f = tmp_path / "typo.yaml"
+    f.write_text("rnn_controller:\n  ros__parameters:\n    alpah: 21.0\n    robot: puma560\n")
+    p = subprocess.run([str(BIN / "rnn_controller"), "--ros-args", "--params-file", str(f),
+                        "-p", "match_timeout:=0.2"], capture_output=True, text=True, timeout=120,
+                       env=_env())
+    lines = [ln for ln in (p.stdout + p.stderr).splitlines() if "alpah" in ln]
+    assert len(lines) == 1, p.stdout + p.stderr
+    assert "unknown parameter 'alpah'" in lines[0] and "'alpha'" in lines[0]
+    assert p.returncode == 2  # nothing to match within 0.2 s: the usual one-line start-up error
+    assert "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_waiting_for_peers_stops_the_node_at_once(sig: signal.Signals) -> None:
+    """One signal during the wait for peers (up to match_timeout = 60 s here): one line, no
+    traceback, exit 0, well before the timeout. Started with SIGINT ignored, as a background
+    job of a non-interactive shell is."""
+    proc = subprocess.Popen(
+        [str(BIN / "rnn_controller"), "--ros-args", "--params-file",
+         str(ROOT / "scenarios" / "puma_butterfly.yaml"), "-p", "match_timeout:=60.0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(),
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    try:
+        # Wait until it is in the matching phase (its start-up info line is printed before).
+        assert proc.stderr is not None
+        for line in proc.stderr:  # the node logs to stderr
+            if "scheme scheme10" in line:
+                break
+        t0 = time.monotonic()
+        proc.send_signal(sig)
+        _out, err = proc.communicate(timeout=30)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    print(f"stopped {took:.2f} s after {sig.name}")
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err
+    assert [ln for ln in err.splitlines() if ln.strip()] == [
+        f"rnn_controller: stopped by {sig.name} during start-up"]
+
+
+def test_a_missing_robot_file_is_reported_as_missing(tmp_path: Path) -> None:
+    p = subprocess.run([str(BIN / "rnn_controller"), "--ros-args", "-p",
+                        f"robot_description_file:={tmp_path / 'nope.urdf'}"],
+                       capture_output=True, text=True, timeout=120, env=_env())
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines()[-1] == (
+        f"rnn_controller: error: robot_description_file '{tmp_path / 'nope.urdf'}': no such file")
