@@ -34,7 +34,11 @@ from typing import Any
 
 import yaml
 
+from disturbance_injector.node import PARAMETERS as DISTURBANCE_NODE_PARAMETERS
+from plant_sim.node import PARAMETERS as PLANT_NODE_PARAMETERS
 from rnn_controller.config import PARAMETERS as CONTROLLER_PARAMETERS
+from rnn_controller.node import NODE_PARAMETERS as CONTROLLER_NODE_PARAMETERS
+from trajectory_publisher.node import PARAMETERS as TRAJECTORY_NODE_PARAMETERS
 
 from .timeseries import ExperimentError
 
@@ -55,6 +59,15 @@ NODE_KEYS: dict[str, frozenset[str]] = {
     "plant_sim": frozenset({"initial_position", "initial_velocity", "substeps", "integrator",
                             "publish_rate_hz", "lockstep", "command_timeout", "stale_command"}),
 }
+
+# Keys the node shells declare for their ROS side only (timeouts, topics, matching, clock):
+# accepted in a scenario, without effect in-process.
+_NODE_ONLY = {"match_timeout", "base_dir", "sched_fifo_priority", "use_sim_time"}
+NODE_KEYS["rnn_controller"] |= frozenset(CONTROLLER_NODE_PARAMETERS) | _NODE_ONLY | {
+    "disturbance_required", "diagnostics_window"}
+NODE_KEYS["plant_sim"] |= frozenset(PLANT_NODE_PARAMETERS) | _NODE_ONLY
+NODE_KEYS["trajectory_publisher"] |= frozenset(TRAJECTORY_NODE_PARAMETERS) | _NODE_ONLY
+NODE_KEYS["disturbance_injector"] |= frozenset(DISTURBANCE_NODE_PARAMETERS) | _NODE_ONLY
 
 
 class ScenarioError(ExperimentError):

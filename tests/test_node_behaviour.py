@@ -235,3 +235,25 @@ def test_a_missing_robot_file_is_reported_as_missing(tmp_path: Path) -> None:
     assert p.returncode == 2
     assert p.stderr.strip().splitlines()[-1] == (
         f"rnn_controller: error: robot_description_file '{tmp_path / 'nope.urdf'}': no such file")
+
+
+def test_the_scenario_loader_accepts_every_key_the_nodes_declare(tmp_path: Path) -> None:
+    """A params file that the nodes take (their ROS-side keys included) also runs in-process."""
+    from experiments.scenario import ScenarioError, load_scenario
+
+    base = (ROOT / "scenarios" / "puma_butterfly.yaml").read_text()
+    extra = {"plant_sim": ["stale_command_timeout: 0.1", "command_topic: /x/commands",
+                           "match_timeout: 5.0", "expected_nodes: [a, b]", "publish_clock: false"],
+             "rnn_controller": ["reference_timeout: 0.1", "command_topic: /x/commands",
+                                "disturbance_required: false", "diagnostics_window: 2.0"]}
+    text = base
+    for node, lines in extra.items():
+        text = text.replace(f"{node}:\n  ros__parameters:\n",
+                            f"{node}:\n  ros__parameters:\n"
+                            + "".join(f"    {ln}\n" for ln in lines))
+    f = tmp_path / "s.yaml"
+    f.write_text(text)
+    load_scenario(f)
+    f.write_text(text.replace("stale_command_timeout", "stale_comand_timeout"))
+    with pytest.raises(ScenarioError, match="stale_comand_timeout"):
+        load_scenario(f)
