@@ -40,9 +40,11 @@ def format_metrics(m: dict) -> str:
         ("tracking error rms / final", f"{m['tracking_error_rms']:.3e} / {m['tracking_error_final']:.3e} m"),
         ("peak |θ̇| [rad/s]", " ".join(f"{x:.3g}" for x in m["peak_abs_velocity"])),
         ("peak |θ̈| [rad/s²]", " ".join(f"{x:.3g}" for x in m["peak_abs_acceleration"])),
+        ("peak |θ̈| actual [rad/s²]", " ".join(f"{x:.3g}" for x in m["peak_actual_acceleration"])),
         ("peak |τ| [Nm]", " ".join(f"{x:.3g}" for x in m["peak_abs_torque"])),
         ("max violation θ/θ̇/θ̈/τ", f"{v['position']:.2e} / {v['velocity']:.2e} / "
                                    f"{v['acceleration']:.2e} / {v['torque']:.2e}"),
+        ("max violation θ̈ actual", f"{v['actual_acceleration']:.2e}"),
         ("infeasible steps", str(m["infeasible_steps"])),
         ("solver", f"{s['name']} ({s['mode']}): iterations median {s['iterations_median']:g}, "
                    f"max {s['iterations_max']}; residual max {s['residual_max']:.1e}; "

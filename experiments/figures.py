@@ -2,11 +2,13 @@
 
 :func:`plot_run` draws what Figures 1 and 2 of the paper show in one row — path in 3-D (the
 planar path when m = 2), its x–y projection, tracking error per axis, joint velocity, joint
-acceleration and joint torque — as ``overview.png``, and every panel again as its own PNG,
+acceleration (commanded solid, the robot's actual θ̈ dotted) and joint torque — as
+``overview.png``, and every panel again as its own PNG,
 plus the tracking-error norm on a log scale and, when the run has non-zero λ2/λ3, those RNN
 states per joint (as Figure 5(e, f)). Desired paths are red, actual paths black; joint bounds
-from ``meta["limits"]`` are dashed lines. :func:`plot_compare` overlays one quantity of several
-runs (e.g. scheme (10) against scheme (22) under the same disturbance).
+from ``meta["limits"]`` are dashed lines; the 3-D path has equal axis spans.
+:func:`plot_compare` overlays one quantity of several runs (e.g. scheme (10) against scheme
+(22) under the same disturbance).
 
 Figures are drawn on matplotlib's Agg canvas directly (``matplotlib.figure.Figure`` with
 ``FigureCanvasAgg``), so nothing needs a display and pyplot's global state is left alone. The
@@ -57,6 +59,7 @@ _DESIRED = "tab:red"
 _ACTUAL = "black"
 _AXIS_NAMES = ("x", "y", "z")
 _AXIS_COLOURS = ("tab:blue", "tab:orange", "tab:green")
+_MIN_PATH_SPAN = 0.01  # m: the smallest axis span of the 3-D path panel
 
 
 class FigureError(ExperimentError):
@@ -109,11 +112,27 @@ def _panel_path_3d(ax: Axes, ts: TimeSeries) -> None:
     ax3.set_zlabel("z [m]", fontsize=_FONT - 1, labelpad=6)
     ax3.set_title("path (3-D)", fontsize=_FONT + 1)
     ax3.tick_params(labelsize=_FONT - 3)
-    ax3.set_box_aspect(None, zoom=0.92)
+    _equal_spans(ax3, np.vstack([ts.r_d, ts.r]))
+    ax3.set_box_aspect((1.0, 1.0, 1.0), zoom=0.92)
     for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
         axis.set_major_locator(MaxNLocator(4))
     handles, labels = ax3.get_legend_handles_labels()
     _legend_below(ax3, handles, labels, ncol=2)
+
+
+def _equal_spans(ax3: Axes3D, points: FloatArray) -> None:
+    """Give x, y and z the same span [m] (the largest of the data's, at least
+    ``_MIN_PATH_SPAN``) around the data's centre, so a flat path looks flat instead of having
+    its µm-level wiggle autoscaled to the full box height."""
+    finite = points[np.all(np.isfinite(points), axis=1)]
+    if finite.size == 0:
+        return
+    lo, hi = finite.min(axis=0), finite.max(axis=0)
+    half = 0.5 * max(float(np.max(hi - lo)), _MIN_PATH_SPAN)
+    centre = 0.5 * (lo + hi)
+    ax3.set_xlim(centre[0] - half, centre[0] + half)
+    ax3.set_ylim(centre[1] - half, centre[1] + half)
+    ax3.set_zlim(centre[2] - half, centre[2] + half)
 
 
 def _panel_path_xy(ax: Axes, ts: TimeSeries) -> None:
@@ -147,7 +166,11 @@ def _panel_joints(
     limits: tuple[FloatArray, FloatArray] | None,
     ylabel: str,
     title: str,
+    overlay: FloatArray | None = None,
+    styles: tuple[str, str] = ("", ""),
 ) -> None:
+    """Joint curves over time; ``overlay`` (same shape as ``values``) is drawn dotted in the same
+    colours, and ``styles`` names the solid and the dotted curves in the legend."""
     colours = _joint_colours(ts.n_joints)
     names = ts.joint_names
     handles: list[Line2D] = []
@@ -155,6 +178,12 @@ def _panel_joints(
         (line,) = ax.plot(ts.t, values[:, j], color=colours[j], lw=1.2)
         handles.append(line)
     labels = list(names)
+    if overlay is not None:
+        for j in range(ts.n_joints):
+            ax.plot(ts.t, overlay[:, j], color=colours[j], lw=1.0, ls=":")
+        handles += [Line2D([], [], color="0.2", lw=1.2),
+                    Line2D([], [], color="0.2", lw=1.0, ls=":")]
+        labels += list(styles)
     if limits is not None:
         _draw_bounds(ax, limits, colours)
         handles.append(Line2D([], [], color="0.35", ls="--", lw=1.0))
@@ -200,13 +229,17 @@ def _joint_panel(quantity: str) -> _JointPanel:
             "qdd",
             "acceleration",
             r"$\ddot\theta$ [rad/s$^2$]",
-            "joint acceleration (commanded)",
+            "joint acceleration (commanded, actual)",
         ),
         "joint_torque": ("tau", "torque", r"$\tau$ [N$\cdot$m]", "joint torque (commanded)"),
     }[quantity]
     field_name, limit_name, ylabel, title = spec
 
     def draw(ax: Axes, ts: TimeSeries) -> None:
+        if quantity == "joint_acceleration":  # the robot's actual θ̈ dotted beside the command
+            _panel_joints(ax, ts, ts.qdd, ts.limits(limit_name), ylabel, title,
+                          overlay=ts.qdd_actual, styles=("commanded", "actual"))
+            return
         _panel_joints(ax, ts, getattr(ts, field_name), ts.limits(limit_name), ylabel, title)
 
     return draw

@@ -3,13 +3,18 @@
 The same function serves runs made in-process and runs read back from a bag. Keys are a
 contract (other tools read them): ``scenario``, ``scheme``, ``duration_s``, ``steps``,
 ``transient_s``, ``tracking_error_max``, ``tracking_error_rms``, ``tracking_error_final``,
-``peak_abs_velocity``, ``peak_abs_acceleration``, ``peak_abs_torque``, ``max_violation``
-(``position``, ``velocity``, ``acceleration``, ``torque``), ``infeasible_steps``, ``solver``
+``peak_abs_velocity``, ``peak_abs_acceleration``, ``peak_actual_acceleration``,
+``peak_abs_torque``, ``max_violation`` (``position``, ``velocity``, ``acceleration``,
+``actual_acceleration``, ``torque``), ``infeasible_steps``, ``solver``
 (``name``, ``mode``, ``iterations_median``, ``iterations_max``, ``residual_max``,
 ``solve_time_us_median``, ``solve_time_us_p99``).
 
 Violations are measured against the hard limits of ``meta["limits"]``: position and velocity
-on the robot's state, acceleration and torque on the *commanded* θ̈ and τ.
+on the robot's state, acceleration and torque on the *commanded* θ̈ and τ, and
+``actual_acceleration`` on the robot's actual θ̈ (``TimeSeries.qdd_actual``, its mean
+acceleration over each step). ``peak_actual_acceleration`` [rad/s²] is per joint, like
+``peak_abs_acceleration``. Both actual-θ̈ metrics are over every step but the last, whose
+end state a bag does not hold, so that a run and its bag give the same numbers.
 """
 
 from __future__ import annotations
@@ -28,7 +33,8 @@ __all__ = ["compute_metrics", "write_metrics", "METRIC_KEYS"]
 
 METRIC_KEYS = ("scenario", "scheme", "duration_s", "steps", "transient_s", "tracking_error_max",
                "tracking_error_rms", "tracking_error_final", "peak_abs_velocity", "peak_abs_acceleration",
-               "peak_abs_torque", "max_violation", "infeasible_steps", "solver")
+               "peak_actual_acceleration", "peak_abs_torque", "max_violation", "infeasible_steps",
+               "solver")
 
 
 def _violation(x: np.ndarray, lo: Any, hi: Any) -> float:
@@ -53,6 +59,10 @@ def compute_metrics(ts: TimeSeries, *, transient: float | None = None) -> dict[s
     res = ts.residual[np.isfinite(ts.residual)]
     st = ts.solve_time_us
     dt = float(meta.get("dt", (ts.t[1] - ts.t[0]) if len(ts) > 1 else 0.0))
+    actual = ts.qdd_actual[:-1]  # the last step's end state is not in a bag
+    finite = np.isfinite(actual)
+    peak_actual = np.max(np.where(finite, np.abs(actual), 0.0), axis=0) if actual.size else \
+        np.zeros(ts.n_joints)
     return {
         "scenario": meta.get("scenario", ""),
         "scheme": meta.get("scheme", ""),
@@ -64,11 +74,14 @@ def compute_metrics(ts: TimeSeries, *, transient: float | None = None) -> dict[s
         "tracking_error_final": float(en[-1]),
         "peak_abs_velocity": np.max(np.abs(ts.qd), axis=0).tolist(),
         "peak_abs_acceleration": np.max(np.abs(ts.qdd), axis=0).tolist(),
+        "peak_actual_acceleration": peak_actual.tolist(),
         "peak_abs_torque": np.max(np.abs(ts.tau), axis=0).tolist(),
         "max_violation": {
             "position": _violation(ts.q, lim.get("position_lower"), lim.get("position_upper")),
             "velocity": _violation(ts.qd, lim.get("velocity_lower"), lim.get("velocity_upper")),
             "acceleration": _violation(ts.qdd, lim.get("acceleration_lower"), lim.get("acceleration_upper")),
+            "actual_acceleration": _violation(actual, lim.get("acceleration_lower"),
+                                              lim.get("acceleration_upper")),
             "torque": _violation(ts.tau, lim.get("torque_lower"), lim.get("torque_upper")),
         },
         "infeasible_steps": int(np.count_nonzero(ts.status == int(Status.INFEASIBLE))),

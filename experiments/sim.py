@@ -7,6 +7,9 @@ build theirs) and steps them at the control rate. Per instant k at t_k = k·Δt:
     ref = path(t_k);  ω = disturbance(t_k)
     τ_k = controller.step(t_k, θ_k, θ̇_k, ref, ω if ω enters b0)
     (θ_{k+1}, θ̇_{k+1}) = plant.step(τ_k, Δt, ω if ω acts on the robot)
+
+Row k records the state at t_k, the commanded θ̈_k and τ_k, and the acceleration the robot
+actually had over the step, (θ̇_{k+1} − θ̇_k)/Δt (``qdd_actual``).
 """
 
 from __future__ import annotations
@@ -100,6 +103,7 @@ def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeS
                     lam3=l3, status=int(o.status), iterations=o.result.iterations if o.result else 0,
                     residual=o.result.residual if o.result else np.nan, solve_time_us=o.solve_time_us)
         plant.step(o.tau, dt, w if setup.omega_on_plant else None)
+        out.set_row(k, qdd_actual=plant.mean_acceleration)  # (θ̇_{k+1} − θ̇_k)/Δt
         if progress is not None and time.monotonic() >= next_report:
             now = time.monotonic()
             rate = (k + 1) / max(now - t_wall, 1e-9)

@@ -17,7 +17,15 @@ status             (N,)     int8        solver status code of the instant
 iterations         (N,)     int32       solver iterations of the instant
 residual           (N,)     float64     solver residual of the instant
 solve_time_us      (N,)     float64     solver wall time [µs]
+qdd_actual         (N, n)   float64     the robot's actual joint acceleration [rad/s²]
 =================  =======  ==========  ==================================================
+
+``qdd_actual[k]`` is the plant's *mean* acceleration over the step that starts at ``t[k]``,
+(θ̇_{k+1} − θ̇_k)/Δt (not the ABA value at the step's start): what the robot really did with
+the command ``qdd[k]``/``tau[k]``. The in-process run stores the plant's value for every row;
+a run read back from a bag (or built without it) derives it from consecutive velocities with
+:func:`actual_acceleration` — the same numbers, except the last row, which is NaN there (its
+next state is not recorded).
 
 ``meta`` is a JSON-serialisable dict. Keys the figures and metrics read (all optional):
 ``scenario``, ``scheme``, ``robot``, ``joint_names`` (list of n str), ``solver`` (dict with
@@ -48,6 +56,7 @@ __all__ = [
     "FORMAT_VERSION",
     "LIMIT_KEYS",
     "ExperimentError",
+    "actual_acceleration",
     "TimeSeries",
     "TimeSeriesBuilder",
     "TimeSeriesError",
@@ -55,8 +64,9 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 
-FORMAT_VERSION = 1
-"""Version of the .npz layout written by :meth:`TimeSeries.save`."""
+FORMAT_VERSION = 2
+"""Version of the .npz layout written by :meth:`TimeSeries.save` (2 added ``qdd_actual``;
+version-1 files load with it derived from ``qd``)."""
 
 # field name → (column kind, dtype); kind "" is (N,), "n" is (N, n joints), "m" is (N, m task).
 _LAYOUT: dict[str, tuple[str, type[np.generic]]] = {
@@ -75,6 +85,7 @@ _LAYOUT: dict[str, tuple[str, type[np.generic]]] = {
     "iterations": ("", np.int32),
     "residual": ("", np.float64),
     "solve_time_us": ("", np.float64),
+    "qdd_actual": ("n", np.float64),
 }
 
 FIELDS: tuple[str, ...] = tuple(_LAYOUT)
@@ -97,6 +108,23 @@ LIMIT_KEYS: tuple[str, ...] = (
 _ZERO_DEFAULT = frozenset(
     {"omega", "lam1", "lam2", "lam3", "status", "iterations", "solve_time_us"}
 )
+
+
+def actual_acceleration(t: FloatArray, qd: FloatArray, dt: float | None = None) -> FloatArray:
+    """(θ̇_{k+1} − θ̇_k)/Δt_k [rad/s²] from velocities ``qd`` [rad/s] (N, n) at times ``t`` [s]
+    (N,); the last row is NaN. Δt_k is ``dt`` [s] (the control period, as integer ns) wherever
+    the stamps are one period apart (to 1 ns), else the stamps' difference."""
+    qd = np.asarray(qd, dtype=np.float64)
+    out = np.full(qd.shape, np.nan)
+    if qd.ndim != 2 or qd.shape[0] < 2:
+        return out
+    step = np.diff(np.asarray(t, dtype=np.float64))
+    if dt is not None and math.isfinite(dt) and dt > 0:
+        period = round(float(dt) * 1e9) / 1e9
+        step = np.where(np.abs(step - period) < 1e-9, period, step)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out[:-1] = np.diff(qd, axis=0) / step[:, None]
+    return out
 
 
 class ExperimentError(ValueError):
@@ -126,10 +154,16 @@ class TimeSeries:
     iterations: npt.NDArray[np.int32]
     residual: FloatArray
     solve_time_us: FloatArray
+    qdd_actual: FloatArray | None = None  # None: derived from qd (see actual_acceleration)
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=np.float64)
+        if self.qdd_actual is None:
+            dt = self.meta.get("dt") if isinstance(self.meta, dict) else None
+            self.qdd_actual = actual_acceleration(
+                t, self.qd, float(dt) if isinstance(dt, (int, float)) else None
+            )
         if t.ndim != 1:
             msg = f"TimeSeries: t must be 1-D, got shape {t.shape}"
             raise TimeSeriesError(msg)
@@ -237,7 +271,12 @@ class TimeSeries:
         src = Path(path)
         try:
             with np.load(src, allow_pickle=False) as data:
-                missing = [name for name in (*FIELDS, "meta") if name not in data.files]
+                optional = {"qdd_actual"}  # absent from version-1 files: derived
+                missing = [
+                    name
+                    for name in (*FIELDS, "meta")
+                    if name not in data.files and name not in optional
+                ]
                 if missing:
                     msg = f"TimeSeries.load: {str(src)!r} lacks fields {missing}"
                     raise TimeSeriesError(msg)
@@ -248,7 +287,7 @@ class TimeSeries:
                         f"this code reads up to {FORMAT_VERSION}"
                     )
                     raise TimeSeriesError(msg)
-                arrays = {name: np.array(data[name]) for name in FIELDS}
+                arrays = {name: np.array(data[name]) for name in FIELDS if name in data.files}
                 meta_json = str(data["meta"])
         except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
             if isinstance(exc, TimeSeriesError):
@@ -266,9 +305,9 @@ class TimeSeries:
 class TimeSeriesBuilder:
     """Preallocated rows for a run loop; fill row k with :meth:`set_row`, then :meth:`build`.
 
-    Unset entries of a row are NaN for ``q, qd, qdd, tau, r, r_d, residual`` and zero for
-    ``omega, lam1, lam2, lam3, status, iterations, solve_time_us``. Every filled row must set
-    ``t``. :meth:`build` keeps rows ``0 … K`` where K is the last filled row, and refuses gaps.
+    Unset entries of a row are NaN for ``q, qd, qdd, tau, r, r_d, residual, qdd_actual`` and
+    zero for ``omega, lam1, lam2, lam3, status, iterations, solve_time_us``. Every filled row
+    must set ``t``. :meth:`build` keeps rows ``0 … K`` where K is the last filled row, and refuses gaps.
     """
 
     def __init__(

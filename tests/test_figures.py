@@ -260,3 +260,73 @@ def test_plot_errors(tmp_path: Path):
         )
     with pytest.raises(FigureError, match="at least 2 samples"):
         plot_run(synthetic_run(rows=1), tmp_path)
+
+
+# --- the robot's actual acceleration, its metrics and figure; the 3-D path's axes -------------
+
+
+def test_actual_acceleration_is_derived_from_consecutive_velocities_when_not_given():
+    ts = synthetic_run(rows=30)
+    expected = (ts.qd[1:] - ts.qd[:-1]) / 0.001  # meta dt, not the rows' own spacing
+    ts2 = synthetic_run(rows=30)
+    ts2.t = 0.001 * np.arange(30)
+    derived = TimeSeries(**{k: getattr(ts2, k) for k in FIELDS if k != "qdd_actual"}, meta=ts2.meta)
+    np.testing.assert_array_equal(derived.qdd_actual[:-1], expected)
+    assert np.all(np.isnan(derived.qdd_actual[-1]))
+    # irregular stamps (not one period apart): their own differences
+    assert np.allclose(ts.qdd_actual[:-1], (ts.qd[1:] - ts.qd[:-1]) / np.diff(ts.t)[:, None])
+
+
+def test_version_1_files_load_with_the_actual_acceleration_derived(tmp_path: Path):
+    import json
+
+    ts = synthetic_run(rows=12)
+    arrays = {name: getattr(ts, name) for name in FIELDS if name != "qdd_actual"}
+    np.savez(tmp_path / "v1.npz", meta=np.array(json.dumps(ts.meta)), format_version=np.array(1),
+             **arrays)
+    back = TimeSeries.load(tmp_path / "v1.npz")
+    np.testing.assert_array_equal(back.qdd_actual, ts.qdd_actual)
+
+
+def test_actual_acceleration_metrics_skip_the_last_step_a_bag_cannot_hold():
+    from experiments.metrics import compute_metrics
+
+    ts = synthetic_run(rows=40)
+    ts.qdd_actual = np.zeros_like(ts.qdd)
+    ts.qdd_actual[7, 2] = -5.5  # 1.5 past the −4 rad/s² bound
+    ts.qdd_actual[-1, 0] = 50.0  # last row: not counted
+    m = compute_metrics(ts)
+    assert m["peak_actual_acceleration"] == [0.0, 0.0, 5.5, 0.0, 0.0, 0.0]
+    assert m["max_violation"]["actual_acceleration"] == pytest.approx(1.5)
+    assert m["max_violation"]["acceleration"] == 0.0  # the commanded θ̈ stays in the box
+    ts.qdd_actual[:-1] = np.nan  # a bag of one instant, or NaN-only: zero, not NaN
+    assert compute_metrics(ts)["peak_actual_acceleration"] == [0.0] * 6
+
+
+def test_acceleration_panel_draws_the_actual_beside_the_commanded():
+    from experiments.figures import _joint_panel, _new_figure
+
+    ts = synthetic_run(rows=50)
+    ts.qdd_actual = ts.qdd + 0.5
+    ax = _new_figure(5, 4).add_subplot(1, 1, 1)
+    _joint_panel("joint_acceleration")(ax, ts)
+    lines = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == len(ts)]
+    assert len(lines) == 2 * ts.n_joints
+    dotted = [ln for ln in lines if ln.get_linestyle() == ":"]
+    np.testing.assert_array_equal(np.column_stack([ln.get_ydata() for ln in dotted]), ts.qdd_actual)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "commanded" in labels and "actual" in labels
+
+
+@pytest.mark.parametrize("z_wiggle", [0.0, 2e-5])
+def test_path_3d_has_equal_axis_spans_so_a_flat_path_looks_flat(z_wiggle: float):
+    from experiments.figures import _MIN_PATH_SPAN, _new_figure, _panel_path_3d
+
+    ts = synthetic_run(rows=200)
+    ts.r[:, 2] = ts.r_d[:, 2] + z_wiggle * np.sin(np.arange(200))
+    ax = _new_figure(5, 4).add_subplot(1, 1, 1, projection="3d")
+    _panel_path_3d(ax, ts)
+    spans = [np.ptp(lim) for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())]
+    data = np.vstack([ts.r, ts.r_d])
+    assert spans == pytest.approx([max(np.ptp(data, axis=0).max(), _MIN_PATH_SPAN)] * 3, rel=1e-9)
+    assert spans[2] > 1000 * z_wiggle

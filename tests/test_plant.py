@@ -210,3 +210,38 @@ def test_unusable_commands_raise_plant_error_and_change_nothing(tau, omega, dt, 
 def test_unusable_settings_raise_plant_error(kwargs: dict, match: str) -> None:
     with pytest.raises(PlantError, match=match):
         Plant(puma(), Q0_PUMA, **kwargs)
+
+
+# -- the actual θ̈ in the run record ---------------------------------------------------------
+
+def short_run(name: str, duration: float = 0.5):  # noqa: ANN201
+    import dataclasses
+
+    from experiments.scenario import load_scenario
+    from experiments.sim import build_setup, run
+
+    sc = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
+    return run(build_setup(dataclasses.replace(sc, common={**sc.common, "duration": duration})))
+
+
+def test_run_records_the_plants_actual_acceleration_beside_the_commanded_one() -> None:
+    from experiments.timeseries import actual_acceleration
+
+    ts = short_run("puma_butterfly")
+    assert np.all(np.isfinite(ts.qdd_actual))
+    # What a bag's reader derives from consecutive velocities: the same numbers.
+    derived = actual_acceleration(ts.t, ts.qd, ts.meta["dt"])
+    np.testing.assert_array_equal(derived[:-1], ts.qdd_actual[:-1])
+    # Without ω on the robot, τ = Mθ̈ + c + g makes the robot do what was commanded, up to the
+    # O(Δt) change of M, c, g over the step (held torque).
+    assert 0.0 < np.max(np.abs(ts.qdd_actual - ts.qdd)) < 5e-3
+
+
+def test_omega_on_the_robot_shows_in_the_actual_acceleration() -> None:
+    ts = short_run("puma_butterfly_constant_plantside")
+    model = puma()
+    w = ts.omega
+    assert np.all(np.linalg.norm(w, axis=1) > 1.0)
+    for k in range(0, len(ts), 25):
+        _r, J, _jv = model.kinematics(ts.q[k], ts.qd[k])
+        np.testing.assert_allclose(J @ (ts.qdd_actual[k] - ts.qdd[k]), w[k], atol=0.02)

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 KEYS = {"scenario", "scheme", "duration_s", "steps", "transient_s", "tracking_error_max", "tracking_error_rms",
         "tracking_error_final", "peak_abs_velocity", "peak_abs_acceleration", "peak_abs_torque", "max_violation",
-        "infeasible_steps", "solver"}
+        "infeasible_steps", "solver", "peak_actual_acceleration"}
 
 
 def short(tmp_path: Path, name: str = "puma_triangle_constant", duration: float = 0.6) -> Path:
@@ -31,7 +31,7 @@ def test_report_has_exactly_the_contract_keys_and_the_figures(tmp_path: Path, ca
     assert main([str(short(tmp_path)), "--out", str(out), "--quiet"]) == 0
     m = json.loads((out / "metrics.json").read_text())
     assert set(m) == KEYS
-    assert set(m["max_violation"]) == {"position", "velocity", "acceleration", "torque"}
+    assert set(m["max_violation"]) == {"position", "velocity", "acceleration", "actual_acceleration", "torque"}
     assert set(m["solver"]) == {"name", "mode", "iterations_median", "iterations_max", "residual_max",
                                 "solve_time_us_median", "solve_time_us_p99"}
     assert m["steps"] == 600 and m["duration_s"] == pytest.approx(0.6)
@@ -39,6 +39,7 @@ def test_report_has_exactly_the_contract_keys_and_the_figures(tmp_path: Path, ca
     ts = TimeSeries.load(out / "timeseries.npz")
     assert len(ts) == 600
     np.testing.assert_allclose(max(m["peak_abs_torque"]), np.abs(ts.tau).max())
+    np.testing.assert_allclose(m["peak_actual_acceleration"], np.abs(ts.qdd_actual[:-1]).max(axis=0))
     for png in ("overview.png", "path_3d.png", "joint_torque.png", "error_norm.png"):
         assert (out / png).stat().st_size > 10_000
     assert "tracking error max" in capsys.readouterr().out
