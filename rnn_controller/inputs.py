@@ -10,7 +10,7 @@ Stamps are integer nanoseconds on the node's clock.
 
 from __future__ import annotations
 
-from collections import OrderedDict
+import bisect
 from typing import Sequence
 
 import numpy as np
@@ -67,37 +67,45 @@ class JointMap:
 
 
 class StampedBuffer:
-    """The last ``capacity`` samples (tuples of arrays) by stamp [ns]."""
+    """The last ``capacity`` samples (tuples of arrays) by stamp [ns], kept sorted by stamp.
+
+    Any stamp order is accepted; the oldest stamps are the ones evicted, so one far-future
+    stamp cannot pin the buffer, and a lookup is a binary search (O(log n)) whatever arrived.
+    """
 
     def __init__(self, capacity: int = 2000) -> None:
         self.capacity = capacity
-        self._data: OrderedDict[int, tuple[FloatArray, ...]] = OrderedDict()
-        self._latest: int | None = None
+        self._data: dict[int, tuple[FloatArray, ...]] = {}
+        self._stamps: list[int] = []  # sorted
 
     def put(self, stamp_ns: int, *arrays: FloatArray) -> None:
         if not all(np.all(np.isfinite(a)) for a in arrays):
             raise InputError(f"sample stamped {stamp_ns} ns has non-finite values")
+        stamp_ns = int(stamp_ns)
+        if stamp_ns not in self._data:
+            if not self._stamps or stamp_ns > self._stamps[-1]:
+                self._stamps.append(stamp_ns)
+            else:
+                bisect.insort(self._stamps, stamp_ns)
         self._data[stamp_ns] = arrays
-        self._data.move_to_end(stamp_ns)
-        if self._latest is None or stamp_ns > self._latest:
-            self._latest = stamp_ns
-        while len(self._data) > self.capacity:
-            self._data.popitem(last=False)
+        if len(self._stamps) > self.capacity:
+            drop = len(self._stamps) - self.capacity
+            for s in self._stamps[:drop]:
+                del self._data[s]
+            del self._stamps[:drop]
 
     def exact(self, stamp_ns: int) -> tuple[FloatArray, ...] | None:
         return self._data.get(stamp_ns)
 
     def latest_at_or_before(self, stamp_ns: int) -> tuple[int, tuple[FloatArray, ...]] | None:
-        if self._latest is not None and self._latest <= stamp_ns:
-            return self._latest, self._data[self._latest]
-        best = None
-        for s in self._data:
-            if s <= stamp_ns and (best is None or s > best):
-                best = s
-        return None if best is None else (best, self._data[best])
+        i = bisect.bisect_right(self._stamps, stamp_ns)
+        if i == 0:
+            return None
+        s = self._stamps[i - 1]
+        return s, self._data[s]
 
     def __len__(self) -> int:
-        return len(self._data)
+        return len(self._stamps)
 
 
 def advance_reference(r: FloatArray, rd: FloatArray, rdd: FloatArray, dt: float) -> tuple[FloatArray, ...]:

@@ -102,7 +102,7 @@ class RnnControllerNode:
         self.last_good: tuple[np.ndarray, np.ndarray] | None = None
         self.pending: list[tuple[int, np.ndarray, np.ndarray] | None] = []
         self.counts = {"instants": 0, "infeasible": 0, "not_converged": 0, "stale": 0, "dropped_states": 0,
-                       "dropped_samples": 0, "safe": 0}
+                       "dropped_samples": 0, "safe": 0, "callback_errors": 0}
         self.level = 0
         self.message = "starting"
         #: problem text -> (level, monotonic ns last seen); the published level is the worst
@@ -170,6 +170,32 @@ class RnnControllerNode:
 
     # -- inputs --------------------------------------------------------------------------------
     def on_state(self, msg: Any) -> None:
+        """A joint state (lock-step: acted on at once). Never raises: a failure is logged and,
+        in lock-step, answered with the safe command, so the plant gets one command per state."""
+        try:
+            self._on_state(msg)
+        except Exception as exc:  # noqa: BLE001 - nothing from a topic may stop control
+            self._callback_failed("joint state", exc, publish_safe=self.lockstep)
+
+    def on_timer(self) -> None:
+        """The real-time deadline. Never raises: a failing period still sends the safe command."""
+        try:
+            self._on_timer()
+        except Exception as exc:  # noqa: BLE001
+            self._callback_failed("control period", exc, publish_safe=True)
+
+    def _callback_failed(self, what: str, exc: Exception, publish_safe: bool) -> None:
+        self.counts["callback_errors"] += 1
+        text = f"{what} failed ({type(exc).__name__}: {exc}): safe command"
+        self._set_level(2, f"{what} failed: safe command")
+        self.log.error(text, throttle_duration_sec=1.0)
+        if publish_safe:
+            try:
+                self._publish_tau(self._safe(), None)
+            except Exception as exc2:  # noqa: BLE001 - last resort: gravity compensation failed
+                self.log.error(f"safe command failed too: {exc2}", throttle_duration_sec=1.0)
+
+    def _on_state(self, msg: Any) -> None:
         stamp = stamp_ns(msg.header.stamp)
         try:
             q, v = self.joints.extract(list(msg.name), msg.position, msg.velocity)
@@ -195,7 +221,7 @@ class RnnControllerNode:
             vec = lambda v: np.array([v.x, v.y, v.z][:m], dtype=np.float64)  # noqa: E731
             self.refs.put(stamp_ns(msg.header.stamp), vec(pt.transforms[0].translation),
                           vec(pt.velocities[0].linear), vec(pt.accelerations[0].linear))
-        except (IndexError, AttributeError, InputError) as exc:
+        except Exception as exc:  # noqa: BLE001 - malformed sample: dropped, never raised
             self.counts["dropped_samples"] += 1
             self.log.error(f"dropped /reference sample: {exc}", throttle_duration_sec=1.0)
             return
@@ -203,10 +229,11 @@ class RnnControllerNode:
             self._drain()
 
     def on_disturbance(self, msg: Any) -> None:
-        a = msg.accel.linear
         try:
-            self.omegas.put(stamp_ns(msg.header.stamp), np.array([a.x, a.y, a.z][:self.model.m], dtype=np.float64))
-        except InputError as exc:
+            a = msg.accel.linear
+            self.omegas.put(stamp_ns(msg.header.stamp),
+                            np.array([a.x, a.y, a.z][:self.model.m], dtype=np.float64))
+        except Exception as exc:  # noqa: BLE001 - malformed sample: dropped, never raised
             self.counts["dropped_samples"] += 1
             self.log.error(f"dropped /disturbance sample: {exc}", throttle_duration_sec=1.0)
             return
@@ -222,7 +249,11 @@ class RnnControllerNode:
             if ref is None or (self.need_omega and w is None):
                 return
             self.pending.pop(0)
-            self.act(stamp, q, v, Reference(*ref), w[0] if w is not None else self._latest_omega(stamp))
+            try:
+                self.act(stamp, q, v, Reference(*ref),
+                         w[0] if w is not None else self._latest_omega(stamp))
+            except Exception as exc:  # noqa: BLE001 - one command per state: the safe one
+                self._callback_failed("control instant", exc, publish_safe=True)
 
     def _latest_omega(self, stamp: int) -> np.ndarray | None:
         if not self.use_omega:
@@ -239,7 +270,7 @@ class RnnControllerNode:
             return None
         return Reference(*advance_reference(*hit[1], (stamp - hit[0]) * 1e-9))
 
-    def on_timer(self) -> None:
+    def _on_timer(self) -> None:
         self.timing.tick(time.monotonic_ns())
         now = self.node.get_clock().now().nanoseconds
         if self.latest is None or self.stale.stale(now):
@@ -321,7 +352,8 @@ class RnnControllerNode:
         return lay
 
     def _meta(self, scenario: str, transient: float) -> dict[str, Any]:
-        return run_meta(self.config, self.model, scenario=scenario, transient_s=transient)
+        return run_meta(self.config, self.model, scenario=scenario, transient_s=transient,
+                        lockstep=self.lockstep)
 
     def _set_level(self, level: int, message: str) -> None:
         """Report a condition: level 1 (WARN) or 2 (ERROR) marks a problem seen now, level 0

@@ -257,3 +257,57 @@ def test_the_scenario_loader_accepts_every_key_the_nodes_declare(tmp_path: Path)
     f.write_text(text.replace("stale_command_timeout", "stale_comand_timeout"))
     with pytest.raises(ScenarioError, match="stale_comand_timeout"):
         load_scenario(f)
+
+
+def test_stamped_buffer_survives_a_far_future_stamp() -> None:
+    """One far-future stamp neither pins the buffer nor slows or breaks later lookups."""
+    from rnn_controller.inputs import StampedBuffer
+
+    buf = StampedBuffer(capacity=100)
+    buf.put(10**18, np.zeros(3))
+    for k in range(2000):
+        buf.put(k * 1_000_000, np.full(3, float(k)))
+    hit = buf.latest_at_or_before(10**18 + 1)
+    assert hit is not None and hit[0] == 10**18  # the newest stamp is still there
+    hit = buf.latest_at_or_before(1999 * 1_000_000 + 5)
+    assert hit is not None and hit[0] == 1999 * 1_000_000 and hit[1][0][0] == 1999.0
+    assert len(buf) == 100
+    assert buf.latest_at_or_before(1899 * 1_000_000) is None  # evicted: the oldest stamps go
+    buf.put(1950 * 1_000_000 + 5, np.ones(3))  # out of order: kept sorted
+    assert buf.latest_at_or_before(1950 * 1_000_000 + 6)[0] == 1950 * 1_000_000 + 5
+
+
+def test_a_failing_control_instant_still_sends_the_safe_command() -> None:
+    with runtime():
+        nodes, objs = make_suite(scenario_args("puma_butterfly", "-p", "lockstep:=false",
+                                               "-p", "control_rate_hz:=200.0"),
+                                 which=("rnn_controller",))
+        ctrl = objs["rnn_controller"]
+        arm_node = rt.create_node("arm")
+        arm = Arm(arm_node, with_disturbance=False)
+        start_nodes([ctrl, arm], nodes + [arm_node], timeout=20)
+        nodes = nodes + [arm_node]
+
+        def boom(*_a, **_k):  # noqa: ANN002, ANN003, ANN202
+            raise RuntimeError("injected")
+
+        ctrl.controller.step = boom
+        from robot_model import RobotModel
+
+        model = RobotModel.from_name("puma560")
+        q = np.full(6, 0.2)
+        clock = ctrl.node.get_clock()
+
+        def feed() -> bool:
+            t = clock.now().nanoseconds
+            arm.send_reference(t, model.forward_kinematics(q))
+            arm.send_state(t, q)
+            return False
+
+        assert wait_until(lambda: feed() or ctrl.counts["callback_errors"] >= 5, nodes, 15)
+        n = len(arm.cmds.msgs)
+        assert wait_until(lambda: feed() or len(arm.cmds.msgs) > n + 5, nodes, 15)
+        _M, g = model.dynamics(q, np.zeros(6))
+        got = np.asarray(arm.cmds.msgs[-1].data)
+        np.testing.assert_allclose(got, np.clip(g, -40, 40), atol=1e-9)  # safe: g(θ) at rest
+        assert wait_until(lambda: 2 in _levels(arm), nodes, 10)
