@@ -26,8 +26,8 @@ import numpy as np
 import ros2_runtime as rt
 from robot_model import ROBOT_PARAMETERS, model_from_params
 from ros2_runtime.convert import float64_multi_array_to_numpy, joint_state_from_numpy
-from ros2_runtime.suite import (QOS_CLOCK_PUB, QOS_RELIABLE, ReadyWatch, declare, run_node, set_stamp,
-                                stamp_ns)
+from ros2_runtime.suite import (QOS_CLOCK_PUB, QOS_RELIABLE, ReadyWatch, declare, require_positive,
+                                run_node, set_stamp, stamp_ns)
 
 from .plant import Plant, PlantError
 
@@ -73,6 +73,7 @@ class PlantSimNode:
             raise PlantError(f"parameter 'control_rate_hz' must be > 0, got {rate}")
         self.step_ns = int(round(1e9 / rate))
         self.dt = self.step_ns / 1e9
+        require_positive(p, "duration", "command_timeout", "stale_command_timeout", "match_timeout")
         self.steps = int(round(float(p["duration"]) / self.dt))
         pub_rate = float(p["publish_rate_hz"])
         if not 0 < pub_rate <= rate:

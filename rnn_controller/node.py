@@ -25,7 +25,8 @@ import numpy as np
 import ros2_runtime as rt
 from robot_model import ROBOT_PARAMETERS, model_from_params
 from ros2_runtime.convert import float64_multi_array_from_numpy
-from ros2_runtime.suite import QOS_LATCHED, QOS_RELIABLE, Ready, declare, run_node, set_stamp, stamp_ns
+from ros2_runtime.suite import (QOS_LATCHED, QOS_RELIABLE, Ready, declare, require_positive, run_node,
+                                set_stamp, stamp_ns)
 
 from .config import PARAMETERS as CONTROL_PARAMETERS
 from .config import PER_JOINT, ControllerConfig, run_meta
@@ -57,9 +58,8 @@ class RnnControllerNode:
         p = declare(node, NODE_PARAMETERS)
         # ω is an optional input on a real arm (zero until a sample arrives); a lock-step run
         # waits for the sample of each instant so that it is deterministic.
-        p.update(declare(node, {"disturbance_required": bool(p["lockstep"])}))
-        self.diag_window_ns = int(float(declare(node, {"diagnostics_window": 1.0})
-                                        ["diagnostics_window"]) * 1e9)
+        p.update(declare(node, {"disturbance_required": bool(p["lockstep"]),
+                                "diagnostics_window": 1.0}))
         self.model = model_from_params(rp, p["base_dir"])
         n = self.model.n
         lim = self.model.limits
@@ -81,6 +81,9 @@ class RnnControllerNode:
         self.controller.warm_up()
         self.joints = JointMap(self.model.joint_names)
         self.lockstep = bool(p["lockstep"])
+        require_positive(p, "state_timeout", "reference_timeout", "match_timeout",
+                         "diagnostics_window")
+        self.diag_window_ns = int(float(p["diagnostics_window"]) * 1e9)
         self.state_timeout_ns = int(float(p["state_timeout"]) * 1e9)
         self.ref_timeout_ns = int(float(p["reference_timeout"]) * 1e9)
         self.match_timeout = float(p["match_timeout"])

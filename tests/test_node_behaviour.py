@@ -311,3 +311,20 @@ def test_a_failing_control_instant_still_sends_the_safe_command() -> None:
         got = np.asarray(arm.cmds.msgs[-1].data)
         np.testing.assert_allclose(got, np.clip(g, -40, 40), atol=1e-9)  # safe: g(θ) at rest
         assert wait_until(lambda: 2 in _levels(arm), nodes, 10)
+
+
+@pytest.mark.parametrize("node,param", [
+    ("rnn_controller", "state_timeout:=-1.0"), ("rnn_controller", "reference_timeout:=-1.0"),
+    ("plant_sim", "duration:=-5.0"), ("plant_sim", "command_timeout:=-1.0"),
+    ("plant_sim", "stale_command_timeout:=-1.0"),
+])
+def test_a_timeout_or_duration_that_would_disable_a_safety_behaviour_is_refused(
+        node: str, param: str) -> None:
+    p = subprocess.run([str(BIN / node), "--ros-args", "--params-file",
+                        str(ROOT / "scenarios" / "puma_butterfly.yaml"), "-p", param],
+                       capture_output=True, text=True, timeout=120, env=_env())
+    assert p.returncode == 2
+    name = param.split(":=")[0]
+    assert p.stderr.strip().splitlines()[-1] == (
+        f"{node}: error: parameter {name!r} must be a positive number, got -"
+        f"{param.split(':=-')[1]}")
