@@ -106,6 +106,7 @@ class ArmStandin:
                                  qos=ros_qos(10))
         self.readers: list[DataReader] = []
         self.published = 0
+        self.max_gap_s = 0.0  # longest interval between two published states [s]
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -130,10 +131,13 @@ class ArmStandin:
                           velocity=[0.0] * n, effort=[0.0] * n)
 
     def _run(self) -> None:
-        next_t = time.monotonic()
+        next_t = last = time.monotonic()
         while not self._stop.is_set():
             self.writer.write(self.state(time.time_ns()))
             self.published += 1
+            now = time.monotonic()
+            self.max_gap_s = max(self.max_gap_s, now - last)
+            last = now
             next_t += self.period_s
             delay = next_t - time.monotonic()
             if delay > 0:

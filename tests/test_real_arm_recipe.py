@@ -378,5 +378,7 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
              and not any(np.allclose(row, s, rtol=0, atol=1e-9) for s in safe)]
     assert not stray, (f"{len(stray)} of {len(data)} commands are neither a record's τ nor "
                        f"safe: {stray[:3]}")
+    n_safe = sum(bool(np.allclose(row, g_held, rtol=0, atol=1e-9)) for row in data)
     print(f"{len(cmds)} commands, {len(recs)} records ({unclipped} unclipped), "
-          f"{sum(tuple(r) in taus for r in data)} commands paired with a record")
+          f"{sum(tuple(r) in taus for r in data)} commands paired with a record, {n_safe} safe; "
+          f"stand-in: {arm.published} states, longest gap {arm.max_gap_s * 1e3:.1f} ms")
