@@ -2,9 +2,22 @@
 
 Bag format: rosbag2 metadata version 9, MCAP storage (``storage:=sqlite3`` also works),
 serialization ``cdr``, one ``offered_qos_profiles`` list per topic, ``ros_distro: jazzy``.
-Every storage file is written by rosbags' :class:`rosbags.rosbag2.Writer`; the bag's
-``metadata.yaml`` is composed here from the per-file metadata rosbags writes, because the
-bag is split into several files (below).
+MCAP files are written with PyPI ``mcap``'s writer as rosbag2_storage_mcap (Jazzy) writes
+them (:class:`_McapFile`): profile ``ros2``, one ``ros2msg`` schema per type (the message
+definition with its dependencies, from rosbags' Jazzy typestore), one channel per topic whose
+metadata holds ``offered_qos_profiles`` (v9 YAML) and ``topic_type_hash`` (the RIHS01 hash the
+runtime also announces in its endpoints' USER_DATA), and at close a ``rosbag2`` metadata record
+(``serialized_metadata``). sqlite3 files are written by rosbags' :class:`rosbags.rosbag2.Writer`.
+The bag's ``metadata.yaml`` is composed here from the per-file metadata, because the bag is
+split into several files (below).
+
+Compression (``storage_preset_profile:=zstd_fast``, rosbag2's preset name): MCAP's own chunk
+compression, every chunk zstd-compressed, as rosbag2's ``zstd_fast`` preset does (PyPI mcap
+compresses at zstd's default level 3, the preset at level −5: a little smaller, a little
+slower). Every MCAP reader opens such a file (``mcap`` CLI, viewers, rosbags, rosbag2) without
+unpacking a whole file first; ``metadata.yaml`` says ``compression_format: ""`` and
+``compression_mode: ""``, as rosbag2 writes it for storage-level compression (its compression
+fields describe only its own file/message compression).
 
 Time stamps: each message is logged with its **receive time** — the recorder node's clock
 (``now()``, so ``/clock`` when ``use_sim_time:=true``) read in the subscription callback — as
@@ -13,8 +26,8 @@ should show when data arrived). ``experiments.bag.read_run`` uses the state reco
 ``stamp_ns`` field, so analysis does not depend on this choice.
 
 Kill safety (SIGKILL, power loss): the bag is split into files of at most
-``split_duration`` seconds of wall time (default 1 s). A split is written by its own rosbags
-Writer in ``BAG/.partial/NAME_k/`` and, once closed (MCAP summary and footer written), moved
+``split_duration`` seconds of wall time (default 1 s). A split is written by its own writer
+in ``BAG/.partial/NAME_k/`` and, once closed (MCAP summary and footer written), moved
 to ``BAG/NAME_k.mcap``; then ``BAG/metadata.yaml`` is rewritten atomically (write, fsync,
 rename) to list every closed file. So at any instant the bag directory is a complete bag of
 all closed splits, readable by rosbags, ``mcap`` and ``ros2 bag``, and a kill loses at most
@@ -24,9 +37,18 @@ One exception: a kill in the few milliseconds between moving a closed file into 
 and rewriting metadata.yaml leaves that file unlisted (then up to ``2 × split_duration``
 are missing from the bag as left). :func:`recover_bag` repairs both cases: it adds unlisted
 files, and salvages from the cut file of the open split what it holds on disk (its whole
-MCAP chunks; rosbags keeps the current ≤ 1 MiB chunk in memory) with PyPI ``mcap``'s
+MCAP chunks; the writer keeps the current ≤ 768 KiB chunk in memory) with PyPI ``mcap``'s
 stream reader. With ``storage:=sqlite3`` the open split holds nothing (rosbags commits only
 on close), so only the closed splits survive.
+
+Restart: a recorder started on an output directory that is a bag it wrote itself (its
+``metadata.yaml``, its ``NAME_k`` files, its ``.partial/``), e.g. the same command line again
+after a kill, first repairs it with :func:`recover_bag` and then goes on recording **into the
+same bag** with new split files ``NAME_k`` numbered after the last one (rosbag2 tools read one
+bag of many files; several bags would have to be named one by one). It deletes or overwrites
+nothing it did not write; a non-empty directory that is not such a bag is refused. The
+restart is counted in ``metadata.yaml``'s ``custom_data`` (``bag_recorder.restarts``,
+``bag_recorder.recovered_messages``) and logged with what the cut file gave back.
 
 Types: the topics of msgs_conventions.md have a built-in type and publisher QoS
 (:data:`CONVENTION_TOPICS`). Any other topic must be given as ``"topic:=pkg/msg/Type"`` in
@@ -49,6 +71,7 @@ import contextlib
 import datetime as _dt
 import os
 import queue
+import re
 import shutil
 import sys
 import threading
@@ -68,15 +91,17 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.errors import WriterError
-from rosbags.rosbag2.metadata import parse_qos
+from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 from rosbags.typesys import Stores, get_typestore
 
 from experiments.bag import BagError
+from ros2_runtime.dds.typehash import type_hash
 
 __all__ = [
     "CONVENTION_TOPICS",
     "DEFAULT_SPLIT_DURATION_S",
     "PARTIAL_DIR",
+    "STORAGE_PRESETS",
     "BagRecorder",
     "RecorderError",
     "TopicSpec",
@@ -95,6 +120,13 @@ PARTIAL_DIR = ".partial"
 DEFAULT_SPLIT_DURATION_S = 1.0
 
 _STORAGE = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+
+#: rosbag2_storage_mcap's preset profiles this recorder writes → MCAP chunk compression.
+#: ``zstd_fast``: zstd chunks (the preset: ``compression: Zstd``, level Fastest, no chunk CRC).
+STORAGE_PRESETS: dict[str, str] = {"none": "", "zstd_fast": "zstd"}
+
+#: [bytes] uncompressed chunk size: libmcap's default ``chunkSize``, which rosbag2 keeps.
+MCAP_CHUNK_SIZE = 786_432
 
 
 def offered_qos(depth: int, *, transient_local: bool = False) -> Qos:
@@ -193,6 +225,150 @@ def _write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+class ChannelSpec(NamedTuple):
+    """One topic of a storage file, as rosbag2 describes it."""
+
+    topic: str
+    msgtype: str
+    """ROS type name, ``pkg/msg/Name``."""
+    offered: list[Qos]
+    """The publishers' offered QoS profiles."""
+    msgdef: str
+    """The ``ros2msg`` message definition (with its dependencies), the MCAP schema's data."""
+    type_hash: str
+    """RIHS01 type description hash (``RIHS01_<64 hex>``)."""
+
+
+def channel_spec(topic: str, spec: TopicSpec, typestore: Any) -> ChannelSpec:
+    """The :class:`ChannelSpec` of a recorded topic: definition from rosbags' typestore, type
+    hash as ros2_runtime announces it in USER_DATA (same source: rosbags' Jazzy typestore)."""
+    msgdef, _ = typestore.generate_msgdef(spec.msgtype, ros_version=2)
+    digest = type_hash(spec.msgtype) or typestore.hash_rihs01(spec.msgtype)
+    return ChannelSpec(topic, spec.msgtype, [spec.offered], msgdef, digest)
+
+
+def _topic_metadata(ch: ChannelSpec) -> dict[str, Any]:
+    """``topic_metadata`` of a v9 metadata.yaml (rosbag2_storage's yaml.hpp keys)."""
+    return {
+        "name": ch.topic,
+        "type": ch.msgtype,
+        "serialization_format": "cdr",
+        "offered_qos_profiles": dump_qos_v9(ch.offered),
+        "type_description_hash": ch.type_hash,
+    }
+
+
+class _McapFile:
+    """One MCAP storage file written as rosbag2_storage_mcap (Jazzy) writes it.
+
+    ``DIR/DIR.mcap`` with profile ``ros2``; one schema per type (encoding ``ros2msg``), one
+    channel per topic (message encoding ``cdr``, metadata ``offered_qos_profiles`` and
+    ``topic_type_hash``), messages with log and publish time = the receive time [ns]; chunks
+    of :data:`MCAP_CHUNK_SIZE` bytes, zstd-compressed if ``compression == "zstd"``. At close:
+    the ``rosbag2`` metadata record (``serialized_metadata``, this file's rosbag2 metadata),
+    summary and footer, fsync, and ``DIR/metadata.yaml`` (the same metadata), which
+    :meth:`_BagIndex.add_closed_split` reads as it reads a rosbags split.
+    """
+
+    def __init__(self, split_dir: Path, channels: Sequence[ChannelSpec], compression: str) -> None:
+        from mcap.writer import CompressionType
+        from mcap.writer import Writer as McapWriter
+
+        split_dir.mkdir(parents=True)
+        self.split_dir = split_dir
+        self.file = split_dir / f"{split_dir.name}.mcap"
+        self._fh = self.file.open("xb")
+        kind = {"": CompressionType.NONE, "zstd": CompressionType.ZSTD}[compression]
+        self._writer = McapWriter(self._fh, chunk_size=MCAP_CHUNK_SIZE, compression=kind)
+        self._writer.start(profile="ros2", library="rnn-manipulator-control bag_recorder")
+        self.channels = list(channels)
+        schema_ids: dict[str, int] = {}
+        self._ids: dict[str, int] = {}
+        for ch in self.channels:
+            if ch.msgtype not in schema_ids:
+                schema_ids[ch.msgtype] = self._writer.register_schema(
+                    ch.msgtype, "ros2msg", ch.msgdef.encode()
+                )
+            qos_text = yaml.safe_dump(dump_qos_v9(ch.offered), sort_keys=False).strip()
+            self._ids[ch.topic] = self._writer.register_channel(
+                ch.topic,
+                "cdr",
+                schema_ids[ch.msgtype],
+                {"offered_qos_profiles": qos_text, "topic_type_hash": ch.type_hash},
+            )
+        self.counts: dict[str, int] = dict.fromkeys(self._ids, 0)
+        self._start = 2**63 - 1
+        self._end = 0
+
+    def write(self, topic: str, t_ns: int, raw: bytes | memoryview) -> None:
+        self._writer.add_message(self._ids[topic], t_ns, bytes(raw), t_ns)
+        self.counts[topic] += 1
+        self._start = min(self._start, t_ns)
+        self._end = max(self._end, t_ns)
+
+    def metadata(self) -> dict[str, Any]:
+        """rosbag2 v9 metadata of this one file."""
+        total = sum(self.counts.values())
+        start = self._start if total else 0
+        duration = self._end - self._start if total else 0
+        return {
+            "rosbag2_bagfile_information": {
+                "version": 9,
+                "storage_identifier": "mcap",
+                "duration": {"nanoseconds": duration},
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "message_count": total,
+                "topics_with_message_count": [
+                    {"topic_metadata": _topic_metadata(ch), "message_count": self.counts[ch.topic]}
+                    for ch in self.channels
+                ],
+                "compression_format": "",
+                "compression_mode": "",
+                "relative_file_paths": [self.file.name],
+                "files": [
+                    {
+                        "path": self.file.name,
+                        "starting_time": {"nanoseconds_since_epoch": start},
+                        "duration": {"nanoseconds": duration},
+                        "message_count": total,
+                    }
+                ],
+                "custom_data": {},
+                "ros_distro": "jazzy",
+            }
+        }
+
+    def close(self) -> None:
+        text = _dump_yaml(self.metadata())
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
+        self._writer.finish()
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+        self._fh.close()
+        (self.split_dir / "metadata.yaml").write_text(text, encoding="utf-8")
+
+
+class _SqliteFile:
+    """One sqlite3 storage file, written by rosbags' Writer (same interface as _McapFile)."""
+
+    def __init__(self, split_dir: Path, channels: Sequence[ChannelSpec]) -> None:
+        self._writer = Writer(split_dir, version=9, storage_plugin=StoragePlugin.SQLITE3)
+        self._writer.open()
+        self._conns = {
+            ch.topic: self._writer.add_connection(
+                ch.topic, ch.msgtype, msgdef=ch.msgdef, rihs01=ch.type_hash,
+                serialization_format="cdr", offered_qos_profiles=ch.offered,
+            )
+            for ch in channels
+        }  # fmt: skip
+
+    def write(self, topic: str, t_ns: int, raw: bytes | memoryview) -> None:
+        self._writer.write(self._conns[topic], t_ns, raw)
+
+    def close(self) -> None:
+        self._writer.close()
+
+
 class _BagIndex:
     """The closed files of a split bag and its metadata.yaml (rewritten on every change)."""
 
@@ -202,6 +378,7 @@ class _BagIndex:
         self.files: list[dict[str, Any]] = []
         self.topic_meta: dict[str, dict[str, Any]] = {}
         self.counts: dict[str, int] = {}
+        self.custom_data: dict[str, str] = {}
 
     @classmethod
     def load(cls, path: Path) -> _BagIndex:
@@ -217,7 +394,11 @@ class _BagIndex:
             name = item["topic_metadata"]["name"]
             index.topic_meta[name] = item["topic_metadata"]
             index.counts[name] = item["message_count"]
+        index.custom_data = {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
         return index
+
+    def write_metadata(self) -> None:
+        _write_atomic(self.path / "metadata.yaml", _dump_yaml(self.metadata()))
 
     def split_dir(self, k: int) -> Path:
         return self.path / PARTIAL_DIR / f"{self.path.name}_{k}"
@@ -244,7 +425,7 @@ class _BagIndex:
             name = item["topic_metadata"]["name"]
             self.topic_meta.setdefault(name, item["topic_metadata"])
             self.counts[name] = self.counts.get(name, 0) + item["message_count"]
-        _write_atomic(self.path / "metadata.yaml", _dump_yaml(self.metadata()))
+        self.write_metadata()
 
     def metadata(self) -> dict[str, Any]:
         """rosbag2 v9 metadata of the closed files."""
@@ -271,11 +452,77 @@ class _BagIndex:
                 "compression_mode": "",
                 "relative_file_paths": [f["path"] for f in self.files],
                 "files": self.files,
-                # An empty map, as rosbag2 writes it: its yaml-cpp decoder rejects null here.
-                "custom_data": {},
+                # A map (empty unless restarted), as rosbag2 writes it: its yaml-cpp decoder
+                # rejects null here.
+                "custom_data": dict(self.custom_data),
                 "ros_distro": "jazzy",
             }
         }
+
+
+class Resumed(NamedTuple):
+    """What a recorder found when it resumed a bag (:attr:`BagRecorder.resumed`)."""
+
+    files: int
+    """Closed files the bag held (after repair)."""
+    messages: int
+    """Messages those files hold."""
+    recovered: dict[str, int]
+    """Messages salvaged from cut files by :func:`recover_bag`, per topic."""
+    last_ns: int | None
+    """Receive time of the last message kept [ns] (None: no message)."""
+    restarts: int
+    """How often this bag has been resumed, this time included."""
+
+
+def _os_reason(exc: OSError) -> str:
+    """``[Errno 20] Not a directory: '/x'`` → ``not a directory: '/x'`` (one short phrase)."""
+    reason = (exc.strerror or str(exc)).lower()
+    where = exc.filename
+    return f"{reason}: {str(where)!r}" if where else reason
+
+
+def _foreign_entry(path: Path, storage: str) -> str | None:
+    """The first entry of ``path`` this recorder (storage ``storage``) did not write, as a
+    short description; None if every entry is its own: ``metadata.yaml`` (+ ``.tmp``) listing
+    only its own files, ``NAME_k.<ext>`` files, ``.partial/NAME_k/`` split directories."""
+    ext = {"mcap": "mcap", "sqlite3": "db3"}[storage]
+    own = re.compile(rf"{re.escape(path.name)}_\d+")
+    for entry in sorted(path.iterdir()):
+        name = entry.name
+        if name in ("metadata.yaml", "metadata.yaml.tmp") and entry.is_file():
+            continue
+        if name == PARTIAL_DIR and entry.is_dir():
+            for split in sorted(entry.iterdir()):
+                if not (split.is_dir() and own.fullmatch(split.name)):
+                    return f"{PARTIAL_DIR}/{split.name}"
+                for f in split.iterdir():
+                    if f.name != "metadata.yaml" and not f.name.startswith(split.name + "."):
+                        return f"{PARTIAL_DIR}/{split.name}/{f.name}"
+            continue
+        stem, dot, suffix = name.partition(".")
+        if entry.is_file() and own.fullmatch(stem) and dot:
+            if suffix != ext:
+                return f"{name!r}: another storage than {storage}"
+            continue
+        return repr(name)
+    meta = path / "metadata.yaml"
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+            listed = [str(f) for f in info.get("relative_file_paths", [])]
+            storage_id = info.get("storage_identifier", storage)
+            compressed = info.get("compression_mode", "")
+        except (yaml.YAMLError, KeyError, TypeError, AttributeError, UnicodeDecodeError):
+            return "metadata.yaml is not rosbag2 metadata"
+        if storage_id != storage:
+            return f"metadata.yaml: storage {storage_id}"
+        if compressed:
+            return f"metadata.yaml: compression_mode {compressed}"
+        for f in listed:
+            if not own.fullmatch(f.partition(".")[0]):
+                return f"metadata.yaml lists {f!r}"
+    return None
 
 
 class BagRecorder:
@@ -291,32 +538,49 @@ class BagRecorder:
         *,
         storage: str = "mcap",
         split_duration: float | None = DEFAULT_SPLIT_DURATION_S,
+        storage_preset_profile: str = "none",
+        resume: bool = False,
     ) -> None:
-        """Create the bag directory and open the first split.
+        """Create the bag directory (or resume the bag in it) and open the first split.
 
         Args:
-            path: Bag directory; must not exist (its parent is created if needed).
+            path: Bag directory; must not exist (its parent is created if needed), unless
+                ``resume``.
             topics: topic → :class:`TopicSpec`, or → ``pkg/msg/Type`` (offered QoS then the
                 conventions' profile for that topic, else KEEP_LAST 10 reliable volatile).
             storage: ``"mcap"`` or ``"sqlite3"``.
             split_duration: Close the open file and start a new one after this many
                 seconds of wall time [s] (checked on :meth:`write` and :meth:`maybe_split`);
                 ``None``: one file, closed by :meth:`close` (no kill safety).
+            storage_preset_profile: ``"none"`` or ``"zstd_fast"`` (zstd chunk compression;
+                MCAP only), rosbag2_storage_mcap's preset names.
+            resume: ``path`` may be an empty directory or a bag this recorder wrote (kept,
+                repaired with :func:`recover_bag`, continued with new split files); the
+                outcome is in :attr:`resumed`.
 
         Raises:
-            RecorderError: ``path`` exists, unknown storage or type, bad split duration.
+            RecorderError: ``path`` exists (without ``resume``) or is not a bag of this
+                recorder, cannot be created or written, unknown storage, preset or type, bad
+                split duration.
         """
         self.path = Path(path)
-        if self.path.exists():
-            msg = f"bag recorder: output {str(self.path)!r} exists already; choose a new directory"
-            raise RecorderError(msg)
         if storage not in _STORAGE:
             msg = f"bag recorder: storage must be one of {sorted(_STORAGE)}, got {storage!r}"
+            raise RecorderError(msg)
+        if storage_preset_profile not in STORAGE_PRESETS:
+            msg = (
+                f"bag recorder: storage_preset_profile must be one of {list(STORAGE_PRESETS)}, "
+                f"got {storage_preset_profile!r}"
+            )
+            raise RecorderError(msg)
+        if storage != "mcap" and storage_preset_profile != "none":
+            msg = f"bag recorder: storage_preset_profile {storage_preset_profile!r} needs mcap"
             raise RecorderError(msg)
         if split_duration is not None and not split_duration > 0:
             msg = f"bag recorder: split_duration must be > 0 s, got {split_duration!r}"
             raise RecorderError(msg)
         self.storage = storage
+        self.compression = STORAGE_PRESETS[storage_preset_profile]
         self.split_duration = split_duration
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.topics: dict[str, TopicSpec] = {}
@@ -329,36 +593,76 @@ class BagRecorder:
                 msg = f"bag recorder: type {spec.msgtype!r} of {topic!r} is not a Jazzy type"
                 raise RecorderError(msg)
             self.topics[topic] = spec
+        self._channels = [channel_spec(t, spec, self.typestore) for t, spec in self.topics.items()]
         self.counts: dict[str, int] = dict.fromkeys(self.topics, 0)
+        self.resumed: Resumed | None = None
         self._index = _BagIndex(self.path, storage)
-        self._writer: Writer | None = None
-        self._conns: dict[str, Any] = {}
+        self._writer: _McapFile | _SqliteFile | None = None
         self._split_index = 0
         self._split_count = 0
         self._split_opened = 0.0
         self._closed = False
-        self.path.mkdir(parents=True)
-        self._open_split()
+        try:
+            if resume and self.path.is_dir() and any(self.path.iterdir()):
+                self._resume()
+            elif self.path.exists() and not (resume and self.path.is_dir()):
+                msg = (
+                    f"bag recorder: output {str(self.path)!r} exists already; choose a new "
+                    "directory"
+                )
+                raise RecorderError(msg)
+            else:
+                self.path.mkdir(parents=True, exist_ok=resume)
+            self._open_split()
+        except OSError as exc:
+            msg = f"bag recorder: cannot write the bag {str(self.path)!r}: {_os_reason(exc)}"
+            raise RecorderError(msg) from exc
+
+    def _resume(self) -> None:
+        """Continue the bag of an earlier run of this recorder in :attr:`path`."""
+        foreign = _foreign_entry(self.path, self.storage)
+        if foreign is not None:
+            msg = (
+                f"bag recorder: output {str(self.path)!r} is not empty and not a bag written by "
+                f"bag_recorder with storage {self.storage} ({foreign}); choose a new directory"
+            )
+            raise RecorderError(msg)
+        recovered = recover_bag(self.path)
+        self._index = _BagIndex.load(self.path)
+        clash = {
+            t: meta["type"]
+            for t, meta in self._index.topic_meta.items()
+            if t in self.topics and meta.get("type") != self.topics[t].msgtype
+        }
+        if clash:
+            topic, old = next(iter(clash.items()))
+            msg = (
+                f"bag recorder: output {str(self.path)!r} records {topic} as {old}, not "
+                f"{self.topics[topic].msgtype}; choose a new directory"
+            )
+            raise RecorderError(msg)
+        self._split_index = self._index.next_split_index()
+        custom = self._index.custom_data
+        restarts = int(custom.get("bag_recorder.restarts", "0")) + 1
+        total = int(custom.get("bag_recorder.recovered_messages", "0")) + sum(recovered.values())
+        custom["bag_recorder.restarts"] = str(restarts)
+        custom["bag_recorder.recovered_messages"] = str(total)
+        self._index.write_metadata()
+        kept = sum(self._index.counts.values())
+        last = max(
+            (f["starting_time"]["nanoseconds_since_epoch"] + f["duration"]["nanoseconds"]
+             for f in self._index.files if f["message_count"] > 0),
+            default=None,
+        )  # fmt: skip
+        self.resumed = Resumed(len(self._index.files), kept, recovered, last, restarts)
 
     # -- splits -----------------------------------------------------------------------
     def _open_split(self) -> None:
-        writer = Writer(
-            self._index.split_dir(self._split_index),
-            version=9,
-            storage_plugin=_STORAGE[self.storage],
-        )
-        writer.open()
-        self._conns = {
-            topic: writer.add_connection(
-                topic,
-                spec.msgtype,
-                typestore=self.typestore,
-                serialization_format="cdr",
-                offered_qos_profiles=[spec.offered],
-            )
-            for topic, spec in self.topics.items()
-        }
-        self._writer = writer
+        split_dir = self._index.split_dir(self._split_index)
+        if self.storage == "mcap":
+            self._writer = _McapFile(split_dir, self._channels, self.compression)
+        else:
+            self._writer = _SqliteFile(split_dir, self._channels)
         self._split_count = 0
         self._split_opened = time.monotonic()
 
@@ -403,11 +707,11 @@ class BagRecorder:
         if self._closed or self._writer is None:
             msg = "bag recorder: write() after close()"
             raise RecorderError(msg)
-        conn = self._conns.get(topic)
+        conn = self.topics.get(topic)
         if conn is None:
             msg = f"bag recorder: topic {topic!r} was not declared; declared: {list(self.topics)}"
             raise RecorderError(msg)
-        self._writer.write(conn, int(t_ns), raw)
+        self._writer.write(topic, int(t_ns), raw)
         self.counts[topic] += 1
         self._split_count += 1
         self.maybe_split()
@@ -439,7 +743,7 @@ def recover_bag(path: str | Path) -> dict[str, int]:
 
     Each cut file in ``BAG/.partial/`` is read with PyPI ``mcap``'s stream reader up to the
     cut (the records of every chunk written before the kill), written as one more complete
-    file of the bag by rosbags' Writer, and ``metadata.yaml`` is rewritten to list every
+    file of the bag (same schemas, channel metadata and chunk compression), and ``metadata.yaml`` is rewritten to list every
     file. A bag without cut files is left as it is (and returns ``{}``).
 
     Raises:
@@ -460,10 +764,10 @@ def recover_bag(path: str | Path) -> dict[str, int]:
     next_index = index.next_split_index()
     recovered: dict[str, int] = {}
     for cut in cut_files:
-        channels, messages = _salvage_mcap(cut)
+        channels, messages, compression = _salvage_mcap(cut)
         if messages:
             split_dir = index.split_dir(next_index)
-            counts = _write_split(split_dir, channels, messages)
+            counts = _write_split(split_dir, channels, messages, compression)
             index.add_closed_split(split_dir)
             next_index += 1
             for topic, count in counts.items():
@@ -478,51 +782,56 @@ def recover_bag(path: str | Path) -> dict[str, int]:
     return recovered
 
 
-def _salvage_mcap(
-    path: Path,
-) -> tuple[dict[int, tuple[str, str, list[Qos]]], list[tuple[int, int, bytes]]]:
-    """Channels (id → topic, type, offered QoS) and messages (channel id, log time [ns],
-    CDR) of an MCAP file, read in file order up to where it is cut."""
-    from mcap.records import Channel, Message, Schema
+def _salvage_mcap(path: Path) -> tuple[dict[int, ChannelSpec], list[tuple[int, int, bytes]], str]:
+    """Channels (id → spec, schema and type hash as the file has them), messages (channel id,
+    log time [ns], CDR) and chunk compression (``""`` or ``"zstd"``) of an MCAP file, read in
+    file order up to where it is cut."""
+    from mcap.records import Channel, Chunk, Message, Schema
     from mcap.stream_reader import StreamReader
 
-    schemas: dict[int, str] = {}
-    channels: dict[int, tuple[str, str, list[Qos]]] = {}
+    compression = ""
+    with path.open("rb") as fh:
+        try:
+            for record in StreamReader(fh, skip_magic=False, emit_chunks=True).records:
+                if isinstance(record, Chunk):
+                    compression = record.compression
+                    break
+        except Exception:  # noqa: BLE001, S110 - the file is cut: keep what was read
+            pass
+    schemas: dict[int, tuple[str, str]] = {}
+    channels: dict[int, ChannelSpec] = {}
     messages: list[tuple[int, int, bytes]] = []
     with path.open("rb") as fh:
         try:
             for record in StreamReader(fh, skip_magic=False).records:
                 if isinstance(record, Schema):
-                    schemas[record.id] = record.name
+                    schemas[record.id] = (record.name, record.data.decode())
                 elif isinstance(record, Channel):
+                    msgtype, msgdef = schemas[record.schema_id]
                     qos = parse_qos(record.metadata.get("offered_qos_profiles", ""))
-                    channels[record.id] = (record.topic, schemas[record.schema_id], qos)
+                    digest = record.metadata.get("topic_type_hash") or type_hash(msgtype) or ""
+                    channels[record.id] = ChannelSpec(record.topic, msgtype, qos, msgdef, digest)
                 elif isinstance(record, Message):
                     messages.append((record.channel_id, record.log_time, record.data))
         except Exception:  # noqa: BLE001, S110 - the file ends inside a record: keep what was read
             pass
-    return channels, messages
+    return channels, messages, compression if compression in ("", "zstd") else "zstd"
 
 
 def _write_split(
     split_dir: Path,
-    channels: Mapping[int, tuple[str, str, list[Qos]]],
+    channels: Mapping[int, ChannelSpec],
     messages: Sequence[tuple[int, int, bytes]],
+    compression: str,
 ) -> dict[str, int]:
-    """Write salvaged messages ``(channel id, log time [ns], CDR)`` as one rosbags MCAP bag."""
-    typestore = get_typestore(Stores.ROS2_JAZZY)
+    """Write salvaged messages ``(channel id, log time [ns], CDR)`` as one MCAP split."""
     counts: dict[str, int] = {}
-    with Writer(split_dir, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conns = {
-            cid: writer.add_connection(
-                topic, msgtype, typestore=typestore, offered_qos_profiles=qos
-            )
-            for cid, (topic, msgtype, qos) in channels.items()
-        }
-        for cid, t_ns, data in messages:
-            if cid in conns:
-                writer.write(conns[cid], t_ns, data)
-                counts[channels[cid][0]] = counts.get(channels[cid][0], 0) + 1
+    out = _McapFile(split_dir, list(channels.values()), compression)
+    for cid, t_ns, data in messages:
+        if cid in channels:
+            out.write(channels[cid].topic, t_ns, data)
+            counts[channels[cid].topic] = counts.get(channels[cid].topic, 0) + 1
+    out.close()
     return counts
 
 
@@ -587,17 +896,30 @@ def _default_output() -> str:
     return _dt.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
 
 
+def _fail(exc: object, code: int = 2) -> int:
+    """One error line on stderr (``rnn-record: error: ...``), no traceback; returns ``code``."""
+    text = str(exc).removeprefix("bag recorder: ").replace("\n", " ")
+    sys.stderr.write(f"rnn-record: error: {text}\n")
+    sys.stderr.flush()
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``rnn-record [--ros-args -p topics:="[...]" -p output:=DIR -p storage:=mcap
-    -p max_duration:=S -p split_duration:=S]``; exit 0 after a clean stop (SIGINT/SIGTERM or
-    ``duration``), 2 on a bad parameter, 1 when writing failed."""
+    -p storage_preset_profile:=zstd_fast -p max_duration:=S -p split_duration:=S]``; exit 0
+    after a clean stop (SIGINT/SIGTERM or ``max_duration``), 2 on bad arguments, parameters,
+    parameter file or output directory (one line ``rnn-record: error: ...`` on stderr), 1 when
+    writing failed while recording."""
     import ros2_runtime as rt
 
     args = list(sys.argv if argv is None else [sys.argv[0], *argv])
-    rt.init(args)
     try:
-        node = rt.create_node("bag_recorder", args=args)
+        rt.init(args)
+    except Exception as exc:  # noqa: BLE001 - one clear line, not a traceback
+        return _fail(exc)
+    try:
         try:
+            node = rt.create_node("bag_recorder", args=args)
             topics_param = node.declare_parameter(
                 "topics",
                 list(CONVENTION_TOPICS),
@@ -606,10 +928,19 @@ def main(argv: Sequence[str] | None = None) -> int:
                 description="topics to record; other than the conventions' as topic:=pkg/msg/Type",
             ).value
             output = node.declare_parameter(
-                "output", "", description="bag directory (must not exist); default rosbag2_<time>"
+                "output",
+                "",
+                description="bag directory (new, empty, or this recorder's bag: resumed); "
+                "default rosbag2_<time>",
             ).value
             storage = node.declare_parameter(
                 "storage", "mcap", validators=[rt.one_of("mcap", "sqlite3")]
+            ).value
+            preset = node.declare_parameter(
+                "storage_preset_profile",
+                "none",
+                validators=[rt.one_of(*STORAGE_PRESETS)],
+                description="rosbag2_storage_mcap preset: none, zstd_fast (zstd chunks)",
             ).value
             duration = node.declare_parameter(
                 # Not "duration": a scenario's /** section sets that for the run (sim time); the
@@ -637,12 +968,26 @@ def main(argv: Sequence[str] | None = None) -> int:
                 msg = f"parameter 'ready_topics': {not_recorded} are not among the recorded topics"
                 raise RecorderError(msg)
             recorder = BagRecorder(
-                output or _default_output(), specs, storage=storage, split_duration=split_duration
+                output or _default_output(),
+                specs,
+                storage=storage,
+                split_duration=split_duration,
+                storage_preset_profile=preset,
+                resume=True,
             )
-        except (rt.Ros2RuntimeError, RecorderError, WriterError) as exc:
-            sys.stderr.write(f"bag_recorder: error: {exc}\n")
-            return 2
+        except (rt.Ros2RuntimeError, BagError, WriterError, OSError) as exc:
+            return _fail(exc)
         log = node.get_logger()
+        if recorder.resumed is not None:
+            r = recorder.resumed
+            last = "no message" if r.last_ns is None else f"the last at {r.last_ns * 1e-9:.3f} s"
+            sys.stdout.write(
+                f"bag_recorder: resuming {str(recorder.path)!r} (restart {r.restarts}): kept "
+                f"{r.messages} messages in {r.files} files ({last}); recovered "
+                f"{sum(r.recovered.values())} from the cut file; lost: what the killed recorder "
+                f"received in its last ≤ {split_duration:g} s and held in memory\n"
+            )
+            sys.stdout.flush()
         writer = _WriterThread(recorder)
         clock = node.get_clock()
         stats: dict[str, Any] = {"received": 0, "last": None}
@@ -703,8 +1048,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             counts = writer.stop()
         except RecorderError as exc:
-            sys.stderr.write(f"bag_recorder: error: {exc}\n")
-            return 1
+            return _fail(exc, 1)
         summary = ", ".join(f"{t}: {n}" for t, n in counts.items())
         sys.stdout.write(f"bag_recorder: wrote {recorder.path} ({summary})\n")
         sys.stdout.flush()

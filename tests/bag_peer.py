@@ -5,7 +5,7 @@
 (Float64MultiArray) and, with ``--config``, the latched ``/rnn_controller/config``; prints
 ``READY``, waits until every publisher has matched one subscription and prints ``MATCHED``.
 Then reads commands from stdin: ``PUB n`` publishes the next n messages on each of the two
-streams, waits for every reader's acknowledgement and prints ``ACKED total``. Ends when stdin
+streams (message indices start at ``--first``, default 0), waits for every reader's acknowledgement and prints ``ACKED total``. Ends when stdin
 closes.
 """
 
@@ -66,6 +66,7 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--config", default=None)
     ap.add_argument("--timeout", type=float, default=30.0)
+    ap.add_argument("--first", type=int, default=0, help="index of the first message sent")
     opts, rest = ap.parse_known_args()
     argv = sys.argv[:1] + rest
     rt.init(argv)
@@ -87,7 +88,7 @@ def main() -> int:
                 _say("NO_SUBSCRIBER")
                 return 2
         _say("MATCHED")
-        sent = 0
+        sent = opts.first
         for line in sys.stdin:
             cmd, _, arg = line.strip().partition(" ")
             if cmd != "PUB":

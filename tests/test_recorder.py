@@ -244,9 +244,10 @@ def _start_recorder(bag: Path, *params: str) -> subprocess.Popen[str]:
 
 
 class _Publisher:
-    def __init__(self, config: str) -> None:
+    def __init__(self, config: str, first: int = 0) -> None:
         self.proc = subprocess.Popen(
-            [sys.executable, PEER, "--config", config, "--timeout", str(TIMEOUT)],
+            [sys.executable, PEER, "--config", config, "--timeout", str(TIMEOUT),
+             "--first", str(first)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
             env=dict(os.environ),
         )  # fmt: skip
@@ -406,12 +407,17 @@ def test_node_duration_parameter_and_bad_parameters(tmp_path: Path) -> None:
     assert "bag_recorder: wrote" in out and (tmp_path / "timed" / "metadata.yaml").is_file()
     for param, message in (
         ("storage:=rosbag", "must be one of"),
+        ("storage_preset_profile:=zstd_huge", "must be one of"),
         ("topics:=['/not_in_conventions']", "give its type as"),
-        (f"output:={tmp_path / 'timed'}", "exists already"),
+        ("topics:=['/joint_states:=std_msgs/msg/String']", "records /joint_states as"),
     ):
-        bad = _start_recorder(tmp_path / "bad", "-p", param)
+        bad = _start_recorder(tmp_path / "timed", "-p", param)
         _, err = bad.communicate(timeout=TIMEOUT)
         assert bad.returncode == 2 and message in err, err
+    # Its own finished bag: the same command line goes on recording into it.
+    again = _start_recorder(tmp_path / "timed", "-p", "max_duration:=0.3")
+    out, err = again.communicate(timeout=TIMEOUT)
+    assert again.returncode == 0 and "bag_recorder: resuming" in out, err
 
 
 def test_recover_bag_adds_a_closed_file_missing_from_metadata(tmp_path: Path) -> None:
@@ -429,3 +435,249 @@ def test_recover_bag_adds_a_closed_file_missing_from_metadata(tmp_path: Path) ->
     got = _read_all(tmp_path / "b")["/clock"]
     assert [t for t, _ in got] == list(range(15))
     assert sorted(f.name for f in (tmp_path / "b").glob("*.mcap")) == ["b_0.mcap", "b_2.mcap"]
+
+
+# -- MCAP files every MCAP tool opens ---------------------------------------------------------
+def _same_fields(ours: object, theirs: object, where: str) -> int:
+    """rosbags' decoding vs mcap_ros2's, field by field (names from both sides); returns the
+    number of leaf values compared."""
+    if hasattr(ours, "__dataclass_fields__"):
+        names = [k for k in ours.__dataclass_fields__ if k != "__msgtype__" and not k.isupper()]
+        assert list(theirs.__slots__) == names, where
+        return sum(_same_fields(getattr(ours, k), getattr(theirs, k), f"{where}.{k}") for k in names)
+    if isinstance(ours, np.ndarray):
+        ours = ours.tolist()
+    if isinstance(theirs, (bytes, bytearray)) and not isinstance(ours, (bytes, bytearray)):
+        theirs = list(theirs)
+    if isinstance(ours, (list, tuple)):
+        assert len(ours) == len(theirs), where
+        return sum(_same_fields(a, b, f"{where}[{i}]") for i, (a, b) in enumerate(zip(ours, theirs)))
+    if isinstance(ours, float) and np.isnan(ours):
+        assert np.isnan(theirs), where
+    else:
+        assert ours == theirs and type(ours) is type(theirs), (where, ours, theirs)
+    return 1
+
+
+def decode_every_message_both_ways(mcap_files: list[Path]) -> tuple[int, int]:
+    """Decode every message of the files with mcap_ros2's decoder (from the file's own schema
+    text) and with rosbags' Jazzy typestore, compare them field by field. Returns (messages,
+    leaf values) compared."""
+    from mcap_ros2.decoder import DecoderFactory
+
+    messages = leaves = 0
+    for f in mcap_files:
+        with f.open("rb") as fh:
+            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+            for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+                assert schema is not None and schema.encoding == "ros2msg"
+                ours = TS.deserialize_cdr(message.data, schema.name)
+                leaves += _same_fields(ours, decoded, f"{channel.topic}@{message.log_time}")
+                messages += 1
+    return messages, leaves
+
+
+def test_zstd_bag_is_chunk_compressed_and_opens_in_plain_mcap_and_mcap_ros2(tmp_path: Path) -> None:
+    """storage_preset_profile zstd_fast: every chunk zstd; channel metadata as rosbag2
+    (offered_qos_profiles, topic_type_hash = the runtime's RIHS01 = rosbags' hash); the plain
+    mcap reader (no rosbag2, no rosbags) reads every message; mcap_ros2's independent decoder
+    gives what rosbags gives, field by field, for every message."""
+    from ros2_runtime.dds.typehash import type_hash
+
+    bag = tmp_path / "z"
+    messages = _convention_messages()
+    n_rounds = 400  # several chunks per file
+    with BagRecorder(bag, CONVENTION_TOPICS, split_duration=None,
+                     storage_preset_profile="zstd_fast") as rec:  # fmt: skip
+        t = 1_000_000_000
+        for k in range(n_rounds):
+            for topic, msgs in messages.items():
+                rec.write(topic, msgs[k % 2].serialize(), t)
+                t += 1000
+            if k == n_rounds // 2:
+                rec.split()
+    files = sorted(bag.glob("*.mcap"))
+    assert [f.name for f in files] == ["z_0.mcap", "z_1.mcap"]
+    total = 0
+    for f in files:
+        assert f.read_bytes()[:8] == b"\x89MCAP0\r\n"
+        with f.open("rb") as fh:
+            reader = make_reader(fh)
+            header = reader.get_header()
+            assert header.profile == "ros2"
+            summary = reader.get_summary()
+            assert summary is not None and summary.chunk_indexes
+            assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+            assert all(c.compressed_size < c.uncompressed_size for c in summary.chunk_indexes)
+            for channel in summary.channels.values():
+                msgtype = CONVENTION_TOPICS[channel.topic].msgtype
+                assert channel.metadata["topic_type_hash"] == type_hash(msgtype)
+                assert channel.metadata["topic_type_hash"] == TS.hash_rihs01(msgtype)
+                assert yaml.safe_load(channel.metadata["offered_qos_profiles"])[0]["depth"] == (
+                    CONVENTION_TOPICS[channel.topic].offered.depth
+                )
+            (rosbag2_meta,) = [m for m in reader.iter_metadata() if m.name == "rosbag2"]
+            inner = yaml.safe_load(rosbag2_meta.metadata["serialized_metadata"])
+            assert inner["rosbag2_bagfile_information"]["relative_file_paths"] == [f.name]
+            total += sum(1 for _ in reader.iter_messages())
+    assert total == n_rounds * len(messages)
+    assert decode_every_message_both_ways(files)[0] == total
+    # metadata.yaml: storage-level compression is invisible to rosbag2's compression fields.
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert (meta["compression_format"], meta["compression_mode"]) == ("", "")
+    assert meta["message_count"] == total
+    got = _read_all(bag)  # rosbags reads the bag through its metadata.yaml
+    assert sum(len(v) for v in got.values()) == total
+    assert [raw for _, raw in got["/clock"]] == [
+        messages["/clock"][k % 2].serialize() for k in range(n_rounds)
+    ]
+    with pytest.raises(RecorderError, match="storage_preset_profile"):
+        BagRecorder(tmp_path / "bad", CONVENTION_TOPICS, storage_preset_profile="zstd_huge")
+    with pytest.raises(RecorderError, match="needs mcap"):
+        BagRecorder(tmp_path / "bad", CONVENTION_TOPICS, storage="sqlite3",
+                    storage_preset_profile="zstd_fast")  # fmt: skip
+
+
+def test_recover_bag_keeps_zstd_chunks_and_type_hashes(tmp_path: Path) -> None:
+    """A cut zstd file is salvaged into a zstd file with the same channel metadata."""
+    rec = BagRecorder(tmp_path / "live", {"/joint_states": CONVENTION_TOPICS["/joint_states"]},
+                      split_duration=None, storage_preset_profile="zstd_fast")  # fmt: skip
+    sent = [bag_peer.joint_state(i).serialize() for i in range(12_000)]
+    for i, raw in enumerate(sent):
+        rec.write("/joint_states", raw, 1_000 + i)
+    (open_file,) = (tmp_path / "live" / PARTIAL_DIR).glob("*/*.mcap")
+    killed = tmp_path / "killed"
+    (killed / PARTIAL_DIR / "killed_0").mkdir(parents=True)
+    data = open_file.read_bytes()
+    (killed / PARTIAL_DIR / "killed_0" / "killed_0.mcap").write_bytes(data[: len(data) - 3])
+    rec.close()
+    recovered = recover_bag(killed)
+    got = [raw for _, raw in _read_all(killed)["/joint_states"]]
+    assert recovered == {"/joint_states": len(got)} and 0 < len(got) < len(sent)
+    assert got == sent[: len(got)]
+    (f,) = killed.glob("*.mcap")
+    with f.open("rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+    (channel,) = summary.channels.values()
+    assert channel.metadata["topic_type_hash"] == TS.hash_rihs01("sensor_msgs/msg/JointState")
+
+
+# -- rnn-record: bad input is one line, exit 2 -------------------------------------------------
+RNN_RECORD = Path(sys.executable).with_name("rnn-record")
+
+
+@pytest.mark.parametrize(
+    "case", ["under_a_file", "unwritable", "missing_params_file", "invalid_yaml", "foreign_dir"]
+)
+def test_rnn_record_bad_input_is_one_error_line_and_exit_2(tmp_path: Path, case: str) -> None:
+    if not RNN_RECORD.exists():
+        pytest.skip("rnn-record is not installed next to this interpreter (pip install -e .)")
+    (tmp_path / "a_file").write_text("x")
+    foreign = tmp_path / "data"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("not a bag")
+    bad_yaml = tmp_path / "bad.yaml"
+    bad_yaml.write_text("/**:\n  ros__parameters:\n    output: [1,\n")
+    if case == "unwritable":
+        if os.geteuid() == 0:  # root ignores file modes; sysfs refuses new entries to anyone
+            target = Path("/sys/rnn_record_test_bag")
+            if not Path("/sys").is_dir():
+                pytest.skip("no sysfs to provoke a permission error as root")
+        else:
+            (tmp_path / "ro").mkdir(mode=0o555)
+            target = tmp_path / "ro" / "bag"
+        args, expect = ["-p", f"output:={target}"], "cannot write the bag"
+    else:
+        args, expect = {
+            "under_a_file": (["-p", f"output:={tmp_path / 'a_file' / 'bag'}"], "not a directory"),
+            "missing_params_file": (["--params-file", str(tmp_path / "nope.yaml")],
+                                    "cannot read parameters file"),
+            "invalid_yaml": (["--params-file", str(bad_yaml)], "is not valid YAML"),
+            "foreign_dir": (["-p", f"output:={foreign}"], "not a bag written by bag_recorder"),
+        }[case]  # fmt: skip
+    done = subprocess.run(
+        [str(RNN_RECORD), "--ros-args", *args, "-p", "max_duration:=0.2"],
+        capture_output=True, text=True, timeout=120, check=False, env=dict(os.environ),
+    )  # fmt: skip
+    # The runtime's one start-up [INFO] line (backend, domain) may precede the error.
+    err = [ln for ln in done.stderr.splitlines() if ln.strip() and "[INFO]" not in ln]
+    assert done.returncode == 2, done.stderr
+    assert len(err) == 1 and err[0].startswith("rnn-record: error: ") and expect in err[0], err
+    assert "Traceback" not in done.stderr
+    assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]  # nothing touched
+
+
+# -- restart after SIGKILL ---------------------------------------------------------------------
+def test_restart_after_sigkill_goes_on_recording_into_the_same_bag(tmp_path: Path) -> None:
+    """kill -9 mid-recording, the same command line again: the bag holds the first run's
+    messages (all but at most those of the open split: the loss is bounded by it) and every
+    message of the second run; the restart says what it kept and recovered, rnn-analyze-level
+    readers (rosbags) read one bag, and metadata.yaml counts the restart."""
+    split = 0.5  # [s]
+    bag = tmp_path / "bag"
+    meta_path = bag / "metadata.yaml"
+
+    def committed() -> int:
+        if not meta_path.exists():
+            return 0
+        info = yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"]
+        counts = {x["topic_metadata"]["name"]: x["message_count"]
+                  for x in info["topics_with_message_count"]}  # fmt: skip
+        return min(counts.get("/joint_states", 0), counts.get("/rnn_controller/state", 0))
+
+    params = ("-p", f"split_duration:={split}", "-p", "storage_preset_profile:=zstd_fast")
+    rec = _start_recorder(bag, *params)
+    pub = _Publisher("{}")
+    try:
+        pub.expect("MATCHED")
+        first = pub.publish(1000)
+        deadline = time.monotonic() + TIMEOUT
+        while committed() < first:  # the first 1000 are in closed files
+            assert time.monotonic() < deadline, "acknowledged messages never reached a closed file"
+            time.sleep(0.01)  # polling interval of the condition
+        sent1 = pub.publish(1500)  # these land in the open split
+        rec.send_signal(signal.SIGKILL)
+        rec.wait(TIMEOUT)
+    finally:
+        pub.close()
+        if rec.poll() is None:
+            rec.kill()
+    assert rec.returncode == -signal.SIGKILL
+    kept_before = committed()
+
+    rec2 = _start_recorder(bag, *params)  # the same command line
+    pub2 = _Publisher("{}", first=sent1)  # indices go on where the first run stopped
+    try:
+        pub2.expect("MATCHED")
+        sent2 = pub2.publish(700) - sent1
+        rec2.send_signal(signal.SIGINT)
+        out, err = rec2.communicate(timeout=TIMEOUT)
+    finally:
+        pub2.close()
+        if rec2.poll() is None:
+            rec2.kill()
+    assert rec2.returncode == 0, err
+    (resume_line,) = [ln for ln in out.splitlines() if ln.startswith("bag_recorder: resuming")]
+    assert "restart 1" in resume_line and "recovered" in resume_line
+
+    got = _read_all(bag)
+    js = [raw for _, raw in got["/joint_states"]]
+    st = [raw for _, raw in got["/rnn_controller/state"]]
+    for stream, make in ((js, bag_peer.joint_state), (st, bag_peer.state_array)):
+        run1 = stream[: len(stream) - sent2]
+        assert stream[len(run1):] == [make(sent1 + i).serialize() for i in range(sent2)]
+        assert run1 == [make(i).serialize() for i in range(len(run1))]  # an in-order prefix
+        lost = sent1 - len(run1)
+        # What the kill cost: at most the open split's messages, never a closed file's.
+        assert len(run1) >= kept_before >= first and 0 <= lost <= sent1 - first
+        print(f"restart: run 1 sent {sent1}, kept {len(run1)} (lost {lost}), run 2 {sent2}")
+    info = yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"]
+    assert info["custom_data"]["bag_recorder.restarts"] == "1"
+    assert info["message_count"] == sum(len(v) for v in got.values())
+    names = [f.name for f in sorted(bag.glob("*.mcap"))]
+    assert names == sorted(info["relative_file_paths"]) and len(set(names)) == len(names)
+    assert not (bag / PARTIAL_DIR).exists()
+    for f in bag.glob("*.mcap"):  # every file complete, zstd chunks, openable without rosbag2
+        with f.open("rb") as fh:
+            assert {c.compression for c in make_reader(fh).get_summary().chunk_indexes} <= {"zstd"}
