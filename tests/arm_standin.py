@@ -4,7 +4,9 @@ only: plain ``cyclonedds`` with its own IDL types, no code of this project.
 - Publishes ``/joint_states`` (sensor_msgs/JointState) as joint_state_broadcaster does: every
   joint of the hardware in the hardware's own order (not the URDF's), an extra joint the
   controller does not drive, ``header.stamp`` on the wall clock (ROS time), ``frame_id`` "".
-  The arm is held still: fixed positions, velocity 0, effort 0.
+  The arm is held still: fixed positions, velocity 0, effort 0; a joint with a position
+  interface only (a gripper) has NaN velocity and effort, as the broadcaster fills in
+  interfaces a joint lacks (joint_state_broadcaster.cpp, kUninitializedValue).
 - Reads Float64MultiArray commands on a command topic as forward_command_controller /
   JointGroupEffortController does (``data[i]`` is the effort of its ``joints[i]``; the layout
   is ignored), and, for checks, any other Float64MultiArray topic.
@@ -92,15 +94,19 @@ class ArmStandin:
     """Holds an arm still at ``positions`` [rad] and publishes its joint states at ``rate_hz``.
 
     ``positions`` maps every hardware joint (controlled or not) to its angle, in the order the
-    hardware reports them. Samples arriving on the topics given to :meth:`listen` are passed,
+    hardware reports them; ``position_only`` names the joints without velocity and effort
+    interfaces. Samples arriving on the topics given to :meth:`listen` are passed,
     with the monotonic time of arrival [s], to the given callbacks (on DDS threads).
     """
 
-    def __init__(self, domain_id: int, positions: dict[str, float],
-                 rate_hz: float = 1000.0) -> None:
+    def __init__(self, domain_id: int, positions: dict[str, float], rate_hz: float = 1000.0,
+                 position_only: Sequence[str] = ()) -> None:
         self.dp = DomainParticipant(domain_id)
         self.names = list(positions)
         self.positions = [float(positions[n]) for n in self.names]
+        nan = float("nan")
+        self.velocities = [nan if n in position_only else 0.0 for n in self.names]
+        self.efforts = list(self.velocities)
         self.period_s = 1.0 / rate_hz
         self.writer = DataWriter(self.dp, Topic(self.dp, dds_topic("/joint_states"), JointState),
                                  qos=ros_qos(10))
@@ -124,11 +130,10 @@ class ArmStandin:
         return reader
 
     def state(self, stamp_ns: int) -> JointState:
-        n = len(self.names)
         stamp = Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
         return JointState(header=Header(stamp=stamp),
                           name=list(self.names), position=list(self.positions),
-                          velocity=[0.0] * n, effort=[0.0] * n)
+                          velocity=list(self.velocities), effort=list(self.efforts))
 
     def _run(self) -> None:
         next_t = last = time.monotonic()
@@ -161,14 +166,3 @@ class ArmStandin:
     def publishers(self, reader: DataReader) -> int:
         return len(reader.get_matched_publications())
 
-
-def shuffled(names: Sequence[str], seed: int) -> list[str]:
-    """A fixed permutation of ``names`` that moves every element (seeded, reproducible)."""
-    import random
-
-    rng = random.Random(seed)
-    while True:
-        out = list(names)
-        rng.shuffle(out)
-        if all(a != b for a, b in zip(out, names)):
-            return out

@@ -4,7 +4,7 @@ no code with this project (tests/arm_standin.py: plain cyclonedds, its own IDL t
 The command lines are parsed out of README.md's code block; only the placeholders are
 substituted (the params file, the URDF, the tip frame, the joint list, the command topic). The
 stand-in publishes ``/joint_states`` as joint_state_broadcaster does (hardware order, an extra
-joint, wall-clock stamps) and reads the commands as JointGroupEffortController does. What is
+joint with NaN velocity and effort, wall-clock stamps) and reads the commands as JointGroupEffortController does. What is
 checked against the stand-in's own knowledge and an independent model of the URDF (parsed here
 with xml.etree; rigid-body terms from the URDF's inertials, rotor inertia from the sidecar):
 
@@ -41,7 +41,8 @@ SCENARIO = ROOT / "scenarios" / "puma_butterfly.yaml"
 TIP = "tool"
 #: The controller's joint order: neither the URDF's (joint1..joint6) nor the hardware's.
 CONTROLLER_JOINTS = ["joint4", "joint2", "joint6", "joint1", "joint5", "joint3"]
-#: The hardware's order, as its joint_state_broadcaster reports it, with a joint not controlled.
+#: The hardware's order, as its joint_state_broadcaster reports it, with a joint not controlled
+#: (a gripper with a position interface only: NaN velocity and effort).
 HARDWARE_JOINTS = ["joint3", "joint5", "gripper_finger_joint", "joint1", "joint6", "joint2",
                    "joint4"]
 #: Offsets of the held posture from the scenario's initial one [rad], distinct per joint.
@@ -288,7 +289,8 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     _, g_held = model.terms(q_held)
 
     commands, records = Inbox(), Inbox()
-    arm = ArmStandin(int(os.environ["ROS_DOMAIN_ID"]), held, rate_hz=1000.0)
+    arm = ArmStandin(int(os.environ["ROS_DOMAIN_ID"]), held, rate_hz=1000.0,
+                     position_only=["gripper_finger_joint"])
     arm.listen(COMMAND_TOPIC, commands.put)
     arm.listen("/rnn_controller/state", records.put)
     arm.start()
