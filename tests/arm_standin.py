@@ -113,6 +113,7 @@ class ArmStandin:
         self.readers: list[DataReader] = []
         self.published = 0
         self.max_gap_s = 0.0  # longest interval between two published states [s]
+        self.running_s = 0.0  # how long the publishing loop ran [s]
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -136,7 +137,7 @@ class ArmStandin:
                           velocity=list(self.velocities), effort=list(self.efforts))
 
     def _run(self) -> None:
-        next_t = last = time.monotonic()
+        next_t = last = start = time.monotonic()
         while not self._stop.is_set():
             self.writer.write(self.state(time.time_ns()))
             self.published += 1
@@ -149,6 +150,7 @@ class ArmStandin:
                 time.sleep(delay)
             else:  # late: skip the missed periods instead of bursting
                 next_t = time.monotonic()
+            self.running_s = time.monotonic() - start
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self._run, name="joint_states", daemon=True)
@@ -158,11 +160,4 @@ class ArmStandin:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
-
-    def subscribers(self) -> int:
-        """Readers matched to the joint-state writer."""
-        return len(self.writer.get_matched_subscriptions())
-
-    def publishers(self, reader: DataReader) -> int:
-        return len(reader.get_matched_publications())
 

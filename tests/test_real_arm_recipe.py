@@ -383,4 +383,5 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     n_safe = sum(bool(np.allclose(row, g_held, rtol=0, atol=1e-9)) for row in data)
     print(f"{len(cmds)} commands, {len(recs)} records ({unclipped} unclipped), "
           f"{sum(tuple(r) in taus for r in data)} commands paired with a record, {n_safe} safe; "
-          f"stand-in: {arm.published} states, longest gap {arm.max_gap_s * 1e3:.1f} ms")
+          f"stand-in: {arm.published / arm.running_s:.0f} states/s, longest gap "
+          f"{arm.max_gap_s * 1e3:.1f} ms")
