@@ -112,6 +112,7 @@ class ArmStandin:
                                  qos=ros_qos(10))
         self.readers: list[DataReader] = []
         self.published = 0
+        self.stamps: list[int] = []  # header.stamp of every published state [ns]
         self.max_gap_s = 0.0  # longest interval between two published states [s]
         self.running_s = 0.0  # how long the publishing loop ran [s]
         self._stop = threading.Event()
@@ -139,7 +140,9 @@ class ArmStandin:
     def _run(self) -> None:
         next_t = last = start = time.monotonic()
         while not self._stop.is_set():
-            self.writer.write(self.state(time.time_ns()))
+            stamp = time.time_ns()
+            self.writer.write(self.state(stamp))
+            self.stamps.append(stamp)
             self.published += 1
             now = time.monotonic()
             self.max_gap_s = max(self.max_gap_s, now - last)

@@ -14,7 +14,8 @@ with xml.etree; rigid-body terms from the URDF's inertials, rotor inertia from t
   order that is neither the URDF's nor the hardware's): every command is either the τ of a
   state record whose q is the held posture in that order and whose τ = M(q) θ̈ + g(q) holds in
   that order, or the safe command g(q) (or zero, before any state);
-- the records act on the stand-in's wall-clock stamps and the tip frame the recipe names.
+- the records act on states the stand-in sent (their wall-clock stamps) and on the tip frame
+  the recipe names.
 """
 
 import math
@@ -360,11 +361,15 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     assert recs, "no /rnn_controller/state record"
     mass_matrix, _ = model.terms(q_held)
     r_tip = model.position(q_held, TIP)
+    # stamp_ns is a float64: stamps since 1970 (~1.8e18 ns) are rounded to 256 ns in it, the
+    # same rounding as float() of the stand-in's integer stamp.
+    sent = {float(t) for t in arm.stamps}
     unclipped = 0
     for rec in recs:
         np.testing.assert_array_equal(rec["q"], q_held)
         np.testing.assert_array_equal(rec["qd"], np.zeros(n))
         assert wall0 <= rec["stamp_ns"][0] <= wall1, (wall0, rec["stamp_ns"][0], wall1)
+        assert rec["stamp_ns"][0] in sent, f"record stamp {rec['stamp_ns'][0]} was never sent"
         np.testing.assert_allclose(rec["r"], r_tip, atol=1e-9)
         if not np.any(rec["active_torque"]):
             unclipped += 1
