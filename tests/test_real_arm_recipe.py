@@ -4,9 +4,10 @@ no code with this project (tests/arm_standin.py: plain cyclonedds, its own IDL t
 The command lines are parsed out of README.md's code block; only the placeholders are
 substituted (the params file, the URDF, the tip frame, the joint list, the command topic). The
 stand-in publishes ``/joint_states`` as joint_state_broadcaster does (hardware order, an extra
-joint with NaN velocity and effort, wall-clock stamps) and reads the commands as JointGroupEffortController does. What is
-checked against the stand-in's own knowledge and an independent model of the URDF (parsed here
-with xml.etree; rigid-body terms from the URDF's inertials, rotor inertia from the sidecar):
+joint with NaN velocity and effort, wall-clock stamps) and reads the commands as
+JointGroupEffortController does. What is checked against the stand-in's own knowledge and an
+independent model of the URDF (parsed here with xml.etree; rigid-body terms from the URDF's
+inertials, rotor inertia from the sidecar):
 
 - commands arrive, roughly one per control period, each of length n, finite, inside the
   URDF's effort limits, with the documented layout;
@@ -297,7 +298,6 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     arm.start()
     logs = [tmp_path / f"{Path(a[0]).name}.log" for a in argvs]
     procs: list[subprocess.Popen] = []
-    wall0 = time.time_ns()
     t0 = time.monotonic()
 
     def tail() -> str:
@@ -340,7 +340,6 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     finally:
         codes = [stop(p) for p in procs]
         arm.stop()
-    wall1 = time.time_ns()
     assert codes == [0] * len(procs), f"exit codes {codes} after SIGINT\n{tail()}"
 
     with commands.cond, records.cond:
@@ -352,11 +351,11 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     assert data.shape[1:] == (n,), {len(m.data) for m in cmds}
     assert np.all(np.isfinite(data))
     assert np.all(np.abs(data) <= tau_max), np.abs(data).max(axis=0)
-    for m in cmds[:10]:
-        assert [(d.label, d.size, d.stride) for d in m.layout.dim] == [("joints", n, n)]
-        assert m.layout.data_offset == 0
+    layouts = {(tuple((d.label, d.size, d.stride) for d in m.layout.dim), m.layout.data_offset)
+               for m in cmds}
+    assert layouts == {((("joints", n, n),), 0)}, layouts
 
-    # The records: the stand-in's posture in the controller's order, its wall-clock stamps, the
+    # The records: the stand-in's posture in the controller's order, the stamps it sent, the
     # recipe's tip frame, and τ = M(q) θ̈ + g(q) (arm at rest) wherever τ was not clipped.
     assert recs, "no /rnn_controller/state record"
     mass_matrix, _ = model.terms(q_held)
@@ -368,7 +367,6 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     for rec in recs:
         np.testing.assert_array_equal(rec["q"], q_held)
         np.testing.assert_array_equal(rec["qd"], np.zeros(n))
-        assert wall0 <= rec["stamp_ns"][0] <= wall1, (wall0, rec["stamp_ns"][0], wall1)
         assert rec["stamp_ns"][0] in sent, f"record stamp {rec['stamp_ns'][0]} was never sent"
         np.testing.assert_allclose(rec["r"], r_tip, atol=1e-9)
         if not np.any(rec["active_torque"]):
