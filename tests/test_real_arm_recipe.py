@@ -1,8 +1,9 @@
 """README's "On a real arm" recipe, run exactly as written, against an arm stand-in that shares
 no code with this project (tests/arm_standin.py: plain cyclonedds, its own IDL types).
 
-The command lines are parsed out of README.md's code block; only the placeholders are
-substituted (the params file, the URDF, the tip frame, the joint list, the command topic). The
+The command lines are parsed out of README.md's code block and run by bash in the project's
+root with a fresh shell's environment; only the placeholders are substituted (the params file,
+the URDF, the tip frame, the joint list, the command topic). The
 stand-in publishes ``/joint_states`` as joint_state_broadcaster does (hardware order, an extra
 joint with NaN velocity and effort, wall-clock stamps) and reads the commands as
 JointGroupEffortController does. What is checked against the stand-in's own knowledge and an
@@ -75,11 +76,21 @@ def readme_recipe() -> list[str]:
     return lines
 
 
-def substitute(line: str, values: dict[str, str]) -> list[str]:
-    """argv of one recipe line with its placeholders replaced (each by a shell-quoted value)."""
+def substitute(line: str, values: dict[str, str]) -> str:
+    """One recipe line with its placeholders replaced (each by a shell-quoted value)."""
     for key, value in values.items():
         line = line.replace(key, value)
-    return shlex.split(line)
+    return line
+
+
+def fresh_shell_env() -> dict[str, str]:
+    """What a user's fresh shell has: no virtualenv, no project variables; only the DDS
+    settings that keep this test on loopback and on its own domain (tests/conftest.py)."""
+    keep = ("HOME", "LANG", "LC_ALL", "TMPDIR", "USER", "CYCLONEDDS_URI", "ROS_DOMAIN_ID",
+            "ROS_AUTOMATIC_DISCOVERY_RANGE")
+    env = {k: os.environ[k] for k in keep if k in os.environ}
+    env["PATH"] = "/usr/local/bin:/usr/bin:/bin"
+    return env
 
 
 # -- an independent model of the URDF --------------------------------------------------------
@@ -280,7 +291,7 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     values = {"my_task.yaml": shlex.quote(str(params)), "my_arm.urdf": shlex.quote(str(URDF)),
               "tool0": TIP, "[j1,j2,j3,j4,j5,j6,j7]": "[" + ",".join(CONTROLLER_JOINTS) + "]",
               "/my_effort_controller/commands": COMMAND_TOPIC}
-    argvs = [substitute(line, values) for line in recipe]
+    lines = [substitute(line, values) for line in recipe]
 
     side = yaml.safe_load(SIDECAR.read_text())
     model = UrdfModel(URDF, CONTROLLER_JOINTS, side.get("armature", {}),
@@ -296,7 +307,7 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     arm.listen(COMMAND_TOPIC, commands.put)
     arm.listen("/rnn_controller/state", records.put)
     arm.start()
-    logs = [tmp_path / f"{Path(a[0]).name}.log" for a in argvs]
+    logs = [tmp_path / f"{Path(shlex.split(line)[0]).name}.log" for line in lines]
     procs: list[subprocess.Popen] = []
     t0 = time.monotonic()
 
@@ -305,9 +316,10 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
                          for p, q in zip(logs, procs))
 
     try:
-        for argv, log in zip(argvs, logs):
+        for line, log in zip(lines, logs):  # as typed into a shell in the project's root
             with log.open("w") as fh:
-                procs.append(subprocess.Popen(argv, cwd=ROOT, env=dict(os.environ), stdout=fh,
+                procs.append(subprocess.Popen(["bash", "-c", "exec " + line], cwd=ROOT,
+                                              env=fresh_shell_env(), stdout=fh,
                                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL))
 
         def first(samples: list) -> bool:
