@@ -369,7 +369,8 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
 
     # The records: the stand-in's posture in the controller's order, the stamps it sent, the
     # recipe's tip frame, and τ = M(q) θ̈ + g(q) (arm at rest) wherever τ was not clipped.
-    assert recs, "no /rnn_controller/state record"
+    # Controlled, not only safe: most commands come from the QP (safe ones have no record).
+    assert len(recs) >= len(cmds) // 2, f"{len(recs)} records for {len(cmds)} commands\n{tail()}"
     mass_matrix, _ = model.terms(q_held)
     r_tip = model.position(q_held, TIP)
     # stamp_ns is a float64: stamps since 1970 (~1.8e18 ns) are rounded to 256 ns in it, the
