@@ -267,13 +267,32 @@ def warn_undeclared(node: Any, name: str) -> None:
                                   f"this node){hint}")
 
 
-def run_node(name: str, factory: Callable[[Any], Any], argv: Sequence[str] | None = None) -> int:
+def _wants_help(args: Sequence[str]) -> bool:
+    """``-h``/``--help`` among the user arguments (before ``--ros-args``)."""
+    for a in args[1:]:
+        if a == "--ros-args":
+            return False
+        if a in ("-h", "--help"):
+            return True
+    return False
+
+
+def run_node(name: str, factory: Callable[[Any], Any], argv: Sequence[str] | None = None,
+             schema: Any = None, usage: str = "") -> int:
     """Run one node: ``factory(node)`` builds the node's object, which provides ``matched()``,
     ``unmatched()``, ``start()``, ``match_timeout``, and may set ``done``/``exit_code`` and
     provide ``close()``. Spins until ``done``, SIGINT or SIGTERM; exit code 0 on a clean end
     and on a stop by SIGINT/SIGTERM in any phase (one line, no traceback; a second signal while
-    the node is stopping exits at once with 130). A start-up error is one line and exit 2."""
+    the node is stopping exits at once with 130). A start-up error is one line and exit 2.
+    ``NODE --help`` prints ``usage`` and the ``schema``'s parameters (a
+    :class:`ros2_runtime.schema.Schema`) and exits 0 without starting anything."""
     args = list(sys.argv if argv is None else argv)
+    if _wants_help(args):
+        if schema is None:
+            print(f"usage: {name} [--ros-args ...]")
+        else:
+            print(schema.help(name, usage), end="")
+        return 0
     obj = None
     try:
         rt.init(args)

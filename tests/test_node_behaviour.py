@@ -326,5 +326,4 @@ def test_a_timeout_or_duration_that_would_disable_a_safety_behaviour_is_refused(
     assert p.returncode == 2
     name = param.split(":=")[0]
     assert p.stderr.strip().splitlines()[-1] == (
-        f"{node}: error: parameter {name!r} must be a positive number, got -"
-        f"{param.split(':=-')[1]}")
+        f"{node}: error: parameter {name!r} must be > 0, got -{param.split(':=-')[1]}")

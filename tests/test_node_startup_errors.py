@@ -18,7 +18,7 @@ BIN = Path(sys.executable).parent
     ("plant_sim", ["-p", "robot_description_file:=no/such/arm.urdf", "-p", "tip_frame:=tool"], "arm.urdf"),
     ("rnn_controller", ["-p", "joints:=[joint1,joint9]"], "joint9"),
     ("plant_sim", ["-p", "initial_position:=[0.0,0.0]"], "initial_position: expected 6 values"),
-    ("plant_sim", ["-p", "integrator:=midpoint"], "integrator: expected one of rk4, euler"),
+    ("plant_sim", ["-p", "integrator:=midpoint"], "parameter 'integrator' must be one of ['rk4', 'euler'], got 'midpoint'"),
     ("rnn_controller", ["-p", "alpha:=-1.0"], "parameter 'alpha'"),
     ("rnn_controller", ["-p", "alpha:=fast"], "alpha"),
     ("trajectory_publisher", ["-p", "path:=spiral"], "unknown path 'spiral'"),

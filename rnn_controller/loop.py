@@ -1,0 +1,385 @@
+"""The controller node's behaviour as a plain object: inputs in, commands out, no middleware.
+
+:class:`ControlLoop` is what the ``rnn_controller`` node runs; the node shell (``node.py``) only
+converts messages to the values below and publishes what comes back. Tests drive it the way
+ros2_controllers' tests drive ``update()``: call ``on_state`` / ``on_reference`` /
+``on_disturbance`` / ``on_tick`` with plain numbers and look at the :class:`Command` values.
+
+- **Lock-step** (``lockstep=True``): every valid joint state is queued and acted on as soon as
+  the reference (and, if awaited, ω) with exactly its stamp is there; one command per state
+  (the safe command for a state that cannot be used).
+- **Real-time**: ``on_tick`` (the node's timer at the control rate) acts on the newest state,
+  with the reference at that state's stamp (exact, or the latest earlier sample advanced by at
+  most ``reference_timeout_ns``); if no state is newer than ``state_timeout_ns``, or there is no
+  reference, it returns the safe command.
+
+Every command leaves through :meth:`ControlLoop._command`: finite and inside [τ⁻, τ⁺] (unless
+the configuration asks for an unclipped baseline), whatever happened before. Nothing raised
+while computing an instant escapes: that instant gets the safe command.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Protocol, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .controller import Controller, ControlOutput, Reference
+from .inputs import InputError, JointMap, StampedBuffer, StaleMonitor, advance_reference
+from .qp import Status
+from .state_record import StatePacker
+
+__all__ = ["ControlLoop", "Command", "Health", "Timing", "Log"]
+
+FloatArray = NDArray[np.float64]
+
+OK, WARN, ERROR = 0, 1, 2
+
+
+class Log(Protocol):
+    """What the loop logs through (the node's logger; any object with these methods)."""
+
+    def info(self, msg: str, **kw: Any) -> Any: ...
+    def warning(self, msg: str, **kw: Any) -> Any: ...
+    def error(self, msg: str, **kw: Any) -> Any: ...
+
+
+@dataclass(frozen=True)
+class Command:
+    """One effort command [N·m] in the controller's joint order, and, when the controller
+    acted, the packed per-instant record (``state_record`` layout) for ``~/state``."""
+
+    tau: FloatArray
+    record: FloatArray | None = None
+
+    @property
+    def safe(self) -> bool:
+        return self.record is None
+
+
+@dataclass
+class Health:
+    """The condition the loop reports: the worst problem seen within ``window_ns`` (so the
+    level says what is true now), with the last problem kept as a value."""
+
+    window_ns: int
+    clock_ns: Callable[[], int] = time.monotonic_ns
+    level: int = OK
+    message: str = "starting"
+    last_problem: str = ""
+    problems: dict[str, tuple[int, int]] = field(default_factory=dict)
+
+    def problem(self, level: int, message: str) -> bool:
+        """Record a problem seen now; True if the level rose (worth publishing at once)."""
+        self.problems[message] = (level, self.clock_ns())
+        self.last_problem = message
+        before = self.level
+        self.update()
+        return self.level > before
+
+    def phase(self, message: str) -> None:
+        """A change of phase with no problem in it (e.g. "control resumed")."""
+        self.message = message
+        self.update()
+
+    def update(self) -> None:
+        now = self.clock_ns()
+        recent = {m: lv for m, (lv, t) in self.problems.items() if now - t <= self.window_ns}
+        if len(recent) != len(self.problems):
+            self.problems = {m: self.problems[m] for m in recent}
+        if recent:
+            self.level = max(recent.values())
+            self.message = "; ".join(m for m, lv in recent.items() if lv == self.level)
+        else:
+            if self.level > OK:
+                self.message = "running"
+            self.level = OK
+
+
+class Timing:
+    """Wall-clock timing of the loop: timer periods and state→command latency [µs]."""
+
+    def __init__(self, period_s: float, keep: int = 200_000) -> None:
+        self.period_ns = period_s * 1e9
+        self.ticks = np.zeros(keep, dtype=np.int64)
+        self.lat = np.zeros(keep, dtype=np.int64)
+        self.nt = 0
+        self.nl = 0
+
+    def tick(self, t_ns: int) -> None:
+        self.ticks[self.nt % self.ticks.size] = t_ns
+        self.nt += 1
+
+    def latency(self, dt_ns: int) -> None:
+        self.lat[self.nl % self.lat.size] = dt_ns
+        self.nl += 1
+
+    def summary(self) -> dict[str, str]:
+        out: dict[str, str] = {}
+        n = min(self.nt, self.ticks.size)
+        if n > 2:
+            t = np.sort(self.ticks[:n]) if self.nt > self.ticks.size else self.ticks[:n]
+            per = np.diff(t) / 1e3
+            span = (t[-1] - t[0]) / 1e9
+            out.update({"timer_rate_hz": f"{(n - 1) / span:.2f}",
+                        "period_p50_us": f"{np.percentile(per, 50):.1f}",
+                        "period_p99_us": f"{np.percentile(per, 99):.1f}",
+                        "period_max_us": f"{per.max():.1f}",
+                        "period_jitter_p99_us":
+                            f"{np.percentile(np.abs(per - self.period_ns / 1e3), 99):.1f}",
+                        "missed_deadlines":
+                            str(int(np.count_nonzero(per > 1.5 * self.period_ns / 1e3))),
+                        "periods": str(n - 1)})
+        m = min(self.nl, self.lat.size)
+        if m:
+            lat = self.lat[:m] / 1e3
+            out.update({"latency_p50_us": f"{np.percentile(lat, 50):.1f}",
+                        "latency_p99_us": f"{np.percentile(lat, 99):.1f}",
+                        "latency_max_us": f"{lat.max():.1f}"})
+        return out
+
+
+class _Quiet:
+    def info(self, msg: str, **kw: Any) -> None: ...
+    def warning(self, msg: str, **kw: Any) -> None: ...
+    def error(self, msg: str, **kw: Any) -> None: ...
+
+
+class ControlLoop:
+    """Scheme (10) on a stream of joint states, references and disturbances (see module doc).
+
+    Args:
+        controller: the :class:`~rnn_controller.controller.Controller` computing every instant.
+        lockstep: act once per state at its exact stamp (True) or on ``on_tick`` (False).
+        state_timeout_ns: real-time: no state newer than this → the safe command.
+        reference_timeout_ns: real-time: how far a reference sample may be advanced [ns].
+        await_omega: lock-step: wait for the ω sample of each stamp (when ω enters b0).
+        diagnostics_window_ns: how long a problem keeps the reported level up.
+        log: where to log (rate-limited where it can repeat at the control rate).
+    """
+
+    def __init__(self, controller: Controller, *, lockstep: bool, state_timeout_ns: int,
+                 reference_timeout_ns: int, await_omega: bool, diagnostics_window_ns: int,
+                 log: Log | None = None, monotonic_ns: Callable[[], int] = time.monotonic_ns
+                 ) -> None:
+        self.controller = controller
+        self.config = controller.config
+        self.model = controller.model
+        self.lockstep = lockstep
+        self.use_omega = self.config.omega_placement == "b0"
+        self.await_omega = self.use_omega and await_omega
+        self.ref_timeout_ns = int(reference_timeout_ns)
+        self.log: Log = log or _Quiet()
+        self._mono = monotonic_ns
+        self.joints = JointMap(self.model.joint_names)
+        self.refs = StampedBuffer()
+        self.omegas = StampedBuffer()
+        self.stale = StaleMonitor(int(state_timeout_ns))
+        self.latest: tuple[int, FloatArray, FloatArray] | None = None
+        self.last_good: tuple[FloatArray, FloatArray] | None = None
+        self.pending: list[tuple[int, FloatArray, FloatArray]] = []
+        self.counts = {"instants": 0, "infeasible": 0, "not_converged": 0, "stale": 0,
+                       "dropped_states": 0, "dropped_samples": 0, "safe": 0,
+                       "callback_errors": 0}
+        self.health = Health(int(diagnostics_window_ns), monotonic_ns)
+        self.timing = Timing(self.config.dt)
+        self.packer = StatePacker(self.model.n, self.model.m)
+        self._state_rx_ns = 0
+        #: called with True when the reported level rises (the shell publishes at once).
+        self.on_level_rise: Callable[[], None] = lambda: None
+
+    # -- inputs ------------------------------------------------------------------------------
+    def on_state(self, stamp_ns: int, names: Sequence[str], position: Sequence[float],
+                 velocity: Sequence[float], now_ns: int) -> list[Command]:
+        """A joint state stamped ``stamp_ns``, received at ``now_ns`` on the node's clock.
+        Returns the commands to publish now (lock-step: for this and any queued state)."""
+        try:
+            try:
+                q, v = self.joints.extract(list(names), position, velocity)
+            except InputError as exc:
+                self.counts["dropped_states"] += 1
+                self._problem(ERROR, f"dropped joint state: {exc}")
+                self.log.error(f"dropped joint state: {exc}", throttle_duration_sec=1.0)
+                # lock-step: keep one command per state, the safe one
+                return [self.safe_command()] if self.lockstep else []
+            self.latest = (int(stamp_ns), q, v)
+            self._state_rx_ns = self._mono()
+            self.last_good = (q, v)
+            self.stale.seen(now_ns)
+            if self.lockstep:
+                self.pending.append(self.latest)
+                return self._drain()
+            return []
+        except Exception as exc:  # noqa: BLE001 - nothing from a topic may stop control
+            return self._failed("joint state", exc, self.lockstep)
+
+    def on_reference(self, stamp_ns: int, r: FloatArray, rd: FloatArray,
+                     rdd: FloatArray) -> list[Command]:
+        """A reference sample (r_d, ṙ_d, r̈_d at ``stamp_ns``)."""
+        try:
+            self.refs.put(int(stamp_ns), r, rd, rdd)
+        except InputError as exc:
+            self.dropped_sample("/reference", exc)
+            return []
+        return self._drain() if self.lockstep else []
+
+    def on_disturbance(self, stamp_ns: int, omega: FloatArray) -> list[Command]:
+        """A disturbance sample ω(stamp) [m/s²]."""
+        try:
+            self.omegas.put(int(stamp_ns), omega)
+        except InputError as exc:
+            self.dropped_sample("/disturbance", exc)
+            return []
+        return self._drain() if self.lockstep else []
+
+    def dropped_sample(self, topic: str, reason: object) -> None:
+        """A sample the shell could not even convert (malformed message): counted, logged."""
+        self.counts["dropped_samples"] += 1
+        self.log.error(f"dropped {topic} sample: {reason}", throttle_duration_sec=1.0)
+
+    def on_tick(self, now_ns: int) -> Command:
+        """Real-time deadline at ``now_ns`` (node clock): the command for this period."""
+        try:
+            return self._tick(now_ns)
+        except Exception as exc:  # noqa: BLE001 - a failing period still gets the safe command
+            return self._failed("control period", exc, True)[0]
+
+    # -- acting ------------------------------------------------------------------------------
+    def _tick(self, now_ns: int) -> Command:
+        self.timing.tick(self._mono())
+        if self.latest is None or self.stale.stale(now_ns):
+            self.counts["stale"] += 1
+            self._problem(WARN, "no fresh joint state: safe command (gravity compensation + "
+                                "damping)")
+            if not self.stale.reported:
+                self.stale.reported = True
+                self.log.warning("no joint state newer than state_timeout: sending the safe "
+                                 "command")
+            return self.safe_command()
+        if self.stale.reported:
+            self.stale.reported = False
+            self.health.phase("joint states back: control resumed")
+            self.log.info("joint states back: control resumed")
+        stamp, q, v = self.latest
+        ref = self._reference_at(stamp)
+        if ref is None:
+            self._problem(WARN, "no reference for the state's stamp: safe command")
+            self.log.warning("no /reference sample within reference_timeout of the state",
+                             throttle_duration_sec=1.0)
+            return self.safe_command()
+        return self.act(stamp, q, v, ref, self._latest_omega(stamp))
+
+    def _drain(self) -> list[Command]:
+        out: list[Command] = []
+        while self.pending:
+            stamp, q, v = self.pending[0]
+            ref = self.refs.exact(stamp)
+            w = self.omegas.exact(stamp) if self.await_omega else None
+            if ref is None or (self.await_omega and w is None):
+                break
+            self.pending.pop(0)
+            try:
+                out.append(self.act(stamp, q, v, Reference(*ref),
+                                    w[0] if w is not None else self._latest_omega(stamp)))
+            except Exception as exc:  # noqa: BLE001 - one command per state: the safe one
+                out.extend(self._failed("control instant", exc, True))
+        return out
+
+    def _latest_omega(self, stamp: int) -> FloatArray | None:
+        if not self.use_omega:
+            return None
+        hit = self.omegas.latest_at_or_before(stamp)
+        return None if hit is None else hit[1][0]
+
+    def _reference_at(self, stamp: int) -> Reference | None:
+        exact = self.refs.exact(stamp)
+        if exact is not None:
+            return Reference(*exact)
+        hit = self.refs.latest_at_or_before(stamp)
+        if hit is None or stamp - hit[0] > self.ref_timeout_ns:
+            return None
+        return Reference(*advance_reference(*hit[1], (stamp - hit[0]) * 1e-9))
+
+    def act(self, stamp: int, q: FloatArray, v: FloatArray, ref: Reference,
+            omega: FloatArray | None) -> Command:
+        """One control instant at the state's stamp [ns]."""
+        out = self.controller.step(stamp * 1e-9, q, v, ref, omega)
+        self.counts["instants"] += 1
+        if out.status == Status.INFEASIBLE:
+            self.counts["infeasible"] += 1
+        elif out.status == Status.NOT_CONVERGED:
+            self.counts["not_converged"] += 1
+        tau = self._gate(out.tau)
+        cmd = Command(tau, self._record(stamp, q, v, ref, omega, out, tau))
+        self.timing.latency(self._mono() - self._state_rx_ns)
+        return cmd
+
+    def safe_command(self) -> Command:
+        """Gravity compensation with damping from the last good state (or at rest)."""
+        self.counts["safe"] += 1
+        q, v = self.last_good if self.last_good is not None else (None, None)
+        return Command(self._gate(self.controller.safe_torque(q, v)))
+
+    def _gate(self, tau: FloatArray) -> FloatArray:
+        """The one door every command leaves by: finite, and inside [τ⁻, τ⁺] when clipping."""
+        cfg = self.config
+        tau = np.where(np.isfinite(tau), tau, 0.0)
+        return np.clip(tau, cfg.tau_lower, cfg.tau_upper) if cfg.clip_torque else tau
+
+    def _failed(self, what: str, exc: Exception, safe: bool) -> list[Command]:
+        self.counts["callback_errors"] += 1
+        self._problem(ERROR, f"{what} failed: safe command")
+        self.log.error(f"{what} failed ({type(exc).__name__}: {exc}): safe command",
+                       throttle_duration_sec=1.0)
+        if not safe:
+            return []
+        try:
+            return [self.safe_command()]
+        except Exception as exc2:  # noqa: BLE001 - last resort: zero torque
+            self.log.error(f"safe command failed too: {exc2}", throttle_duration_sec=1.0)
+            return [Command(np.zeros(self.model.n))]
+
+    def _problem(self, level: int, message: str) -> None:
+        if self.health.problem(level, message):
+            self.on_level_rise()
+
+    def _record(self, stamp: int, q: FloatArray, v: FloatArray, ref: Reference,
+                omega: FloatArray | None, out: ControlOutput, tau: FloatArray) -> FloatArray:
+        """The per-instant record (``state_record`` layout), active-bound flags included:
+        −1/+1 where θ̈ sits on ξ⁻/ξ⁺ or τ on τ⁻/τ⁺ (to 1e-9), 0 elsewhere."""
+        cfg = self.config
+        n, m = self.model.n, self.model.m
+        l1, l2, l3 = out.lambdas
+        res = out.result
+        if out.xi_lower is not None:
+            box = np.where(out.qdd <= out.xi_lower + 1e-9, -1.0,
+                           np.where(out.qdd >= out.xi_upper - 1e-9, 1.0, 0.0))
+        else:
+            box = np.zeros(n)
+        tq = np.where(tau <= cfg.tau_lower + 1e-9, -1.0,
+                      np.where(tau >= cfg.tau_upper - 1e-9, 1.0, 0.0))
+        return self.packer.pack({
+            "stamp_ns": float(stamp), "q": q, "qd": v, "qdd": out.qdd, "tau": tau, "r": out.r,
+            "r_d": ref.r, "e": out.e, "omega": omega if omega is not None else np.zeros(m),
+            "lam1": l1, "lam2": l2, "lam3": l3,
+            "residual": res.residual if res is not None else np.nan,
+            "iterations": res.iterations if res is not None else 0,
+            "solve_time_us": out.solve_time_us, "status": int(out.status),
+            "box_adjusted": out.box_adjusted, "active_box": box, "active_torque": tq,
+        })
+
+    # -- reporting ---------------------------------------------------------------------------
+    def diagnostics(self) -> tuple[int, str, dict[str, str]]:
+        """(level 0/1/2, message, values) for a DiagnosticStatus, as of now."""
+        self.health.update()
+        values = {k: str(v) for k, v in self.counts.items()}
+        values.update(self.timing.summary())
+        values["last_problem"] = self.health.last_problem
+        return self.health.level, self.health.message, values
+
+    def restart_timing(self) -> None:
+        """Start-up is over: measure the loop's timing from here on."""
+        self.timing = Timing(self.config.dt)

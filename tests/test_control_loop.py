@@ -1,0 +1,181 @@
+"""The node behaviours driven directly, without middleware (as ros2_controllers tests drive
+``update()``): :class:`rnn_controller.loop.ControlLoop` and :class:`plant_sim.stepper.PlantStepper`."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from plant_sim.plant import Plant, PlantError
+from plant_sim.stepper import PlantStepper, Step
+from rnn_controller.config import ControllerConfig
+from rnn_controller.controller import Controller, Reference
+from rnn_controller.loop import ControlLoop, Health
+from rnn_controller.state_record import parse_state_record
+from robot_model import RobotModel
+
+NAMES = [f"joint{i}" for i in range(1, 7)]
+
+
+@pytest.fixture(scope="module")
+def puma() -> RobotModel:
+    return RobotModel.from_name("puma560")
+
+
+def _loop(model: RobotModel, lockstep: bool, await_omega: bool = False, **cfg) -> ControlLoop:  # noqa: ANN003
+    config = ControllerConfig.from_params(model, cfg)
+    return ControlLoop(Controller(model, config), lockstep=lockstep, state_timeout_ns=50_000_000,
+                       reference_timeout_ns=50_000_000, await_omega=await_omega,
+                       diagnostics_window_ns=1_000_000_000)
+
+
+def test_lockstep_acts_once_per_state_when_its_reference_and_omega_are_in(puma: RobotModel) -> None:
+    loop = _loop(puma, lockstep=True, await_omega=True)
+    twin = Controller(puma, loop.config)
+    rng = np.random.default_rng(0)
+    got, want = [], []
+    for k in range(30):
+        t = k * 1_000_000
+        q, v = rng.uniform(-1, 1, 6), rng.uniform(-0.3, 0.3, 6)
+        r = puma.forward_kinematics(q) + rng.uniform(-1e-3, 1e-3, 3)
+        rd, rdd, w = rng.uniform(-0.1, 0.1, (3, 3))
+        # Any arrival order: the state first, then ω, then the reference.
+        assert loop.on_state(t, NAMES, q, v, now_ns=t) == []
+        assert loop.on_disturbance(t, w) == []
+        out = loop.on_reference(t, r, rd, rdd)
+        assert len(out) == 1 and not out[0].safe
+        got.append(out[0].tau)
+        want.append(twin.step(t * 1e-9, q, v, Reference(r, rd, rdd), w).tau)
+        rec = parse_state_record(loop.packer.layout, out[0].record)
+        assert rec["stamp_ns"][0] == t and np.array_equal(rec["tau"], out[0].tau)
+    np.testing.assert_array_equal(np.array(got), np.array(want))  # bit for bit
+    assert loop.counts["instants"] == 30
+
+
+def test_a_state_that_cannot_be_used_gets_the_safe_command_and_an_error_level(
+        puma: RobotModel) -> None:
+    loop = _loop(puma, lockstep=True)
+    q = np.full(6, 0.3)
+    assert loop.on_state(0, NAMES, q, np.zeros(6), now_ns=0) == []  # queued: no reference yet
+    out = loop.on_state(1, NAMES[:5], np.zeros(5), np.zeros(5), now_ns=1)
+    assert len(out) == 1 and out[0].safe  # one command per state, the safe one: g at the last
+    _M, g = puma.dynamics(q, np.zeros(6))  # good state, at rest
+    np.testing.assert_allclose(out[0].tau, np.clip(g, -puma.limits.effort, puma.limits.effort))
+    level, message, values = loop.diagnostics()
+    assert level == 2 and "dropped joint state" in message and values["dropped_states"] == "1"
+
+
+def test_realtime_tick_controls_on_fresh_states_and_is_safe_when_stale(puma: RobotModel) -> None:
+    loop = _loop(puma, lockstep=False)
+    q = np.full(6, 0.2)
+    assert loop.on_tick(now_ns=0).safe  # nothing yet
+    loop.on_reference(0, puma.forward_kinematics(q), np.zeros(3), np.zeros(3))
+    loop.on_state(1_000_000, NAMES, q, np.zeros(6), now_ns=1_000_000)
+    cmd = loop.on_tick(now_ns=2_000_000)  # reference advanced 1 ms to the state's stamp
+    assert not cmd.safe and np.all(np.abs(cmd.tau) <= puma.limits.effort)
+    assert loop.on_tick(now_ns=1_000_000 + 60_000_000).safe  # 60 ms > state_timeout
+    assert loop.counts["stale"] == 2
+    # A state 200 ms after the last reference sample: beyond reference_timeout → safe.
+    loop.on_state(200_000_000, NAMES, q, np.zeros(6), now_ns=200_000_000)
+    assert loop.on_tick(now_ns=200_500_000).safe
+    assert loop.diagnostics()[0] == 1
+
+
+def test_nothing_raised_inside_an_instant_escapes(puma: RobotModel) -> None:
+    loop = _loop(puma, lockstep=False)
+
+    def boom(*_a, **_k):  # noqa: ANN002, ANN003, ANN202
+        raise RuntimeError("injected")
+
+    loop.controller.step = boom  # type: ignore[method-assign]
+    q = np.zeros(6)
+    loop.on_reference(0, puma.forward_kinematics(q), np.zeros(3), np.zeros(3))
+    loop.on_state(0, NAMES, q, np.zeros(6), now_ns=0)
+    cmd = loop.on_tick(now_ns=1_000)
+    assert cmd.safe and loop.counts["callback_errors"] == 1 and np.all(np.isfinite(cmd.tau))
+
+
+def test_the_controller_torque_is_inside_the_limits_before_the_final_clip(puma: RobotModel) -> None:
+    """Scheme (10) keeps τ = Mθ̈ + c + g inside [τ⁻, τ⁺] itself (its torque rows); the clip at
+    the door is a guard, not what makes the bound hold."""
+    ctrl = Controller(puma, ControllerConfig.from_params(puma, {}))
+    rng = np.random.default_rng(5)
+    lim = puma.limits.effort
+    checked = 0
+    for k in range(300):
+        q, v = rng.uniform(-2, 2, 6), rng.uniform(-1, 1, 6)
+        ref = Reference(puma.forward_kinematics(q) + rng.uniform(-0.01, 0.01, 3),
+                        rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.5, 0.5, 3))
+        out = ctrl.step(k * 1e-3, q, v, ref, None)
+        pre = getattr(out, "tau_preclip", None)
+        if pre is None:
+            continue
+        checked += 1
+        assert np.all(pre <= lim + 1e-6) and np.all(pre >= -lim - 1e-6), (k, pre)
+    assert checked > 100
+
+
+def test_health_level_says_what_is_true_now() -> None:
+    now = [0]
+    h = Health(window_ns=100, clock_ns=lambda: now[0])
+    assert h.problem(2, "bad state")  # a rise
+    now[0] = 50
+    h.update()
+    assert h.level == 2
+    now[0] = 151
+    h.update()
+    assert (h.level, h.message, h.last_problem) == (0, "running", "bad state")
+
+
+# -- plant ----------------------------------------------------------------------------------
+
+def _stepper(lockstep: bool, **kw) -> PlantStepper:  # noqa: ANN003
+    model = RobotModel.from_name("planar4")
+    plant = Plant(model, np.zeros(4))
+    args = dict(step_ns=1_000_000, steps=5, lockstep=lockstep, stale_ns=2_000_000, hold=False,
+                omega_on_plant=False)
+    args.update(kw)
+    return PlantStepper(plant, **args)
+
+
+def test_lockstep_stepper_steps_once_per_command_after_a_published_state() -> None:
+    st = _stepper(True)
+    assert st.on_command([0.1, 0, 0, 0]) is Step.NONE  # before the first state is out
+    for k in range(4):
+        st.published()
+        assert st.waiting_for() == "an effort command"
+        assert st.on_command([0.1, 0, 0, 0]) is Step.STEPPED
+        assert st.k == k + 1
+    st.published()
+    assert st.on_command([0.1, 0, 0, 0]) is Step.FINISHED and st.done
+    np.testing.assert_array_equal(st.applied, [0.1, 0, 0, 0])
+
+
+def test_lockstep_stepper_waits_for_omega_when_it_acts_on_the_robot() -> None:
+    st = _stepper(True, omega_on_plant=True)
+    st.published()
+    assert st.on_command([0, 0, 0, 0]) is Step.BLOCKED
+    assert st.waiting_for() == "ω on /disturbance"
+    assert st.on_disturbance(5, [1.0, 0.0]) is Step.NONE  # another stamp
+    assert st.on_disturbance(0, [1.0, 0.0]) is Step.STEPPED
+
+
+def test_bad_commands_are_counted_and_change_nothing() -> None:
+    st = _stepper(True)
+    st.published()
+    for bad in ([np.nan, 0, 0, 0], [1.0, 2.0]):
+        with pytest.raises(PlantError):
+            st.on_command(bad)
+    assert st.ignored == 2 and st.k == 0 and st.waiting
+
+
+def test_realtime_stepper_applies_zero_or_holds_once_the_command_is_stale() -> None:
+    for hold, expect in ((False, [0.0, 0, 0, 0]), (True, [0.3, 0, 0, 0])):
+        st = _stepper(False, steps=100, hold=hold)
+        st.on_command([0.3, 0, 0, 0])
+        for _ in range(3):  # the steps starting 0, 1, 2 ms after the command (≤ stale_ns)
+            assert st.on_tick() is Step.STEPPED
+            np.testing.assert_array_equal(st.applied, [0.3, 0, 0, 0])
+        st.on_tick()  # starting 3 ms after the command > stale_ns = 2 ms
+        assert st.stale()
+        np.testing.assert_array_equal(st.applied, expect)
