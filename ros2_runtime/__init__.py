@@ -149,12 +149,16 @@ def create_node(
     *,
     parameter_overrides: dict[str, Any] | None = None,
     enable_rosout: bool = True,
+    start_parameter_services: bool = True,
 ) -> Any:
     """A node named ``name`` in ``namespace``; ``args`` (a full argv) may carry ``--ros-args``
     (``-p``, ``--params-file``, ``-r`` incl. ``__node``/``__ns``). Calls :func:`init` if
     needed. ``parameter_overrides`` win over the command line. Log lines also go to /rosout
-    unless ``enable_rosout`` is false (as in rclpy)."""
-    return _rt().create_node(name, namespace, args, parameter_overrides, enable_rosout)
+    unless ``enable_rosout`` is false, and the node offers the six parameter services (and
+    publishes /parameter_events) unless ``start_parameter_services`` is false (as in rclpy)."""
+    return _rt().create_node(
+        name, namespace, args, parameter_overrides, enable_rosout, start_parameter_services
+    )
 
 
 def _nodes(nodes: Any) -> list[Any]:

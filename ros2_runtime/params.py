@@ -27,7 +27,9 @@ from .errors import (
 )
 
 __all__ = [
+    "OnSetCallback",
     "Parameter",
+    "ParameterDescription",
     "ParameterStore",
     "ParameterType",
     "Validator",
@@ -38,6 +40,7 @@ __all__ = [
     "parse_yaml_value",
     "positive",
     "resolve_overrides",
+    "SetResult",
     "own_override_names",
     "type_of",
 ]
@@ -325,11 +328,16 @@ Validator = Callable[[Any], "str | None"]
 
 
 def in_range(low: float, high: float) -> Validator:
+    """Every value (each element of an array) within [low, high], bounds included; the store
+    reports it as the descriptor's FloatingPointRange / IntegerRange (``.bounds``)."""
+
     def check(value: Any) -> str | None:
         values = value if isinstance(value, list) else [value]
         bad = [v for v in values if not low <= v <= high]
         return f"must be within [{low}, {high}], got {bad}" if bad else None
 
+    check.bounds = (low, high, False)  # type: ignore[attr-defined]
+    check.constraint = f"within [{low}, {high}]"  # type: ignore[attr-defined]
     return check
 
 
@@ -339,16 +347,71 @@ def positive(value: Any) -> str | None:
     return f"must be > 0, got {bad}" if bad else None
 
 
+positive.bounds = (0, math.inf, True)  # type: ignore[attr-defined]  # (low, high, low excluded)
+positive.constraint = "> 0"  # type: ignore[attr-defined]
+
+
 def not_empty(value: Any) -> str | None:
     return "must not be empty" if len(value) == 0 else None
+
+
+not_empty.constraint = "not empty"  # type: ignore[attr-defined]
 
 
 def one_of(*choices: Any) -> Validator:
     def check(value: Any) -> str | None:
         return None if value in choices else f"must be one of {list(choices)}, got {value!r}"
 
+    check.constraint = f"one of {list(choices)}"  # type: ignore[attr-defined]
     return check
 
+
+def _float_range(bounds: tuple[float, float, bool]) -> tuple[float, float, float]:
+    low, high, open_low = bounds
+    low = float(low)
+    if open_low:  # "> 0" as an inclusive range starts at the smallest positive double
+        low = math.nextafter(low, math.inf)
+    return (low, float(high), 0.0)
+
+
+def _int_range(bounds: tuple[float, float, bool]) -> tuple[int, int, int] | None:
+    low, high, open_low = bounds
+    lo = _INT64_MIN if low == -math.inf else math.ceil(low)
+    if open_low and lo == low:
+        lo += 1
+    hi = _INT64_MAX if high == math.inf else math.floor(high)
+    lo, hi = max(lo, _INT64_MIN), min(hi, _INT64_MAX)
+    return (lo, hi, 0) if lo <= hi else None
+
+
+@dataclass(frozen=True)
+class ParameterDescription:
+    """What ``describe_parameters`` reports (rcl_interfaces/ParameterDescriptor): ranges are
+    ``(from_value, to_value, step)``, inclusive, from an ``in_range``/``positive`` validator
+    on a scalar INTEGER or DOUBLE; other validators are spelled out in
+    ``additional_constraints``."""
+
+    name: str
+    type_: ParameterType
+    description: str
+    read_only: bool
+    additional_constraints: str
+    floating_point_range: tuple[float, float, float] | None
+    integer_range: tuple[int, int, int] | None
+
+
+@dataclass(frozen=True)
+class SetResult:
+    """Outcome of a set: ``successful`` and, if not, why (rcl_interfaces/SetParametersResult)."""
+
+    successful: bool
+    reason: str = ""
+
+
+OnSetCallback = Callable[[list[Parameter]], Any]
+"""Vets a set before it is applied: gets the new values, returns an object with
+``.successful`` and ``.reason`` (a SetParametersResult) or a bool; a falsy result or an
+exception rejects the whole set."""
 
 @dataclass
 class _Declared:
@@ -364,12 +427,58 @@ class ParameterStore:
 
     Typed like rclpy without dynamic typing: the declared type never changes, and an override
     or set of another type is an error naming the parameter and the expected type.
+
+    Hooks (as rclpy's ``add_on_set_parameters_callback`` / ``add_post_set_parameters_callback``):
+    on-set callbacks vet every declaration and set (all of its parameters at once) after the
+    type, read-only and validator checks and may reject it; post-set callbacks and change
+    listeners are told afterwards, with the parameters as now stored. Listeners get
+    ``(new, changed)`` lists (what /parameter_events carries).
     """
 
     def __init__(self, overrides: Mapping[str, Any] | None = None) -> None:
         self._overrides = dict(overrides or {})
         self._params: dict[str, _Declared] = {}
+        self._on_set: list[OnSetCallback] = []
+        self._post_set: list[Callable[[list[Parameter]], None]] = []
+        self._listeners: list[Callable[[list[Parameter], list[Parameter]], None]] = []
 
+    # -- hooks --------------------------------------------------------------------------
+    def add_on_set_callback(self, callback: OnSetCallback) -> None:
+        self._on_set.append(callback)
+
+    def remove_on_set_callback(self, callback: OnSetCallback) -> None:
+        self._on_set.remove(callback)
+
+    def add_post_set_callback(self, callback: Callable[[list[Parameter]], None]) -> None:
+        self._post_set.append(callback)
+
+    def remove_post_set_callback(self, callback: Callable[[list[Parameter]], None]) -> None:
+        self._post_set.remove(callback)
+
+    def add_change_listener(
+        self, listener: Callable[[list[Parameter], list[Parameter]], None]
+    ) -> None:
+        self._listeners.append(listener)
+
+    def _vet(self, params: list[Parameter]) -> str | None:
+        for callback in self._on_set:
+            try:
+                result = callback(list(params))
+            except Exception as exc:  # noqa: BLE001 - a vetting callback that fails rejects
+                return f"on-set callback raised {type(exc).__name__}: {exc}"
+            ok = result if isinstance(result, bool) else getattr(result, "successful", None)
+            if not ok:
+                reason = getattr(result, "reason", "") or "rejected by an on-set callback"
+                return str(reason)
+        return None
+
+    def _applied(self, new: list[Parameter], changed: list[Parameter]) -> None:
+        for listener in self._listeners:
+            listener(new, changed)
+        for callback in self._post_set:
+            callback(new + changed)
+
+    # -- declaration --------------------------------------------------------------------
     def declare(
         self,
         name: str,
@@ -401,8 +510,13 @@ class ParameterStore:
         value = self._overrides.get(name, default)
         if value is not None:
             value = self._check(name, decl, value)
+        param = Parameter(name, value, type_ if value is not None else ParameterType.NOT_SET)
+        reason = self._vet([param]) if self._on_set else None
+        if reason is not None:
+            raise ParameterValueError(name, f"parameter '{name}': {reason}")
         decl.value = value
         self._params[name] = decl
+        self._applied([param], [])
         return Parameter(name, value, type_)
 
     def _check(self, name: str, decl: _Declared, value: Any) -> Any:
@@ -423,22 +537,103 @@ class ParameterStore:
                 raise ParameterValueError(name, f"parameter '{name}' {reason}")
         return value
 
+    # -- access -------------------------------------------------------------------------
     def get(self, name: str) -> Parameter:
         decl = self._lookup(name)
         return Parameter(name, decl.value, decl.type_)
 
     def set(self, name: str, value: Any) -> Parameter:
+        """Set one parameter (checked, vetted, then applied).
+
+        Raises:
+            ParameterNotDeclaredError, ParameterTypeError, ParameterValueError (read-only,
+            a validator, or an on-set callback rejected it).
+        """
         decl = self._lookup(name)
         if decl.read_only:
             raise ParameterValueError(name, f"parameter '{name}' is read-only")
-        decl.value = self._check(name, decl, value)
-        return Parameter(name, decl.value, decl.type_)
+        checked = self._check(name, decl, value)
+        param = Parameter(name, checked, decl.type_)
+        reason = self._vet([param]) if self._on_set else None
+        if reason is not None:
+            raise ParameterValueError(name, f"parameter '{name}': {reason}")
+        was_set = decl.value is not None
+        decl.value = checked
+        self._applied([] if was_set else [param], [param] if was_set else [])
+        return param
+
+    def set_atomically(self, items: list[tuple[str, Any]]) -> SetResult:
+        """Set all of ``items`` ``[(name, value)]`` or none (rclpy's
+        ``set_parameters_atomically``): every one must be declared, writable, of its declared
+        type and pass its validators, then the on-set callbacks vet them together. Never
+        raises for a bad value: the reason is in the result, and nothing changed."""
+        if not items:
+            return SetResult(True)
+        undeclared = [n for n, _ in items if n not in self._params]
+        if undeclared:
+            return SetResult(False, f"Invalid access to undeclared parameter(s): {undeclared}")
+        staged: list[tuple[_Declared, Parameter]] = []
+        for name, value in items:
+            decl = self._params[name]
+            if decl.read_only:
+                return SetResult(False, f"Trying to set a read-only parameter: {name}.")
+            if value is None:
+                return SetResult(False, "Static parameter cannot be undeclared")
+            try:
+                checked = self._check(name, decl, value)
+            except (ParameterTypeError, ParameterValueError) as exc:
+                return SetResult(False, str(exc))
+            staged.append((decl, Parameter(name, checked, decl.type_)))
+        reason = self._vet([p for _, p in staged]) if self._on_set else None
+        if reason is not None:
+            return SetResult(False, reason)
+        new, changed = [], []
+        for decl, param in staged:
+            (changed if decl.value is not None else new).append(param)
+            decl.value = param.value
+        self._applied(new, changed)
+        return SetResult(True)
+
+    def describe(self, name: str) -> ParameterDescription:
+        """The descriptor of a declared parameter (raises ParameterNotDeclaredError)."""
+        decl = self._lookup(name)
+        float_range = int_range = None
+        constraints = []
+        scalar = decl.type_ in (ParameterType.DOUBLE, ParameterType.INTEGER)
+        for validator in decl.validators:
+            bounds = getattr(validator, "bounds", None)
+            if scalar and bounds is not None and float_range is None and int_range is None:
+                if decl.type_ is ParameterType.DOUBLE:
+                    float_range = _float_range(bounds)
+                    if bounds[2]:
+                        constraints.append(getattr(validator, "constraint", ""))
+                    continue
+                int_range = _int_range(bounds)
+                if int_range is not None:
+                    continue
+            text = getattr(validator, "constraint", None) or getattr(validator, "__doc__", None)
+            if text:
+                each = "each element " if decl.type_ in _ARRAY_TYPES and bounds else ""
+                constraints.append(each + text.strip().splitlines()[0])
+        return ParameterDescription(
+            name=name,
+            type_=decl.type_,
+            description=decl.description,
+            read_only=decl.read_only,
+            additional_constraints="; ".join(c for c in constraints if c),
+            floating_point_range=float_range,
+            integer_range=int_range,
+        )
 
     def has(self, name: str) -> bool:
         return name in self._params
 
     def names(self) -> list[str]:
         return sorted(self._params)
+
+    def declared_names(self) -> list[str]:
+        """Names in declaration order (what rclpy's list_parameters walks)."""
+        return list(self._params)
 
     def _lookup(self, name: str) -> _Declared:
         try:

@@ -16,9 +16,11 @@ __all__ = [
     "incompatibilities",
     "qos_profile_clock",
     "qos_profile_default",
+    "qos_profile_parameter_events",
     "qos_profile_parameters",
     "qos_profile_rosout",
     "qos_profile_sensor_data",
+    "qos_profile_services_default",
     "qos_profile_system_default",
     "qos_profile_transient_local",
     "as_profile",
@@ -102,7 +104,12 @@ qos_profile_clock = qos_profile_sensor_data.with_(depth=1)
 qos_profile_transient_local = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
+#: rmw_qos_profile_parameters: the parameter services (KEEP_LAST 1000, reliable, volatile).
 qos_profile_parameters = QoSProfile(depth=1000)
+#: rmw_qos_profile_parameter_events: /parameter_events (KEEP_LAST 1000, reliable, volatile).
+qos_profile_parameter_events = QoSProfile(depth=1000)
+#: rmw_qos_profile_services_default: any other service (KEEP_LAST 10, reliable, volatile).
+qos_profile_services_default = QoSProfile(depth=10)
 #: rcl's /rosout profile: 1000 deep, reliable, transient local, 10 s lifespan.
 qos_profile_rosout = QoSProfile(
     depth=1000,

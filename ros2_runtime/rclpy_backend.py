@@ -213,6 +213,23 @@ class RclpyNode:
     def destroy_timer(self, timer: Any) -> None:
         self.rclpy_node.destroy_timer(timer)
 
+    # Services: rclpy's own (its parameter services too); these only delegate.
+    def create_service(
+        self, srv_type: Any, srv_name: str, callback: Callable[[Any, Any], Any], qos: Any = None
+    ) -> Any:
+        kwargs = {} if qos is None else {"qos_profile": to_rclpy_qos(as_profile(qos))}
+        return self.rclpy_node.create_service(srv_type, srv_name, callback, **kwargs)
+
+    def create_client(self, srv_type: Any, srv_name: str, qos: Any = None) -> Any:
+        kwargs = {} if qos is None else {"qos_profile": to_rclpy_qos(as_profile(qos))}
+        return self.rclpy_node.create_client(srv_type, srv_name, **kwargs)
+
+    def add_on_set_parameters_callback(self, callback: Callable[[list[Any]], Any]) -> None:
+        self.rclpy_node.add_on_set_parameters_callback(callback)
+
+    def add_post_set_parameters_callback(self, callback: Callable[[list[Any]], None]) -> None:
+        self.rclpy_node.add_post_set_parameters_callback(callback)
+
     def destroy_node(self) -> None:
         self.rclpy_node.destroy_node()
 
@@ -252,6 +269,7 @@ class RclpyRuntime:
         args: Sequence[str] | None = None,
         parameter_overrides: dict[str, Any] | None = None,
         enable_rosout: bool = True,
+        start_parameter_services: bool = True,
     ) -> RclpyNode:
         from rclpy.parameter import Parameter as RclParameter
 
@@ -263,6 +281,7 @@ class RclpyRuntime:
             cli_args=list(args[1:]) if args else None,
             parameter_overrides=overrides,
             enable_rosout=enable_rosout,
+            start_parameter_services=start_parameter_services,
         )
         wrapped = RclpyNode(node)
         self.nodes.append(wrapped)

@@ -58,6 +58,7 @@ class Context:
         self._shutdown = threading.Event()
         self._closed = False
         self._old_handlers: dict[int, Any] = {}
+        self._csid = 0
 
     # -- topics and graph -------------------------------------------------------------
     def topic(self, dds_name: str, msg_type: type) -> Topic:
@@ -74,6 +75,13 @@ class Context:
                 )
                 raise TypeError(message)
             return topic
+
+    def next_client_service_id(self) -> bytes:
+        """A 16-byte id for a service/client's USER_DATA, as rmw_cyclonedds's get_unique_csid:
+        the participant's GUID prefix (12 bytes) + a big-endian counter."""
+        with self._lock:
+            self._csid += 1
+            return self.participant.guid.bytes[:12] + self._csid.to_bytes(4, "big")
 
     def publish_graph(self) -> None:
         with self._lock:

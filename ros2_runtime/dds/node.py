@@ -31,10 +31,17 @@ from ..names import (
 from ..params import (Parameter, ParameterStore, ParameterType, Validator, own_override_names,
                       resolve_overrides)
 from ..msgs import Time as TimeMsg
-from ..qos import QoSProfile, as_profile, qos_profile_clock, qos_profile_rosout
+from ..qos import (
+    QoSProfile,
+    as_profile,
+    qos_profile_clock,
+    qos_profile_rosout,
+    qos_profile_services_default,
+)
 from . import fastcdr
 from .context import Context
 from .qos import reader_qos, writer_qos
+from .service import Client, Service
 from .typehash import user_data_for
 
 __all__ = ["DdsNode", "Publisher", "Subscription", "Timer"]
@@ -337,6 +344,7 @@ class DdsNode:
         args: Sequence[str] | None = None,
         parameter_overrides: dict[str, Any] | None = None,
         enable_rosout: bool = True,
+        start_parameter_services: bool = True,
     ) -> None:
         self.context = context
         ros_args: RosArguments = parse_ros_args(list(context.global_args) + list(args or []))
@@ -357,9 +365,17 @@ class DdsNode:
         self.publishers: list[Publisher] = []
         self.subscriptions: list[Subscription] = []
         self.timers: list[Timer] = []
+        self.services: list[Service] = []
+        self.clients: list[Client] = []
         self._destroyed = False
         context.nodes.append(self)
         self._clock_sub: Subscription | None = None
+        self.parameter_services = None
+        if start_parameter_services:
+            from .param_services import ParameterServices
+
+            # before the first declaration, which /parameter_events announces (as rclpy does)
+            self.parameter_services = ParameterServices(self)
         if self.declare_parameter("use_sim_time", False).value:
             self._enable_sim_time()
         if enable_rosout:
@@ -439,6 +455,31 @@ class DdsNode:
             description=description,
         )
 
+    def add_on_set_parameters_callback(self, callback: Callable[[list[Parameter]], Any]) -> None:
+        """Vet every later set (and declaration) before it is applied, as rclpy's hook:
+        ``callback(params)`` gets the new values (all parameters of one request at once) and
+        returns a SetParametersResult (``get_message_type("rcl_interfaces/msg/
+        SetParametersResult")``); ``successful=False`` rejects the set with its ``reason``,
+        nothing changes. Runs in the executor thread, between two callbacks of the node."""
+        self._params.add_on_set_callback(callback)
+
+    def remove_on_set_parameters_callback(self, callback: Callable[[list[Parameter]], Any]) -> None:
+        self._params.remove_on_set_callback(callback)
+
+    def add_post_set_parameters_callback(self, callback: Callable[[list[Parameter]], None]) -> None:
+        """``callback(params)`` after a set was applied (the values as now stored): where a
+        node applies new gains, in the executor thread, so between two of its timer ticks."""
+        self._params.add_post_set_callback(callback)
+
+    def remove_post_set_parameters_callback(
+        self, callback: Callable[[list[Parameter]], None]
+    ) -> None:
+        self._params.remove_post_set_callback(callback)
+
+    @property
+    def parameter_store(self) -> ParameterStore:
+        return self._params
+
     def undeclared_overrides(self) -> list[str]:
         """Names given to this node alone (its own params-file section, ``-p node:name:=``)
         that it has not declared: ROS 2 ignores them, so they are most likely typos."""
@@ -485,6 +526,50 @@ class DdsNode:
         self.context.guard.set(True)
         return timer
 
+    def create_service(
+        self,
+        srv_type: Any,
+        srv_name: str,
+        callback: Callable[[Any, Any], Any],
+        qos: QoSProfile | int = qos_profile_services_default,
+    ) -> Service:
+        """Serve ``srv_type`` (a :class:`~ros2_runtime.msgs.ServiceType`) on ``srv_name``
+        (expanded and remapped like a topic); ``callback(request, response)`` fills and
+        returns the response, from the executor."""
+        service = Service(self, srv_type, srv_name, callback, as_profile(qos))
+        self.services.append(service)
+        self.context.publish_graph()
+        self.context.guard.set(True)
+        return service
+
+    def create_client(
+        self, srv_type: Any, srv_name: str, qos: QoSProfile | int = qos_profile_services_default
+    ) -> Client:
+        """A client of ``srv_name``: ``wait_for_service(timeout_sec)``, ``call(request,
+        timeout_sec)`` (blocking) and ``call_async(request)`` (a future the executor
+        completes)."""
+        client = Client(self, srv_type, srv_name, as_profile(qos))
+        self.clients.append(client)
+        self.context.publish_graph()
+        self.context.guard.set(True)
+        return client
+
+    def destroy_service(self, service: Service) -> None:
+        service.destroy()
+
+    def destroy_client(self, client: Client) -> None:
+        client.destroy()
+
+    def _remove_service(self, service: Service) -> None:
+        if service in self.services:
+            self.services.remove(service)
+            self.context.publish_graph()
+
+    def _remove_client(self, client: Client) -> None:
+        if client in self.clients:
+            self.clients.remove(client)
+            self.context.publish_graph()
+
     def destroy_timer(self, timer: Timer) -> None:
         timer.cancel()
         if timer in self.timers:
@@ -501,10 +586,21 @@ class DdsNode:
             self.context.publish_graph()
 
     def reader_gids(self) -> list[bytes]:
-        return [s.gid for s in self.subscriptions]
+        """Subscriptions, then service request readers and client reply readers (rmw's
+        add_service_graph / add_client_graph list them with the node's readers)."""
+        return (
+            [s.gid for s in self.subscriptions]
+            + [s.reader_gid for s in self.services]
+            + [c.reader_gid for c in self.clients]
+        )
 
     def writer_gids(self) -> list[bytes]:
-        return [p.gid for p in self.publishers]
+        """Publishers, then service reply writers and client request writers."""
+        return (
+            [p.gid for p in self.publishers]
+            + [s.writer_gid for s in self.services]
+            + [c.writer_gid for c in self.clients]
+        )
 
     # -- executor hooks ---------------------------------------------------------------
     def _execute_ready(self) -> int:
@@ -515,6 +611,10 @@ class DdsNode:
             for msg in sub.take():
                 guard(f"subscription callback of '{sub.topic_name}'", sub.callback, msg)
                 done += 1
+        for service in list(self.services):
+            done += service._serve()
+        for client in list(self.clients):
+            done += client._receive()
         for timer in list(self.timers):
             if timer.is_ready():
                 timer.schedule.call(timer.clock.now_ns())
@@ -541,6 +641,8 @@ class DdsNode:
             sub.destroy()
         for pub in list(self.publishers):
             pub.destroy()
+        for endpoint in [*self.services, *self.clients]:
+            endpoint.destroy()
         self.timers.clear()
         if self in self.context.nodes:
             self.context.nodes.remove(self)

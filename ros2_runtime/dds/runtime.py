@@ -43,12 +43,16 @@ class DdsRuntime:
         args: Sequence[str] | None = None,
         parameter_overrides: dict[str, Any] | None = None,
         enable_rosout: bool = True,
+        start_parameter_services: bool = True,
     ) -> DdsNode:
         # Global args (from init) come first; per-node args (argv[0] dropped) after them.
         local = list(args[1:]) if args else []
         if args and list(args[1:]) == self.context.global_args:
             local = []
-        return DdsNode(self.context, name, namespace, local, parameter_overrides, enable_rosout)
+        return DdsNode(
+            self.context, name, namespace, local, parameter_overrides, enable_rosout,
+            start_parameter_services,
+        )  # fmt: skip
 
     def executor(self, nodes: Sequence[DdsNode]) -> Executor:
         return Executor(self.context, nodes)

@@ -5,7 +5,8 @@ Import them from here or from the per-package modules::
     from ros2_runtime.msgs import JointState, Float64MultiArray
 
 ``MESSAGE_TYPES`` maps the ROS name (``"sensor_msgs/msg/JointState"``) to the class;
-:func:`ros_type_of` goes back. On the rclpy backend use
+:func:`ros_type_of` goes back. ``SERVICE_TYPES`` maps ``"pkg/srv/Name"`` to its
+:class:`~ros2_runtime.msgs._srv.ServiceType` (``.Request``, ``.Response``). On the rclpy backend use
 :func:`ros2_runtime.get_message_type` instead, which returns the ROS package's own class.
 """
 
@@ -14,7 +15,18 @@ from .builtin_interfaces import Duration, Time
 from .diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
 from .geometry_msgs import Accel, AccelStamped, Point, Quaternion, Transform, Twist, Vector3
 from .rmw_dds_common import Gid, NodeEntitiesInfo, ParticipantEntitiesInfo
-from .rcl_interfaces import Log
+from . import rcl_interfaces as _rcl, std_srvs as _std_srvs
+from ._srv import ServiceType, srv_type
+from .rcl_interfaces import (
+    FloatingPointRange,
+    IntegerRange,
+    ListParametersResult,
+    Log,
+    ParameterDescriptor,
+    ParameterEvent,
+    ParameterValue,
+    SetParametersResult,
+)
 from .rosgraph_msgs import Clock
 from .sensor_msgs import JointState
 from .std_msgs import Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout, String
@@ -22,6 +34,16 @@ from .trajectory_msgs import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoi
 
 __all__ = [
     "MESSAGE_TYPES",
+    "SERVICE_TYPES",
+    "ServiceType",
+    "FloatingPointRange",
+    "IntegerRange",
+    "ListParametersResult",
+    "ParameterDescriptor",
+    "ParameterEvent",
+    "ParameterValue",
+    "SetParametersResult",
+    "srv_type",
     "Accel",
     "AccelStamped",
     "Clock",
@@ -62,6 +84,8 @@ _CLASSES = (
     KeyValue, DiagnosticStatus, DiagnosticArray,
     Gid, NodeEntitiesInfo, ParticipantEntitiesInfo,
     Log,
+    _rcl.ParameterType, ParameterValue, _rcl.Parameter, FloatingPointRange, IntegerRange,
+    ParameterDescriptor, SetParametersResult, ParameterEvent, ListParametersResult,
 )  # fmt: skip
 
 
@@ -74,3 +98,13 @@ def ros_type_of(cls: type) -> str:
 
 
 MESSAGE_TYPES: dict[str, type] = {ros_type_of(c): c for c in _CLASSES}
+
+
+SERVICE_TYPES: dict[str, ServiceType] = {
+    s.ros_type: s
+    for s in (
+        _rcl.ListParameters, _rcl.GetParameters, _rcl.SetParameters,
+        _rcl.SetParametersAtomically, _rcl.DescribeParameters, _rcl.GetParameterTypes,
+        _std_srvs.Empty, _std_srvs.Trigger, _std_srvs.SetBool,
+    )
+}  # fmt: skip

@@ -77,6 +77,8 @@ def _field(desc, case: str, k: int, depth: int):  # noqa: ANN001, ANN202
         return build(rest, case, depth + 1)
     sub, size = rest
     n = size if kind == "ARRAY" else (_seq_len(case) if depth < 2 else min(_seq_len(case), 4))
+    if kind == "SEQUENCE" and size:
+        n = min(n, size)  # a bounded sequence (ParameterDescriptor's ranges: at most 1)
     if sub[0].name == "BASE" and sub[1][0] not in ("string", "wstring"):
         name = sub[1][0]
         vals = [_base_value(name, case, k + j) for j in range(n)]

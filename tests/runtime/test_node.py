@@ -129,10 +129,10 @@ def test_graph_lists_nodes_of_another_process(runtime) -> None:  # noqa: ANN001
                     decoded = ts.deserialize_cdr(raw, "rmw_dds_common/msg/ParticipantEntitiesInfo")
                     for n in decoded.node_entities_info_seq:
                         seen[(n.node_namespace, n.node_name)] = len(n.writer_gid_seq)
-            return ("/robot", "peer_pub") in seen
+            # its JointState publisher, /rosout, /parameter_events, 6 parameter-service replies
+            return seen.get(("/robot", "peer_pub")) == 9
 
-        assert rt.spin_until(found, node, timeout_sec=20.0)
-        assert seen[("/robot", "peer_pub")] == 2  # its JointState publisher + /rosout
+        assert rt.spin_until(found, node, timeout_sec=20.0), seen
         peer.close()
 
 
