@@ -3,6 +3,7 @@
 node's clock; lock-step: one sample per ``/clock`` value on its period grid (t = 0 included).
 
     disturbance_injector --ros-args --params-file scenarios/puma_butterfly_linear.yaml
+    disturbance_injector --help
 """
 
 from __future__ import annotations
@@ -10,39 +11,60 @@ from __future__ import annotations
 from typing import Any
 
 import ros2_runtime as rt
-from ros2_runtime.suite import QOS_RELIABLE, GridPublisher, declare, run_node, set_stamp
+from robot_model import ROBOT_PARAMETERS, model_from_params
+from ros2_runtime.schema import Schema, Spec
+from ros2_runtime.suite import QOS_RELIABLE, GridPublisher, run_node, set_stamp
 
-from .disturbances import Disturbance, disturbance_from_params
+from .disturbances import DISTURBANCES, Disturbance, disturbance_from_params
 
-__all__ = ["DisturbanceInjectorNode", "main", "PARAMETERS"]
+__all__ = ["DisturbanceInjectorNode", "main", "PARAMETERS", "SCHEMA"]
 
-PARAMETERS: dict[str, Any] = {
-    "kind": "none",
-    "task_dim": 3,
-    "amplitude": [],
-    "frequency": [],
-    "rate": [],
-    "phase": [],
-    "low": [],
-    "high": [],
-    "seed": 0,
-    "period": 0.001,
-    "start_time": 0.0,
-    "publish_rate_hz": 1000.0,
-    "lockstep": True,
-    "match_timeout": 30.0,
-}
-_TYPES = {k: rt.ParameterType.DOUBLE_ARRAY for k in ("amplitude", "frequency", "rate", "phase", "low", "high")}
+_POS = {"low": 0.0, "low_open": True}
+_LIST = "per task coordinate (empty: the paper's default)"
+
+#: Every parameter of the node (the robot's ones decide the default task dimension).
+SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "string[]"}) + Schema([
+    Spec("kind", "none", "", "ω(t): the paper's disturbances", choices=DISTURBANCES,
+         read_only=True),
+    Spec("task_dim", 0, "", "task dimension of ω (2: planar xy, 3: position); 0: the robot's",
+         low=0, high=3, read_only=True),
+    Spec("amplitude", [], "m/s²", f"constant/sine/exponential/linear amplitude, {_LIST}",
+         type="double[]", read_only=True),
+    Spec("frequency", [], "rad/s", f"sine frequency, {_LIST}", type="double[]",
+         read_only=True),
+    Spec("rate", [], "1/s", f"exponential rate / linear slope, {_LIST}", type="double[]",
+         read_only=True),
+    Spec("phase", [], "rad", f"sine phase, {_LIST}", type="double[]", read_only=True),
+    Spec("low", [], "m/s²", f"random: lower bound, {_LIST}", type="double[]", read_only=True),
+    Spec("high", [], "m/s²", f"random: upper bound, {_LIST}", type="double[]", read_only=True),
+    Spec("seed", 0, "", "random: seed (runs are reproducible)", read_only=True),
+    Spec("period", 0.001, "s", "random: a new value every period", read_only=True, **_POS),
+    Spec("start_time", 0.0, "s", "ω = 0 before this time", read_only=True, low=0.0),
+    Spec("publish_rate_hz", 1000.0, "Hz", "samples per second", read_only=True, **_POS),
+    Spec("lockstep", True, "", "one sample per /clock value, one period ahead; false: a timer "
+         "on the node's clock", read_only=True),
+    Spec("base_dir", ".", "", "relative robot_description_file paths start here",
+         read_only=True),
+    Spec("match_timeout", 30.0, "s", "give up (exit 2) if no subscriber is matched by then",
+         **_POS),
+])
+
+#: Node parameters (not the robot's) by name → default (the scenario loader's key list).
+PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA if s.name not in ROBOT_PARAMETERS}
 
 
 class DisturbanceInjectorNode:
     def __init__(self, node: Any) -> None:
         self.node = node
-        p = declare(node, PARAMETERS, _TYPES)
-        self.disturbance: Disturbance = disturbance_from_params(p, int(p["task_dim"]))
+        p = SCHEMA.declare(node)
+        dim = int(p["task_dim"])
+        if dim == 0:  # the robot's task dimension (loads the robot file: its task decides)
+            dim = model_from_params(p, p["base_dir"]).m
+        elif dim == 1:
+            raise ValueError("parameter 'task_dim' must be 2 (planar xy), 3 (position) or 0 (the "
+                             "robot's), got 1")
+        self.disturbance: Disturbance = disturbance_from_params(p, dim)
         rate = float(p["publish_rate_hz"])
-        if not rate > 0:
-            raise ValueError(f"parameter 'publish_rate_hz' must be > 0, got {rate}")
         self.period_ns = int(round(1e9 / rate))
         self.Accel = rt.get_message_type("geometry_msgs/msg/AccelStamped")
         self.pub = node.create_publisher(self.Accel, "/disturbance", QOS_RELIABLE(100))
@@ -50,7 +72,8 @@ class DisturbanceInjectorNode:
         node.get_logger().info(f"disturbance {self.disturbance.kind!r} ({self.disturbance.dim}-D) at "
                                f"{rate:g} Hz on /disturbance")
         self.match_timeout = float(p["match_timeout"])
-        self.grid = GridPublisher(node, self.pub, "/disturbance", self.period_ns, self.publish_at, bool(p["lockstep"]))
+        self.grid = GridPublisher(node, self.pub, "/disturbance", self.period_ns, self.publish_at,
+                                  bool(p["lockstep"]))
         self.matched, self.unmatched, self.start = self.grid.matched, self.grid.unmatched, self.grid.start
 
     def publish_at(self, t_ns: int, t: float) -> None:
@@ -65,4 +88,4 @@ class DisturbanceInjectorNode:
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node("disturbance_injector", DisturbanceInjectorNode, argv)
+    return run_node("disturbance_injector", DisturbanceInjectorNode, argv, schema=SCHEMA)

@@ -12,18 +12,11 @@ Keys (defaults in brackets):
 ``task`` [the robot's defaults], ``joints`` [all], ``duration`` [s, 20], ``transient`` [s, 5],
 ``control_rate_hz`` [1000], ``task_dim`` [from the robot], ``omega_placement`` [b0 | plant].
 
-``trajectory_publisher``: ``path`` [butterfly | triangle | circle | sampled], ``path_file``
-(CSV t,x,y[,z] for sampled), ``path_time_scale`` [1], ``publish_rate_hz``.
-
-``disturbance_injector``: ``kind`` [none | constant | random | sine | exponential | linear],
-``amplitude``, ``frequency``, ``rate``, ``phase``, ``low``, ``high`` (lists; empty = the
-paper's defaults), ``seed`` [0], ``period`` [s, 0.001], ``start_time`` [s, 0],
-``publish_rate_hz``.
-
-``rnn_controller``: every key of :data:`rnn_controller.config.PARAMETERS`.
-
-``plant_sim``: ``initial_position`` [0], ``initial_velocity`` [0], ``substeps`` [1],
-``integrator`` [rk4 | euler], ``publish_rate_hz``, ``lockstep`` [true], ``command_timeout`` [s].
+Each node section takes every parameter of that node's schema (``NODE --help`` lists them with
+type, default, unit and range; msgs_conventions.md has the tables): ``SCHEMA`` of
+``trajectory_publisher.node``, ``disturbance_injector.node``, ``rnn_controller.node`` and
+``plant_sim.node``. Keys that only matter on the ROS side (timeouts, topics, matching) are
+accepted and have no effect in-process. Anything else is an error naming the key.
 """
 
 from __future__ import annotations
@@ -34,11 +27,10 @@ from typing import Any
 
 import yaml
 
-from disturbance_injector.node import PARAMETERS as DISTURBANCE_NODE_PARAMETERS
-from plant_sim.node import PARAMETERS as PLANT_NODE_PARAMETERS
-from rnn_controller.config import PARAMETERS as CONTROLLER_PARAMETERS
-from rnn_controller.node import NODE_PARAMETERS as CONTROLLER_NODE_PARAMETERS
-from trajectory_publisher.node import PARAMETERS as TRAJECTORY_NODE_PARAMETERS
+from disturbance_injector.node import SCHEMA as DISTURBANCE_SCHEMA
+from plant_sim.node import SCHEMA as PLANT_SCHEMA
+from rnn_controller.node import SCHEMA as CONTROLLER_SCHEMA
+from trajectory_publisher.node import SCHEMA as TRAJECTORY_SCHEMA
 
 from .timeseries import ExperimentError
 
@@ -51,23 +43,15 @@ COMMON_KEYS = frozenset({
     "transient", "control_rate_hz", "task_dim", "omega_placement", "use_sim_time",
 })
 
+# Every key a node's parameter schema declares is a key of that node's section (keys that only
+# matter on the ROS side, e.g. timeouts and topics, have no effect in-process).
 NODE_KEYS: dict[str, frozenset[str]] = {
-    "trajectory_publisher": frozenset({"path", "path_file", "path_time_scale", "publish_rate_hz"}),
-    "disturbance_injector": frozenset({"kind", "amplitude", "frequency", "rate", "phase", "low", "high",
-                                       "seed", "period", "start_time", "publish_rate_hz"}),
-    "rnn_controller": frozenset(CONTROLLER_PARAMETERS) | {"state_timeout", "lockstep"},
-    "plant_sim": frozenset({"initial_position", "initial_velocity", "substeps", "integrator",
-                            "publish_rate_hz", "lockstep", "command_timeout", "stale_command"}),
+    "trajectory_publisher": TRAJECTORY_SCHEMA.names(),
+    "disturbance_injector": DISTURBANCE_SCHEMA.names(),
+    "rnn_controller": CONTROLLER_SCHEMA.names(),
+    "plant_sim": PLANT_SCHEMA.names(),
 }
-
-# Keys the node shells declare for their ROS side only (timeouts, topics, matching, clock):
-# accepted in a scenario, without effect in-process.
-_NODE_ONLY = {"match_timeout", "base_dir", "sched_fifo_priority", "use_sim_time"}
-NODE_KEYS["rnn_controller"] |= frozenset(CONTROLLER_NODE_PARAMETERS) | _NODE_ONLY | {
-    "disturbance_required", "diagnostics_window"}
-NODE_KEYS["plant_sim"] |= frozenset(PLANT_NODE_PARAMETERS) | _NODE_ONLY
-NODE_KEYS["trajectory_publisher"] |= frozenset(TRAJECTORY_NODE_PARAMETERS) | _NODE_ONLY
-NODE_KEYS["disturbance_injector"] |= frozenset(DISTURBANCE_NODE_PARAMETERS) | _NODE_ONLY
+NODE_KEYS = {k: v | {"sched_fifo_priority", "use_sim_time"} for k, v in NODE_KEYS.items()}
 
 
 class ScenarioError(ExperimentError):

@@ -25,7 +25,7 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 import ros2_runtime as rt
 from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
 
-__all__ = ["run_node", "start_nodes", "require_positive", "wait_until", "flush", "GridPublisher", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
+__all__ = ["run_node", "start_nodes", "wait_until", "flush", "GridPublisher", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
            "set_stamp", "QOS_RELIABLE", "QOS_LATCHED", "QOS_CLOCK_PUB"]
 
 READY_TOPIC = "/sim/ready"
@@ -64,21 +64,6 @@ def declare(node: Any, table: Mapping[str, Any], types: Mapping[str, Any] | None
             p = node.declare_parameter(name, default)
         out[name] = p.value
     return out
-
-
-def require_positive(params: Mapping[str, Any], *names: str) -> None:
-    """Refuse a non-positive or non-finite value of each named parameter (a timeout or a
-    duration of 0, −1 or NaN would disable a safety behaviour silently): ValueError naming it."""
-    import math
-
-    for name in names:
-        value = params[name]
-        try:
-            ok = math.isfinite(float(value)) and float(value) > 0
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise ValueError(f"parameter {name!r} must be a positive number, got {value!r}")
 
 
 class Ready:

@@ -327,3 +327,25 @@ def test_a_timeout_or_duration_that_would_disable_a_safety_behaviour_is_refused(
     name = param.split(":=")[0]
     assert p.stderr.strip().splitlines()[-1] == (
         f"{node}: error: parameter {name!r} must be > 0, got -{param.split(':=-')[1]}")
+
+
+@pytest.mark.parametrize("exe", ["rnn_controller", "plant_sim", "trajectory_publisher",
+                                 "disturbance_injector"])
+def test_help_prints_every_parameter_and_starts_nothing(exe: str) -> None:
+    import importlib
+
+    schema = importlib.import_module(f"{exe}.node").SCHEMA
+    env = _env()
+    env["ROS_DOMAIN_ID"] = "not-a-domain"  # would fail if it started DDS
+    p = subprocess.run([str(BIN / exe), "--help"], capture_output=True, text=True, timeout=60,
+                       env=env)
+    assert p.returncode == 0 and p.stderr == ""
+    assert p.stdout.startswith(f"usage: {exe} ")
+    listed = {ln.split()[0] for ln in p.stdout.splitlines() if ln.startswith("  ")}
+    assert listed == set(schema.names())
+
+
+def test_parameter_tables_in_msgs_conventions_are_current() -> None:
+    p = subprocess.run([sys.executable, str(ROOT / "scripts" / "gen_param_docs.py"), "--check"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr

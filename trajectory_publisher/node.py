@@ -4,6 +4,7 @@
 its period grid (t = 0 included); otherwise a timer.
 
     trajectory_publisher --ros-args --params-file scenarios/puma_butterfly.yaml
+    trajectory_publisher --help
 """
 
 from __future__ import annotations
@@ -11,21 +12,33 @@ from __future__ import annotations
 from typing import Any
 
 import ros2_runtime as rt
-from ros2_runtime.suite import QOS_RELIABLE, GridPublisher, declare, run_node, set_stamp
+from ros2_runtime.schema import Schema, Spec
+from ros2_runtime.suite import QOS_RELIABLE, GridPublisher, run_node, set_stamp
 
-from .paths import Path, path_from_params
+from .paths import PATHS, Path, path_from_params
 
-__all__ = ["TrajectoryPublisherNode", "main", "PARAMETERS", "fill_reference"]
+__all__ = ["TrajectoryPublisherNode", "main", "PARAMETERS", "SCHEMA", "fill_reference"]
 
-PARAMETERS: dict[str, Any] = {
-    "path": "butterfly",
-    "path_file": "",
-    "path_time_scale": 1.0,
-    "publish_rate_hz": 1000.0,
-    "lockstep": True,
-    "base_dir": ".",
-    "match_timeout": 30.0,
-}
+_POS = {"low": 0.0, "low_open": True}
+
+#: Every parameter of the node.
+SCHEMA = Schema([
+    Spec("path", "butterfly", "", "the path: (20) butterfly, (21) triangle, (23) circle, or "
+         "sampled (a CSV file)", choices=PATHS, read_only=True),
+    Spec("path_file", "", "", "sampled: CSV of t, x, y[, z] (relative to base_dir)",
+         read_only=True),
+    Spec("path_time_scale", 1.0, "", "time scale of the paper's paths (2 = twice as slow)",
+         read_only=True, **_POS),
+    Spec("publish_rate_hz", 1000.0, "Hz", "samples per second", read_only=True, **_POS),
+    Spec("lockstep", True, "", "one sample per /clock value, one period ahead; false: a timer "
+         "on the node's clock", read_only=True),
+    Spec("base_dir", ".", "", "relative path_file paths start here", read_only=True),
+    Spec("match_timeout", 30.0, "s", "give up (exit 2) if no subscriber is matched by then",
+         **_POS),
+])
+
+#: By name → default (the scenario loader's key list).
+PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA}
 
 
 def fill_reference(msg: Any, t_ns: int, r, rd, rdd, types: dict[str, type]) -> Any:  # noqa: ANN001
@@ -55,11 +68,9 @@ def fill_reference(msg: Any, t_ns: int, r, rd, rdd, types: dict[str, type]) -> A
 class TrajectoryPublisherNode:
     def __init__(self, node: Any) -> None:
         self.node = node
-        p = declare(node, PARAMETERS)
+        p = SCHEMA.declare(node)
         self.path: Path = path_from_params(p, p["base_dir"])
         rate = float(p["publish_rate_hz"])
-        if not rate > 0:
-            raise ValueError(f"parameter 'publish_rate_hz' must be > 0, got {rate}")
         self.period_ns = int(round(1e9 / rate))
         self.types = {
             "msg": rt.get_message_type("trajectory_msgs/msg/MultiDOFJointTrajectory"),
@@ -70,7 +81,8 @@ class TrajectoryPublisherNode:
         self.pub = node.create_publisher(self.types["msg"], "/reference", QOS_RELIABLE(100))
         self.published = 0
         self.match_timeout = float(p["match_timeout"])
-        self.grid = GridPublisher(node, self.pub, "/reference", self.period_ns, self.publish_at, bool(p["lockstep"]))
+        self.grid = GridPublisher(node, self.pub, "/reference", self.period_ns, self.publish_at,
+                                  bool(p["lockstep"]))
         self.matched, self.unmatched, self.start = self.grid.matched, self.grid.unmatched, self.grid.start
 
     def publish_at(self, t_ns: int, t: float) -> None:
@@ -80,4 +92,4 @@ class TrajectoryPublisherNode:
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node("trajectory_publisher", TrajectoryPublisherNode, argv)
+    return run_node("trajectory_publisher", TrajectoryPublisherNode, argv, schema=SCHEMA)
