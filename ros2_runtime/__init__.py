@@ -80,6 +80,7 @@ __all__ = [
     "create_executor",
     "create_node",
     "get_message_type",
+    "get_service_type",
     "in_range",
     "init",
     "not_empty",
@@ -201,6 +202,12 @@ def get_message_type(ros_type: str) -> type:
     """The backend's class for ``"pkg/msg/Name"``: ros2_runtime.msgs on dds (any other Jazzy
     type is generated from rosbags' typestore), the ROS package's own class on rclpy."""
     return _rt().message_type(ros_type)
+
+
+def get_service_type(ros_type: str) -> Any:
+    """The backend's service type for ``"pkg/srv/Name"`` (``.Request``, ``.Response``):
+    ros2_runtime.msgs.SERVICE_TYPES on dds, the ROS package's own class on rclpy."""
+    return _rt().service_type(ros_type)
 
 
 def ok() -> bool:

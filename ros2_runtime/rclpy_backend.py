@@ -311,6 +311,9 @@ class RclpyRuntime:
     def message_type(self, ros_type: str) -> type:
         return message_type(ros_type)
 
+    def service_type(self, ros_type: str) -> type:
+        return message_type(ros_type)  # "pkg/srv/Name" -> pkg.srv.Name
+
     def ok(self) -> bool:
         return bool(self._rclpy.ok(context=self.context))
 

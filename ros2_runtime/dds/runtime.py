@@ -76,6 +76,15 @@ class DdsRuntime:
 
             return message_class(ros_type)
 
+    def service_type(self, ros_type: str) -> Any:
+        from ..msgs import SERVICE_TYPES
+
+        try:
+            return SERVICE_TYPES[ros_type]
+        except KeyError:
+            known = ", ".join(sorted(SERVICE_TYPES))
+            raise KeyError(f"unknown service type {ros_type!r} (known: {known})") from None
+
     def ok(self) -> bool:
         return self.context.ok()
 
