@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -34,13 +34,16 @@ __all__ = [
     "CONFIG_TOPIC",
     "STATE_FIELDS",
     "STATE_TOPIC",
+    "MODES",
     "BagError",
+    "RunFromBag",
     "StateRecordError",
     "bag_summary",
     "compress_bag",
     "config_json",
     "parse_config_json",
     "parse_state_record",
+    "read_bag_run",
     "read_run",
     "state_record",
 ]
@@ -173,27 +176,73 @@ def bag_summary(bag_path: str | Path) -> dict[str, Any]:
     }
 
 
+MODES = ("auto", "lockstep", "realtime")
+_JOINT_STATES = "/joint_states"
+_COMMANDS = "/effort_controller/commands"
+_DIAGNOSTICS = "/diagnostics"
+
+
+class RunFromBag(NamedTuple):
+    """What :func:`read_bag_run` reads from a bag."""
+
+    ts: TimeSeries
+    """The run, one row per state acted on (see :func:`read_run`)."""
+    mode: str
+    """``"lockstep"`` or ``"realtime"``."""
+    realtime: dict[str, Any] | None
+    """Real-time runs: :func:`experiments.realtime.realtime_facts` (else None)."""
+    recording: dict[str, Any]
+    """``files``, ``restarts``, ``recovered_messages`` (the recorder's ``custom_data``) and
+    ``missing_instants`` (lock-step: control instants of the stamp grid with no record)."""
+    state_stamps_ns: npt.NDArray[np.int64]
+    """``stamp_ns`` of every state record, in bag order (repeats included)."""
+    command_times_ns: npt.NDArray[np.int64] | None
+    """Receive times of the recorded commands [ns] (None: not recorded)."""
+
+
 def read_run(
     bag_path: str | Path,
     *,
     state_topic: str = STATE_TOPIC,
     config_topic: str = CONFIG_TOPIC,
+    mode: str = "auto",
 ) -> TimeSeries:
     """The run recorded in a bag, as a :class:`~experiments.timeseries.TimeSeries`.
 
     ``meta`` is the JSON of the last ``config_topic`` message; one row per
     ``state_topic`` record, fields looked up by label, ``t = stamp_ns · 1e-9`` [s] (stamps
-    as they are, not shifted), rows sorted by stamp.
+    as they are, not shifted), rows sorted by stamp. ``mode``: ``"auto"`` takes the config's
+    ``lockstep`` (absent: lock-step). Lock-step: two records with the same stamp are an
+    error (one record per control instant). Real-time: ticks that acted on a state an
+    earlier tick already acted on are left out of the series (the first record of each stamp
+    is kept; :func:`read_bag_run` reports them).
 
     Raises:
         BagError: not a bag, truncated or unreadable (the message suggests ``recover_bag``),
-            no config or no state records, invalid config JSON, two records with the same
-            stamp.
+            no config or no state records, invalid config JSON, unknown mode, two records
+            with the same stamp in a lock-step run.
         StateRecordError: a record lacks a needed label or its sizes change between records.
     """
+    return read_bag_run(bag_path, state_topic=state_topic, config_topic=config_topic,
+                        mode=mode).ts  # fmt: skip
+
+
+def read_bag_run(
+    bag_path: str | Path,
+    *,
+    state_topic: str = STATE_TOPIC,
+    config_topic: str = CONFIG_TOPIC,
+    mode: str = "auto",
+) -> RunFromBag:
+    """:func:`read_run`'s series plus the run's mode, the real-time facts and what the
+    recorder says of the recording (:class:`RunFromBag`). Same errors as :func:`read_run`."""
+    import yaml
     from rosbags.rosbag2.errors import ReaderError
     from rosbags.typesys import Stores, get_typestore
 
+    if mode not in MODES:
+        msg = f"mode must be one of {list(MODES)}, got {mode!r}"
+        raise BagError(msg)
     typestore = get_typestore(Stores.ROS2_JAZZY)
     reader = _open_reader(bag_path)
     try:
@@ -214,11 +263,32 @@ def read_run(
             if bad:
                 msg = f"{str(bag_path)!r}: {topic} has type {bad[0]}, expected {want}"
                 raise BagError(msg)
+        timing_types = {_JOINT_STATES: "sensor_msgs/msg/JointState",
+                        _COMMANDS: "std_msgs/msg/Float64MultiArray",
+                        _DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"}  # fmt: skip
+        timing_conns = [
+            c for c in reader.connections if timing_types.get(c.topic) == c.msgtype
+        ]
+        recorded = {c.topic for c in timing_conns}
         config_text: str | None = None
         stamps: list[int] = []
         rows: list[dict[str, FloatArray]] = []
+        joint_raw: list[bytes] = []
+        command_times: list[int] = []
+        diag_raw: list[bytes] = []
         try:
-            for conn, _t, raw in reader.messages(connections=[*state_conns, *config_conns]):
+            for conn, t_ns, raw in reader.messages(
+                connections=[*state_conns, *config_conns, *timing_conns]
+            ):
+                if conn.topic == _JOINT_STATES and conn in timing_conns:
+                    joint_raw.append(bytes(raw))
+                    continue
+                if conn.topic == _COMMANDS and conn in timing_conns:
+                    command_times.append(int(t_ns))
+                    continue
+                if conn.topic == _DIAGNOSTICS and conn in timing_conns:
+                    diag_raw.append(bytes(raw))
+                    continue
                 msg_obj: Any = typestore.deserialize_cdr(raw, conn.msgtype)
                 if conn.topic == config_topic:
                     config_text = msg_obj.data
@@ -244,23 +314,103 @@ def read_run(
         )
         raise BagError(msg)
     meta = parse_config_json(config_text)
-    return _rows_to_timeseries(stamps, rows, meta, str(bag_path))
+    if mode == "auto":
+        mode = "realtime" if meta.get("lockstep") is False else "lockstep"
+    ts, repeats = _rows_to_timeseries(stamps, rows, meta, str(bag_path), mode=mode)
+    dt = float(meta.get("dt") or 0.0)
+    stamp_arr = np.asarray(stamps, dtype=np.int64)
+    commands = np.asarray(command_times, dtype=np.int64) if _COMMANDS in recorded else None
+    realtime = None
+    if mode == "realtime":
+        from .realtime import realtime_facts, repeat_violation
+
+        joint_stamps = None
+        if _JOINT_STATES in recorded:
+            joint_stamps = [
+                _stamp_of(typestore.deserialize_cdr(raw, timing_types[_JOINT_STATES]))
+                for raw in joint_raw
+            ]
+        realtime = realtime_facts(
+            stamp_arr, dt, joint_state_stamps_ns=joint_stamps, command_times_ns=commands,
+            diagnostics=_controller_diagnostics(diag_raw, typestore, timing_types[_DIAGNOSTICS])
+            if _DIAGNOSTICS in recorded else None,
+        )  # fmt: skip
+        lim = meta.get("limits", {}) or {}
+        realtime["repeat_ticks_max_violation"] = {
+            "acceleration": repeat_violation([r["qdd"] for r in repeats],
+                                             lim.get("acceleration_lower"),
+                                             lim.get("acceleration_upper")),
+            "torque": repeat_violation([r["tau"] for r in repeats], lim.get("torque_lower"),
+                                       lim.get("torque_upper")),
+        }  # fmt: skip
+    info = yaml.safe_load((Path(bag_path) / "metadata.yaml").read_text(encoding="utf-8"))
+    info = info.get("rosbag2_bagfile_information", {}) if isinstance(info, dict) else {}
+    custom = info.get("custom_data") or {}
+    recording = {
+        "files": len(info.get("relative_file_paths", []) or []),
+        "restarts": int(custom.get("bag_recorder.restarts", 0)),
+        "recovered_messages": int(custom.get("bag_recorder.recovered_messages", 0)),
+        "missing_instants": _missing_instants(stamp_arr, dt) if mode == "lockstep" else None,
+    }
+    return RunFromBag(ts, mode, realtime, recording, stamp_arr, commands)
+
+
+def _stamp_of(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def _controller_diagnostics(raws: list[bytes], typestore: Any, msgtype: str) -> dict[str, str] | None:
+    """The ``values`` of the last recorded controller status (the one with ``timer_rate_hz``
+    or ``instants``), as strings; None if there is none."""
+    for raw in reversed(raws):
+        msg = typestore.deserialize_cdr(raw, msgtype)
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if "instants" in values or "timer_rate_hz" in values:
+                return values
+    return None
+
+
+def _missing_instants(stamps: npt.NDArray[np.int64], dt: float) -> int:
+    """Control instants of a lock-step run's stamp grid (one per ``dt``) between its first
+    and last record that have no record (a recorder killed and restarted loses some)."""
+    period = round(dt * 1e9)
+    if period <= 0 or stamps.size < 2:
+        return 0
+    distinct = np.unique(stamps)
+    steps = np.rint(np.diff(distinct) / period).astype(np.int64)
+    return int(np.sum(np.maximum(steps - 1, 0)))
 
 
 def _rows_to_timeseries(
-    stamps: list[int], rows: list[dict[str, FloatArray]], meta: dict[str, Any], where: str
-) -> TimeSeries:
+    stamps: list[int],
+    rows: list[dict[str, FloatArray]],
+    meta: dict[str, Any],
+    where: str,
+    *,
+    mode: str = "lockstep",
+) -> tuple[TimeSeries, list[dict[str, FloatArray]]]:
+    """The series (one row per stamp, sorted) and, in real-time mode, the records of the
+    ticks left out (a stamp's later records)."""
     stamp_arr = np.asarray(stamps, dtype=np.int64)
     order = np.argsort(stamp_arr, kind="stable")
     sorted_stamps = stamp_arr[order]
     dup = np.flatnonzero(np.diff(sorted_stamps) == 0)
-    if dup.size:
+    repeats: list[dict[str, FloatArray]] = []
+    if dup.size and mode == "lockstep":
         first = int(sorted_stamps[dup[0]])
         msg = (
             f"{where}: {dup.size} state records repeat a stamp (first: stamp_ns {first}); "
-            "a run has one record per control instant"
+            "a lock-step run has one record per control instant (a real-time run's config "
+            "says lockstep: false; rnn-analyze --mode realtime reads it as one)"
         )
         raise BagError(msg)
+    if dup.size:  # real-time: keep each stamp's first record (the tick on the fresh state)
+        repeats = [rows[int(k)] for k in order[dup + 1]]
+        keep = np.ones(order.size, dtype=bool)
+        keep[dup + 1] = False
+        order = order[keep]
+        sorted_stamps = sorted_stamps[keep]
     needed = [*_TS_FROM_RECORD]
     first_row = rows[int(order[0])]
     missing = [label for label in needed if label not in first_row]
@@ -288,39 +438,35 @@ def _rows_to_timeseries(
     arrays["status"] = np.rint(arrays["status"]).astype(np.int8)
     arrays["iterations"] = np.rint(arrays["iterations"]).astype(np.int32)
     t = sorted_stamps.astype(np.float64) * 1e-9
-    return TimeSeries(t=t, **arrays, meta=meta)
+    return TimeSeries(t=t, **arrays, meta=meta), repeats
 
 
 def compress_bag(src: str | Path, dst: str | Path) -> Path:
-    """Copy the bag ``src`` to a new bag ``dst`` with file-level zstd compression (rosbag2's
-    ``compression_mode: file``, ``compression_format: zstd``; ``ros2 bag info``/``play`` and
-    rosbags read it). Messages, connections and offered QoS are kept byte for byte."""
-    import yaml
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+    """Copy the bag ``src`` to a new bag ``dst`` of one MCAP file with zstd **chunk**
+    compression (rosbag2_storage_mcap's ``zstd_fast`` preset): every MCAP reader opens it
+    (``mcap`` CLI, viewers, rosbags, ``ros2 bag``), and metadata.yaml's compression fields
+    stay empty, as rosbag2 writes them for storage-level compression. Messages (bytes,
+    receive times, order), topics, types and offered QoS are kept.
+
+    Raises:
+        BagError: ``dst`` exists, or ``src`` is not a readable bag.
+    """
+    from .recorder import BagRecorder, TopicSpec, offered_qos
 
     dst = Path(dst)
     if dst.exists():
         raise BagError(f"compress_bag: {str(dst)!r} exists already")
-    writer = Writer(dst, version=9, storage_plugin=StoragePlugin.MCAP)
-    writer.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
     reader = _open_reader(src)
     try:
-        writer.open()
-        conns = {}
+        topics: dict[str, TopicSpec] = {}
         for c in reader.connections:
-            conns[c.id] = writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data if c.msgdef else None,
-                                                rihs01=c.digest, offered_qos_profiles=c.ext.offered_qos_profiles)
-        for c, t, raw in reader.messages():
-            writer.write(conns[c.id], t, raw)
-        writer.close()
+            offered = list(c.ext.offered_qos_profiles)
+            topics[c.topic] = TopicSpec(c.msgtype, offered[0] if offered else offered_qos(10))
+        with BagRecorder(
+            dst, topics, split_duration=None, storage_preset_profile="zstd_fast"
+        ) as recorder:
+            for c, t_ns, raw in reader.messages():
+                recorder.write(c.topic, raw, t_ns)
     finally:
         reader.close()
-    # As the recorder does: rosbag2's metadata reader wants a map in custom_data.
-    meta_file = dst / "metadata.yaml"
-    meta = yaml.safe_load(meta_file.read_text())
-    info = meta["rosbag2_bagfile_information"]
-    info["ros_distro"] = "jazzy"
-    info["custom_data"] = info.get("custom_data") or {}
-    meta_file.write_text(yaml.safe_dump(meta, sort_keys=False))
     return dst

@@ -23,6 +23,7 @@ from experiments.bag import (
     config_json,
     parse_config_json,
     parse_state_record,
+    read_bag_run,
     read_run,
     state_record,
 )
@@ -238,3 +239,155 @@ def test_the_controllers_packer_writes_what_state_record_writes() -> None:
     layout, data = state_record(fields)
     assert packer.layout == layout
     np.testing.assert_array_equal(packer.pack(fields), data)
+
+
+# -- real-time runs -----------------------------------------------------------------------
+def _realtime_bag(path: Path, lockstep: bool | None = False) -> tuple[Path, TimeSeries, dict]:
+    """A real-time run as the controller + recorder leave it, with known timing facts.
+
+    40 joint states (1 ms apart) of which ticks act on all but rows 3, 10 and 11; row 2 gets
+    three ticks and row 12 two (no fresh state in between); one repeated tick commands a
+    torque 0.5 Nm past its bound (the series drops repeated ticks, the analysis must not
+    forget them); 42 commands (2 safe ones without a record), one 7 ms interval among them;
+    the controller's last diagnostics say 5 of 40 periods were late."""
+    from bag_synth import STRING, TS, state_message_cdr
+
+    from experiments.recorder import CONVENTION_TOPICS, BagRecorder
+
+    ts = synthetic_run(40)
+    for k in (2, 12):  # the rows with repeated ticks: commands inside the ±1 bounds
+        ts.qdd[k] = ts.tau[k] = 0.1
+    meta = dict(ts.meta)
+    if lockstep is not None:
+        meta["lockstep"] = lockstep
+    ts.meta = meta
+    acted = [k for k in range(40) if k not in (3, 10, 11)]
+    ticks: list[tuple[int, float]] = []  # (row, torque override or nan)
+    for k in acted:
+        ticks.append((k, np.nan))
+        if k == 2:
+            ticks += [(2, np.nan), (2, 1.5)]  # the second repeat: τ = 1.5 > τ⁺ = 1
+        if k == 12:
+            ticks.append((12, np.nan))
+    topics = {t: CONVENTION_TOPICS[t] for t in (
+        "/rnn_controller/state", "/rnn_controller/config", "/joint_states",
+        "/effort_controller/commands", "/diagnostics")}  # fmt: skip
+    f64 = TS.types["std_msgs/msg/Float64MultiArray"]
+    js_type = TS.types["sensor_msgs/msg/JointState"]
+    header = TS.types["std_msgs/msg/Header"]
+    stamp_t = TS.types["builtin_interfaces/msg/Time"]
+    diag = TS.types["diagnostic_msgs/msg/DiagnosticArray"]
+    status = TS.types["diagnostic_msgs/msg/DiagnosticStatus"]
+    kv = TS.types["diagnostic_msgs/msg/KeyValue"]
+    layout = TS.types["std_msgs/msg/MultiArrayLayout"]
+    command = bytes(TS.serialize_cdr(f64(layout=layout(dim=[], data_offset=0),
+                                         data=np.zeros(3)), "std_msgs/msg/Float64MultiArray"))
+    t_ns = 7_000_000_000
+    with BagRecorder(path, topics, split_duration=None) as rec:
+        rec.write("/rnn_controller/config",
+                  bytes(TS.serialize_cdr(STRING(data=config_json(meta)), "std_msgs/msg/String")),
+                  t_ns)  # fmt: skip
+        for k in range(40):
+            stamp = round(float(ts.t[k]) * 1e9)
+            msg = js_type(header=header(stamp=stamp_t(sec=stamp // 10**9, nanosec=stamp % 10**9),
+                                        frame_id=""),
+                          name=["j0", "j1", "j2"], position=ts.q[k], velocity=ts.qd[k],
+                          effort=np.zeros(3))  # fmt: skip
+            rec.write("/joint_states", bytes(TS.serialize_cdr(msg, "sensor_msgs/msg/JointState")),
+                      t_ns + 1000 * k)  # fmt: skip
+        t_cmd = t_ns
+        for i, (k, tau) in enumerate(ticks):
+            fields = record_fields(ts, k)
+            if not np.isnan(tau):
+                fields["tau"] = np.array([tau, 0.0, 0.0])
+            t_cmd += 7_000_000 if i == 20 else 1_000_000
+            rec.write("/effort_controller/commands", command, t_cmd)
+            rec.write("/rnn_controller/state", state_message_cdr(*state_record(fields)), t_cmd)
+        for _ in range(2):  # safe commands: no record
+            t_cmd += 1_000_000
+            rec.write("/effort_controller/commands", command, t_cmd)
+        values = {"instants": "40", "missed_deadlines": "5", "periods": "40",
+                  "timer_rate_hz": "950.5", "period_p99_us": "1700.0"}  # fmt: skip
+        d = diag(header=header(stamp=stamp_t(sec=0, nanosec=0), frame_id=""), status=[status(
+            level=0, name="/rnn_controller", message="running", hardware_id="planar3",
+            values=[kv(key=a, value=b) for a, b in values.items()])])  # fmt: skip
+        rec.write("/diagnostics", bytes(TS.serialize_cdr(d, "diagnostic_msgs/msg/DiagnosticArray")),
+                  t_cmd)  # fmt: skip
+    expected = {
+        "control_ticks": 40, "states_acted_on": 37, "ticks_without_fresh_state": 3,
+        "repeated_stamps": 2, "max_ticks_per_state": 3, "state_gap_max_s": 0.003,
+        "late_state_gaps": 2, "joint_states_recorded": 40, "dropped_samples": 3,
+        "commands_recorded": 42, "safe_commands": 2, "command_gaps_max_s": 0.007,
+        "late_periods": 5, "periods": 40,
+        "controller_timing": {"timer_rate_hz": 950.5, "period_p99_us": 1700.0},
+        "repeat_ticks_max_violation": {"acceleration": 0.0, "torque": 0.5},
+    }  # fmt: skip
+    keep = np.array(acted)
+    # Fields derived from neighbouring rows (qdd_actual) are derived again on the subset.
+    sub = TimeSeries(t=ts.t[keep], **{f: getattr(ts, f)[keep] for f in FIELDS
+                                       if f not in ("t", "qdd_actual")}, meta=meta)  # fmt: skip
+    return path, sub, expected
+
+
+def test_realtime_bag_is_analysed_with_its_timing_facts(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag, expected_ts, facts = _realtime_bag(tmp_path / "rt")
+    # The repeated ticks' commands are checked against the bounds although their rows are
+    # not in the series: one of them is 0.5 Nm past τ⁺.
+    run = read_bag_run(bag)
+    assert run.mode == "realtime"
+    _assert_same_run(run.ts, expected_ts)  # one row per state acted on: its first tick
+    got = dict(run.realtime)
+    gap_p99 = got.pop("command_gap_p99_s")
+    assert 0.001 <= gap_p99 <= 0.007
+    assert got["state_gap_max_s"] == pytest.approx(facts.pop("state_gap_max_s"))
+    assert got.pop("command_gaps_max_s") == pytest.approx(facts.pop("command_gaps_max_s"))
+    got.pop("state_gap_max_s")
+    assert got == facts
+    out = tmp_path / "report"
+    assert analyze.main([str(bag), "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    base = json.loads(json.dumps(compute_metrics(expected_ts)))
+    assert {k: v for k, v in metrics.items() if k != "realtime"} == base  # keys kept, added
+    assert metrics["realtime"]["ticks_without_fresh_state"] == 3
+    assert metrics["realtime"]["dropped_samples"] == 3
+    assert (out / "timing.png").stat().st_size > 10_000
+    text = capsys.readouterr().out
+    assert "(realtime)" in text and "3 ticks without a fresh state" in text
+    assert "3 joint states never acted on" in text and "5 of 40 periods late" in text
+
+
+def test_lockstep_bags_keep_refusing_repeated_stamps(tmp_path: Path) -> None:
+    """The same records from a lock-step run (or a config without 'lockstep', which is read
+    as lock-step) are a defect: one record per control instant."""
+    for lockstep in (True, None):
+        bag, expected_ts, _ = _realtime_bag(tmp_path / f"ls_{lockstep}", lockstep=lockstep)
+        with pytest.raises(BagError, match="3 state records repeat a stamp .*--mode realtime"):
+            read_run(bag)
+    # Told explicitly, the analysis reads the config-less bag as a real-time run.
+    run = read_bag_run(bag, mode="realtime")
+    assert run.mode == "realtime" and run.realtime["ticks_without_fresh_state"] == 3
+    _assert_same_run(run.ts, expected_ts)
+    assert analyze.main([str(bag), "--out", str(tmp_path / "r"), "--no-figures",
+                         "--mode", "realtime"]) == 0  # fmt: skip
+    assert "realtime" in json.loads((tmp_path / "r" / "metrics.json").read_text())
+    with pytest.raises(BagError, match="mode must be one of"):
+        read_bag_run(bag, mode="sometimes")
+
+
+def test_lockstep_bag_with_missing_instants_reports_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A lock-step bag missing records (a recorder killed and restarted) is read, and the
+    analysis counts the missing control instants of the stamp grid."""
+    ts = synthetic_run(30)
+    order = [k for k in range(30) if k not in range(10, 14)]
+    bag = write_run_bag(tmp_path / "gap", ts, order=order)
+    run = read_bag_run(bag)
+    assert run.mode == "lockstep" and run.realtime is None
+    assert run.recording["missing_instants"] == 4 and run.recording["restarts"] == 0
+    assert analyze.main([str(bag), "--out", str(tmp_path / "r"), "--no-figures"]) == 0
+    metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert metrics["recording"]["missing_instants"] == 4 and "realtime" not in metrics
+    assert "4 control instants missing from the bag" in capsys.readouterr().out
