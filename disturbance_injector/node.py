@@ -19,7 +19,7 @@ from .disturbances import DISTURBANCES, Disturbance, disturbance_from_params
 
 __all__ = ["DisturbanceInjectorNode", "main", "PARAMETERS", "SCHEMA"]
 
-_POS = {"low": 0.0, "low_open": True}
+_POS: dict[str, Any] = {"low": 0.0, "low_open": True}
 _LIST = "per task coordinate (empty: the paper's default)"
 
 #: Every parameter of the node (the robot's ones decide the default task dimension).

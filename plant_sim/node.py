@@ -39,7 +39,7 @@ from .stepper import PlantStepper, Step
 
 __all__ = ["PlantSimNode", "main", "PARAMETERS", "SCHEMA"]
 
-_POS = {"low": 0.0, "low_open": True}
+_POS: dict[str, Any] = {"low": 0.0, "low_open": True}
 
 #: Every parameter of the node (the robot's first), in declaration order.
 SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "string[]"}) + Schema([

@@ -41,6 +41,9 @@ class JointMap:
         idx = self._cache.get(key)
         if idx is None:
             pos = {n: i for i, n in enumerate(key)}
+            if len(pos) != len(key):
+                dup = sorted({n for n in key if key.count(n) > 1})
+                raise InputError(f"joint state lists joint(s) {dup} more than once")
             missing = [j for j in self.joints if j not in pos]
             if missing:
                 raise InputError(f"joint state lacks joint(s) {missing} (has {list(key)})")

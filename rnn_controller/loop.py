@@ -301,7 +301,8 @@ class ControlLoop:
         hit = self.refs.latest_at_or_before(stamp)
         if hit is None or stamp - hit[0] > self.ref_timeout_ns:
             return None
-        return Reference(*advance_reference(*hit[1], (stamp - hit[0]) * 1e-9))
+        r, rd, rdd = hit[1]
+        return Reference(*advance_reference(r, rd, rdd, (stamp - hit[0]) * 1e-9))
 
     def act(self, stamp: int, q: FloatArray, v: FloatArray, ref: Reference,
             omega: FloatArray | None) -> Command:
@@ -354,7 +355,7 @@ class ControlLoop:
         n, m = self.model.n, self.model.m
         l1, l2, l3 = out.lambdas
         res = out.result
-        if out.xi_lower is not None:
+        if out.xi_lower is not None and out.xi_upper is not None:
             box = np.where(out.qdd <= out.xi_lower + 1e-9, -1.0,
                            np.where(out.qdd >= out.xi_upper - 1e-9, 1.0, 0.0))
         else:

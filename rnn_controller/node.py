@@ -102,7 +102,7 @@ class RnnControllerNode:
             reference_timeout_ns=int(float(p["reference_timeout"]) * 1e9),
             await_omega=bool(p["disturbance_required"]),
             diagnostics_window_ns=int(float(p["diagnostics_window"]) * 1e9), log=self.log)
-        self.loop.on_level_rise = lambda: self.started and self.publish_diagnostics()
+        self.loop.on_level_rise = self._on_level_rise
         self.use_omega = self.loop.use_omega
         self.need_omega = self.loop.await_omega
 
@@ -239,6 +239,10 @@ class RnnControllerNode:
             rec = float64_multi_array_from_numpy(self.Float64MultiArray, cmd.record)
             rec.layout = self.state_layout
             self.state_pub.publish(rec)
+
+    def _on_level_rise(self) -> None:
+        if self.started:  # a worse condition is published at once, not at the next 1 Hz tick
+            self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:
         level, message, values = self.loop.diagnostics()

@@ -183,5 +183,9 @@ class StatePacker:
         """A new flat record (the caller may keep it) from every field of STATE_FIELDS."""
         out = np.empty(self.size)
         for label, sl in self.slices.items():
-            out[sl] = fields[label]
+            value = np.asarray(fields[label], dtype=np.float64).reshape(-1)
+            if value.size != sl.stop - sl.start:  # no silent broadcast of a scalar
+                raise StateRecordError(f"state record field {label!r}: expected "
+                                       f"{sl.stop - sl.start} value(s), got {value.size}")
+            out[sl] = value
         return out

@@ -139,7 +139,7 @@ class GridPublisher:
     begins at t = 0 whatever the clock's epoch."""
 
     def __init__(self, node: Any, publisher: Any, topic: str, period_ns: int,
-                 publish_at: Callable[[int], None], lockstep: bool) -> None:
+                 publish_at: Callable[[int, float], None], lockstep: bool) -> None:
         self.node = node
         self.pub = publisher
         self.topic = topic
@@ -241,10 +241,10 @@ def interruptible_startup() -> Iterator[None]:
 def warn_undeclared(node: Any, name: str) -> None:
     """One warning line per override given to this node alone that it never declared (ROS 2
     ignores those silently), with the closest declared names."""
-    unknown = getattr(node, "undeclared_overrides", lambda: [])()
+    unknown: list[str] = getattr(node, "undeclared_overrides", lambda: [])()
     if not unknown:
         return
-    known = getattr(node, "list_parameter_names", lambda: [])()
+    known: list[str] = getattr(node, "list_parameter_names", lambda: [])()
     for key in unknown:
         close = difflib.get_close_matches(key, known, n=3, cutoff=0.6)
         hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""

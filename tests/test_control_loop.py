@@ -179,3 +179,39 @@ def test_realtime_stepper_applies_zero_or_holds_once_the_command_is_stale() -> N
         st.on_tick()  # starting 3 ms after the command > stale_ns = 2 ms
         assert st.stale()
         np.testing.assert_array_equal(st.applied, expect)
+
+
+# -- inputs ---------------------------------------------------------------------------------
+
+def test_joint_map_picks_by_name_in_the_controllers_order() -> None:
+    from rnn_controller.inputs import JointMap
+
+    jm = JointMap(["a", "b", "c"])
+    q, v = jm.extract(["c", "x", "a", "b"], [3.0, 9.0, 1.0, 2.0], [30.0, 90.0, 10.0, 20.0])
+    np.testing.assert_array_equal(q, [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(v, [10.0, 20.0, 30.0])
+
+
+@pytest.mark.parametrize("names,pos,vel,match", [
+    (["a", "b"], [0.0, 0.0], [0.0, 0.0], r"lacks joint\(s\) \['c'\]"),
+    (["a", "b", "c"], [0.0, np.nan, 0.0], [0.0, 0.0, 0.0], r"non-finite values for \['b'\]"),
+    (["a", "b", "c"], [0.0, 0.0, 0.0], [0.0, 0.0, np.inf], r"non-finite values for \['c'\]"),
+    (["a", "b", "c"], [0.0, 0.0], [0.0, 0.0, 0.0], "3 names, 2 positions and 3 velocities"),
+    (["a", "b", "c", "b"], [0.0, 1.0, 0.0, 2.0], [0.0] * 4, r"\['b'\] more than once"),
+])
+def test_joint_map_refuses_what_it_cannot_use(names, pos, vel, match) -> None:  # noqa: ANN001
+    from rnn_controller.inputs import InputError, JointMap
+
+    with pytest.raises(InputError, match=match):
+        JointMap(["a", "b", "c"]).extract(names, pos, vel)
+
+
+def test_state_packer_refuses_a_field_of_the_wrong_size() -> None:
+    from rnn_controller.state_record import StatePacker, StateRecordError
+
+    packer = StatePacker(6, 3)
+    fields = {label: np.zeros(size) for label, size in packer.layout}
+    assert packer.pack(fields).size == packer.size
+    fields["q"] = 0.0  # a scalar where 6 values belong: no silent broadcast
+    with pytest.raises(StateRecordError, match="'q': expected 6"):
+        packer.pack(fields)

@@ -172,13 +172,13 @@ def test_stale_joint_states_switch_to_the_safe_command_and_recover() -> None:
         arm.send_reference(t, model.forward_kinematics(q), np.zeros(3), np.zeros(3))
         arm.send_disturbance(t, np.zeros(3))
         n0 = ctrl.counts["instants"]
-        for _ in range(20):  # states at ~100 Hz: fresh, so the controller controls
+        for k in range(20):  # fresh states, each awaited until acted on: the controller controls
             arm.send_state(clock.now().nanoseconds, names, q, np.zeros(6))
-            wait_until(lambda: False, nodes, 0.01)
-        assert ctrl.counts["instants"] > n0 and not ctrl.stale.reported
+            assert wait_until(lambda k=k: ctrl.counts["instants"] > n0 + k, nodes, 10)
+        assert not ctrl.stale.reported
         stale0 = ctrl.counts["stale"]
-        wait_until(lambda: False, nodes, 0.3)  # states stop
-        assert ctrl.counts["stale"] > stale0 and ctrl.stale.reported
+        # States stop: within state_timeout the controller switches to the safe command.
+        assert wait_until(lambda: ctrl.counts["stale"] > stale0 and ctrl.stale.reported, nodes, 10)
         _M, g = model.dynamics(q, np.zeros(6))
         np.testing.assert_allclose(np.asarray(arm.cmds.msgs[-1].data), np.clip(g, -40, 40), atol=1e-9)
 

@@ -19,7 +19,7 @@ from .paths import PATHS, Path, path_from_params
 
 __all__ = ["TrajectoryPublisherNode", "main", "PARAMETERS", "SCHEMA", "fill_reference"]
 
-_POS = {"low": 0.0, "low_open": True}
+_POS: dict[str, Any] = {"low": 0.0, "low_open": True}
 
 #: Every parameter of the node.
 SCHEMA = Schema([
