@@ -12,6 +12,7 @@ from typing import Any
 
 import ros2_runtime as rt
 from robot_model import ROBOT_PARAMETERS, model_from_params
+from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
 from ros2_runtime.suite import QOS_RELIABLE, GridPublisher, run_node, set_stamp
 
@@ -54,7 +55,7 @@ PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA if s.name not in
 
 
 class DisturbanceInjectorNode:
-    def __init__(self, node: Any) -> None:
+    def __init__(self, node: Node) -> None:
         self.node = node
         p = SCHEMA.declare(node)
         dim = int(p["task_dim"])

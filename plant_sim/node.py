@@ -30,6 +30,7 @@ import numpy as np
 import ros2_runtime as rt
 from robot_model import ROBOT_PARAMETERS, model_from_params
 from ros2_runtime.convert import float64_multi_array_to_numpy, joint_state_from_numpy
+from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
 from ros2_runtime.suite import (QOS_CLOCK_PUB, QOS_RELIABLE, ReadyWatch, run_node, set_stamp,
                                 stamp_ns)
@@ -86,7 +87,7 @@ PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA if s.name not in
 class PlantSimNode:
     """The shell around one :class:`PlantStepper` (see the module doc)."""
 
-    def __init__(self, node: Any) -> None:
+    def __init__(self, node: Node) -> None:
         self.node = node
         self.log = node.get_logger()
         p = SCHEMA.declare(node)

@@ -22,6 +22,7 @@ import numpy as np
 import ros2_runtime as rt
 from robot_model import ROBOT_PARAMETERS, model_from_params
 from ros2_runtime.convert import float64_multi_array_from_numpy
+from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
 from ros2_runtime.suite import QOS_LATCHED, QOS_RELIABLE, Ready, run_node, set_stamp, stamp_ns
 
@@ -74,7 +75,7 @@ SCHEMA = ROBOT_SCHEMA + Schema(_control_spec(n, d, doc) for n, (d, doc) in
 class RnnControllerNode:
     """The shell around one :class:`ControlLoop` (see the module doc)."""
 
-    def __init__(self, node: Any) -> None:
+    def __init__(self, node: Node) -> None:
         self.node = node
         self.log = node.get_logger()
         rp = ROBOT_SCHEMA.declare(node)
@@ -247,7 +248,7 @@ class RnnControllerNode:
     def publish_diagnostics(self) -> None:
         level, message, values = self.loop.diagnostics()
         st = self.DiagStatus()
-        st.level = bytes([level]) if isinstance(getattr(st, "level", 0), bytes) else level
+        st.level = bytes([level])  # a ROS `byte` field: bytes of length 1 on both backends
         st.name = self.node.get_fully_qualified_name()
         st.message = message
         st.hardware_id = self.model.urdf_path.stem

@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 import ros2_runtime as rt
+from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
 from ros2_runtime.suite import QOS_RELIABLE, GridPublisher, run_node, set_stamp
 
@@ -66,7 +67,7 @@ def fill_reference(msg: Any, t_ns: int, r, rd, rdd, types: dict[str, type]) -> A
 
 
 class TrajectoryPublisherNode:
-    def __init__(self, node: Any) -> None:
+    def __init__(self, node: Node) -> None:
         self.node = node
         p = SCHEMA.declare(node)
         self.path: Path = path_from_params(p, p["base_dir"])

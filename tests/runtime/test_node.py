@@ -191,3 +191,21 @@ def test_log_lines_reach_rosout(runtime) -> None:  # noqa: ANN001
     assert rt.spin_until(lambda: any(m.msg == "joint 3 near its limit" for m in got), node, 10.0)
     line = next(m for m in got if m.msg == "joint 3 near its limit")
     assert (line.level, line.name) == (Log.WARN, "arm.talkative")
+
+
+def test_a_dds_node_satisfies_the_runtime_interface() -> None:
+    """Clients type against ros2_runtime.interfaces; the dds backend's objects implement it
+    (the rclpy adapter's are checked in test_rclpy_backend.py)."""
+    import ros2_runtime as rt
+    from ros2_runtime.interfaces import Node, Publisher, Subscription
+
+    rt.init(["test"], install_signal_handlers=False)
+    try:
+        node = rt.create_node("iface")
+        String = rt.get_message_type("std_msgs/msg/String")
+        assert isinstance(node, Node)
+        assert isinstance(node.create_publisher(String, "/iface", 10), Publisher)
+        assert isinstance(node.create_subscription(String, "/iface", lambda m: None, 10),
+                          Subscription)
+    finally:
+        rt.shutdown()

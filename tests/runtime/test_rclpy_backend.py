@@ -199,6 +199,9 @@ def test_same_node_code_runs_on_the_rclpy_adapter(monkeypatch, capfd) -> None:  
         JointState = rt.get_message_type("sensor_msgs/msg/JointState")
         assert JointState is sys.modules["sensor_msgs.msg"].JointState
         pub = node.create_publisher(JointState, "/cmd", rt.qos_profile_sensor_data)
+        from ros2_runtime.interfaces import Node, Publisher
+
+        assert isinstance(node, Node) and isinstance(pub, Publisher)  # the same interface
         assert fake.last_qos["depth"] == 5 and fake.last_qos["reliability"].name == "BEST_EFFORT"
         node.create_publisher(JointState, "/late", rt.qos_profile_rosout)
         assert fake.last_qos["lifespan"] == ("ns", 10_000_000_000)
@@ -211,6 +214,9 @@ def test_same_node_code_runs_on_the_rclpy_adapter(monkeypatch, capfd) -> None:  
             raise RuntimeError("boom")
 
         sub = node.create_subscription(JointState, "/js", explode, 10)
+        from ros2_runtime.interfaces import Subscription
+
+        assert isinstance(sub, Subscription)
         assert sub.wait_for_publishers(2, timeout=0.1)
         node.create_timer(0.01, lambda: 1 / 0)
         rt.spin(node)  # ExternalShutdownException is absorbed: spin just returns
