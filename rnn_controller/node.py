@@ -21,7 +21,7 @@ import numpy as np
 
 import ros2_runtime as rt
 from robot_model import ROBOT_PARAMETERS, model_from_params
-from ros2_runtime.convert import float64_multi_array_from_numpy
+from ros2_runtime.convert import byte_value, float64_multi_array_from_numpy
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
 from ros2_runtime.suite import QOS_LATCHED, QOS_RELIABLE, Ready, run_node, set_stamp, stamp_ns
@@ -248,7 +248,7 @@ class RnnControllerNode:
     def publish_diagnostics(self) -> None:
         level, message, values = self.loop.diagnostics()
         st = self.DiagStatus()
-        st.level = bytes([level])  # a ROS `byte` field: bytes of length 1 on both backends
+        st.level = byte_value(st, level)
         st.name = self.node.get_fully_qualified_name()
         st.message = message
         st.hardware_id = self.model.urdf_path.stem

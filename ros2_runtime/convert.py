@@ -13,6 +13,7 @@ import numpy.typing as npt
 __all__ = [
     "float64_multi_array_from_numpy",
     "float64_multi_array_to_numpy",
+    "byte_value",
     "joint_state_from_numpy",
     "joint_state_to_numpy",
     "stamp_from_ns",
@@ -34,6 +35,12 @@ def _seq(msg: Any, values: npt.ArrayLike) -> Any:
     out = array("d")
     out.frombytes(arr.tobytes())
     return out
+
+
+def byte_value(msg: Any, value: int) -> Any:
+    """A ROS ``byte`` field's value (e.g. DiagnosticStatus.level) as ``msg``'s class takes it:
+    an int on the dds backend's types, one-byte ``bytes`` on rclpy's."""
+    return int(value) if _is_dds_class(msg) else bytes([int(value)])
 
 
 def stamp_to_ns(stamp: Any) -> int:
