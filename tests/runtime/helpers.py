@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 PEER = str(Path(__file__).with_name("peer.py"))
+NODE_SCRIPT = str(Path(__file__).with_name("param_node.py"))
 
 
 class Peer:
@@ -54,3 +55,36 @@ class Peer:
         if self.proc.poll() is None:
             self.proc.kill()
         self.proc.wait()
+
+
+class NodeProcess:
+    """tests/runtime/param_node.py as another process (namespace /robot)."""
+
+    def __init__(self, *ros_args: str) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, NODE_SCRIPT, "--ros-args", "-r", "__ns:=/robot", *ros_args],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        self.lines: list[str] = []
+        for line in self.proc.stdout:  # type: ignore[union-attr]
+            self.lines.append(line.strip())
+            if line.startswith("READY"):
+                break
+        else:
+            err = self.proc.stderr.read()  # type: ignore[union-attr]
+            raise AssertionError(f"node ended early: {err}")
+
+    def close(self) -> tuple[list[str], str]:
+        """SIGTERM; (stdout lines, stderr)."""
+        self.proc.terminate()
+        out, err = self.proc.communicate(timeout=20)
+        assert self.proc.returncode == 0, err
+        return self.lines + out.splitlines(), err
+
+    def __enter__(self) -> "NodeProcess":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()

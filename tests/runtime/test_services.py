@@ -4,10 +4,7 @@ process and between two, replies routed to the client that asked, calls from ins
 callback, and the service endpoints in ros_discovery_info."""
 
 import struct
-import subprocess
-import sys
 import threading
-from pathlib import Path
 
 import pytest
 from cyclonedds.builtin import (
@@ -24,7 +21,8 @@ from ros2_runtime.msgs import rcl_interfaces as rcl
 from ros2_runtime.msgs import std_srvs
 from ros2_runtime.msgs._srv import RequestHeader
 
-NODE_SCRIPT = str(Path(__file__).with_name("param_node.py"))
+from .helpers import NodeProcess
+
 
 # The .srv texts (rcl_interfaces and std_srvs, jazzy), written out independently of our code.
 SRV_TEXT = {
@@ -222,39 +220,6 @@ def test_service_callback_errors_are_logged_not_raised(runtime, capfd) -> None: 
     err = capfd.readouterr().err
     assert "exception in service callback of '/broken/boom': ZeroDivisionError" in err
     assert "service callback of '/broken/none' returned NoneType" in err
-
-
-class NodeProcess:
-    """tests/runtime/param_node.py as another process (namespace /robot)."""
-
-    def __init__(self, *ros_args: str) -> None:
-        self.proc = subprocess.Popen(
-            [sys.executable, NODE_SCRIPT, "--ros-args", "-r", "__ns:=/robot", *ros_args],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
-        self.lines: list[str] = []
-        for line in self.proc.stdout:  # type: ignore[union-attr]
-            self.lines.append(line.strip())
-            if line.startswith("READY"):
-                break
-        else:
-            err = self.proc.stderr.read()  # type: ignore[union-attr]
-            raise AssertionError(f"node ended early: {err}")
-
-    def close(self) -> tuple[list[str], str]:
-        """SIGTERM; (stdout lines, stderr)."""
-        self.proc.terminate()
-        out, err = self.proc.communicate(timeout=20)
-        assert self.proc.returncode == 0, err
-        return self.lines + out.splitlines(), err
-
-    def __enter__(self) -> "NodeProcess":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait()
 
 
 def test_two_processes_call_and_call_from_inside_a_callback(runtime) -> None:  # noqa: ANN001
