@@ -39,6 +39,13 @@ def _float(text: str | None) -> float | None:
         return None
 
 
+def _clocked(times_ns: npt.ArrayLike) -> IntArray:
+    """Receive times [ns], sorted, without those logged at 0: on sim time a recorder's clock
+    reads 0 until its first /clock (ROS's rule), so those say nothing about intervals."""
+    t = np.asarray(times_ns, dtype=np.int64)
+    return np.sort(t[t > 0])
+
+
 def repeat_violation(values: npt.ArrayLike, lower: Any, upper: Any) -> float:
     """Largest amount [units of ``values``] by which rows of ``values`` (k, n) leave
     [``lower``, ``upper``] (0 if inside, or if there are no rows or no limits)."""
@@ -67,7 +74,8 @@ def realtime_facts(
         joint_state_stamps_ns: header stamps of the recorded ``/joint_states`` [ns] (None: the
             topic was not recorded; the facts that need it are then None).
         command_times_ns: receive times at the recorder of ``/effort_controller/commands``
-            [ns] (None: not recorded).
+            [ns] (None: not recorded); those logged at 0 (before the recorder's sim clock
+            started) count as commands but not for the intervals.
         diagnostics: the ``values`` of the controller's last ``/diagnostics`` status (None:
             not recorded).
 
@@ -108,7 +116,7 @@ def realtime_facts(
         out["dropped_samples"] = int(np.count_nonzero(~np.isin(js, distinct)))
     if command_times_ns is not None:
         cmd = np.asarray(command_times_ns, dtype=np.int64)
-        cgaps = np.diff(np.sort(cmd)) * 1e-9
+        cgaps = np.diff(_clocked(cmd)) * 1e-9
         out["commands_recorded"] = int(cmd.size)
         out["safe_commands"] = max(int(cmd.size) - int(stamps.size), 0)
         out["command_gaps_max_s"] = float(cgaps.max()) if cgaps.size else 0.0
@@ -158,8 +166,9 @@ def plot_timing(
         ax.set_yscale("log")
     ax.set(xlabel="t [s]", ylabel="ticks", title="control ticks per state (> 1: no fresh state)")
     ax = axes[2]
-    if command_times_ns is not None and np.asarray(command_times_ns).size > 1:
-        cgaps = np.diff(np.sort(np.asarray(command_times_ns, dtype=np.int64))) * 1e-6
+    clocked = None if command_times_ns is None else _clocked(command_times_ns)
+    if clocked is not None and clocked.size > 1:
+        cgaps = np.diff(clocked) * 1e-6
         ax.hist(cgaps, bins=60, color="tab:green", log=True)
         ax.axvline(late_ms, color="0.35", ls="--", lw=1.0)
         ax.set(xlabel="interval [ms] (recorder's clock)", ylabel="commands")

@@ -248,7 +248,8 @@ def _realtime_bag(path: Path, lockstep: bool | None = False) -> tuple[Path, Time
     40 joint states (1 ms apart) of which ticks act on all but rows 3, 10 and 11; row 2 gets
     three ticks and row 12 two (no fresh state in between); one repeated tick commands a
     torque 0.5 Nm past its bound (the series drops repeated ticks, the analysis must not
-    forget them); 42 commands (2 safe ones without a record), one 7 ms interval among them;
+    forget them); 43 commands (3 safe ones without a record, one of them logged at 0 before
+    the recorder's clock started), one 7 ms interval among the others;
     the controller's last diagnostics say 5 of 40 periods were late."""
     from bag_synth import STRING, TS, state_message_cdr
 
@@ -295,6 +296,8 @@ def _realtime_bag(path: Path, lockstep: bool | None = False) -> tuple[Path, Time
                           effort=np.zeros(3))  # fmt: skip
             rec.write("/joint_states", bytes(TS.serialize_cdr(msg, "sensor_msgs/msg/JointState")),
                       t_ns + 1000 * k)  # fmt: skip
+        # A safe command before the recorder's sim clock started: logged at 0 (ROS's rule).
+        rec.write("/effort_controller/commands", command, 0)
         t_cmd = t_ns
         for i, (k, tau) in enumerate(ticks):
             fields = record_fields(ts, k)
@@ -317,7 +320,7 @@ def _realtime_bag(path: Path, lockstep: bool | None = False) -> tuple[Path, Time
         "control_ticks": 40, "states_acted_on": 37, "ticks_without_fresh_state": 3,
         "repeated_stamps": 2, "max_ticks_per_state": 3, "state_gap_max_s": 0.003,
         "late_state_gaps": 2, "joint_states_recorded": 40, "dropped_samples": 3,
-        "commands_recorded": 42, "safe_commands": 2, "command_gaps_max_s": 0.007,
+        "commands_recorded": 43, "safe_commands": 3, "command_gaps_max_s": 0.007,
         "late_periods": 5, "periods": 40,
         "controller_timing": {"timer_rate_hz": 950.5, "period_p99_us": 1700.0},
         "repeat_ticks_max_violation": {"acceleration": 0.0, "torque": 0.5},
