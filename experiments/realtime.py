@@ -109,7 +109,10 @@ def realtime_facts(
         "controller_timing": None,
     }
     if joint_state_stamps_ns is not None:
-        js = np.unique(np.asarray(joint_state_stamps_ns, dtype=np.int64))
+        # As the record carries them: stamp_ns is a float64, exact up to 2⁵³ ns (104 days);
+        # wall-clock stamps (ns since 1970) are rounded to a multiple of 256 ns there.
+        js = np.asarray(joint_state_stamps_ns, dtype=np.int64)
+        js = np.unique(js.astype(np.float64).astype(np.int64))
         if distinct.size:  # the states published while the controller ran
             js = js[(js >= distinct[0]) & (js <= distinct[-1])]
         out["joint_states_recorded"] = int(np.asarray(joint_state_stamps_ns).size)

@@ -394,3 +394,19 @@ def test_lockstep_bag_with_missing_instants_reports_them(
     metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
     assert metrics["recording"]["missing_instants"] == 4 and "realtime" not in metrics
     assert "4 control instants missing from the bag" in capsys.readouterr().out
+
+
+def test_realtime_facts_match_wall_clock_stamps_as_the_record_carries_them() -> None:
+    """On the wall clock a stamp is ns since 1970 (> 2⁵³): the record's float64 stamp_ns is
+    rounded to 256 ns, the joint state's header is exact; a state acted on still counts as
+    acted on."""
+    from experiments.realtime import realtime_facts
+
+    js = 1_797_307_291_047_182_265 + 1_000_000 * np.arange(20, dtype=np.int64)
+    acted = js[[0, 1, 1, 2, 5, 6, 6, 6, 7]]
+    as_recorded = np.array([round(float(np.float64(s))) for s in acted], dtype=np.int64)
+    assert np.any(as_recorded != acted)  # the rounding this test is about happens
+    facts = realtime_facts(as_recorded, 1e-3, joint_state_stamps_ns=js)
+    assert facts["states_acted_on"] == 6 and facts["ticks_without_fresh_state"] == 3
+    assert facts["dropped_samples"] == 2  # rows 3 and 4 (within the records' span)
+    assert facts["late_state_gaps"] == 1 and facts["state_gap_max_s"] == pytest.approx(3e-3, abs=1e-6)
