@@ -494,3 +494,34 @@ def test_list_parameters_prefix_and_depth_rules(
     from ros2_runtime.dds.param_services import list_parameters
 
     assert list_parameters(["a", "b.c", "b.d.e", "f.g"], prefixes, depth) == (names, prefix_list)
+
+
+@pytest.mark.slow
+@pytest.mark.integration
+def test_a_node_shell_offers_its_parameters_while_it_waits_for_peers() -> None:
+    """The real trajectory_publisher (no peers, so it waits for them): ros2 param reaches it."""
+    from pathlib import Path
+
+    exe = str(Path(sys.executable).with_name("trajectory_publisher"))
+    scenario = str(Path(__file__).resolve().parents[2] / "scenarios" / "puma_butterfly.yaml")
+    proc = subprocess.Popen([exe, "--ros-args", "--params-file", scenario,
+                             "-p", "match_timeout:=60.0"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        node = "/trajectory_publisher"
+        out = cli("param", "get", node, "match_timeout", "--timeout", "30")
+        assert out.stdout == "Double value is: 60.0\n", out.stderr
+        names = cli("param", "list", node).stdout.split()
+        assert {"lockstep", "match_timeout", "path", "publish_rate_hz", "use_sim_time"} <= set(
+            names
+        )
+        out = cli("param", "describe", node, "lockstep")
+        assert "  Type: boolean" in out.stdout and "    Read only: true" in out.stdout
+        out = cli("param", "set", node, "lockstep", "false")
+        assert "Setting parameter failed: Trying to set a read-only parameter: lockstep." in (
+            out.stderr
+        )
+        assert cli("param", "get", node, "lockstep").stdout == "Boolean value is: True\n"
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=30)
