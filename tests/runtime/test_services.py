@@ -307,3 +307,33 @@ def test_service_endpoints_in_ros_discovery_info(runtime) -> None:  # noqa: ANN0
             assert gid in state["writers"], n
             assert type_name.endswith("_Response_")
         peer.close()
+
+
+def test_rclpy_adapter_delegates_services_and_parameter_hooks(monkeypatch) -> None:  # noqa: ANN001
+    """On rclpy, services, clients and the hooks are rclpy's own: the adapter passes through
+    (checked against the stand-in of rclpy's API in test_rclpy_backend.py)."""
+    from .test_rclpy_backend import _install_fake_rclpy
+
+    calls = _install_fake_rclpy(monkeypatch)
+    monkeypatch.setenv("RNN_ROS_BACKEND", "rclpy")
+    assert rt.init(["prog"]) == "rclpy"
+    try:
+        node = rt.create_node("ctrl", start_parameter_services=False)
+        fake = calls["nodes"][0]
+        assert fake.kw["start_parameter_services"] is False
+        got: list = []
+        fake.create_service = lambda *a, **kw: got.append(("service", a, kw)) or "srv"
+        fake.create_client = lambda *a, **kw: got.append(("client", a, kw)) or "cli"
+        fake.add_on_set_parameters_callback = lambda cb: got.append(("on_set", cb))
+        fake.add_post_set_parameters_callback = lambda cb: got.append(("post_set", cb))
+        srv_type, cb = object(), (lambda req, rep: rep)
+        assert node.create_service(srv_type, "~/x", cb) == "srv"
+        assert node.create_client(srv_type, "/ctrl/x", rt.qos_profile_default) == "cli"
+        node.add_on_set_parameters_callback(print)
+        node.add_post_set_parameters_callback(repr)
+        assert got[0] == ("service", (srv_type, "~/x", cb), {})
+        assert got[1][:2] == ("client", (srv_type, "/ctrl/x"))
+        assert got[1][2]["qos_profile"]["depth"] == 10
+        assert got[2:] == [("on_set", print), ("post_set", repr)]
+    finally:
+        rt.shutdown()
