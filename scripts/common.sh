@@ -39,8 +39,8 @@ rnn_resolve() {
 
 # rnn_need PKG EXE: rnn_resolve or one error line naming what to install.
 rnn_need() {
-    rnn_resolve "$1" "$2" || rnn_die 2 "'$2' not found (no ROS 2 package '$1', no $rnn_venv/bin/$2, \
-not on PATH): run scripts/setup.sh, or pip install the project, or set RNN_VENV"
+    rnn_resolve "$1" "$2" || rnn_die 2 "'$2' not found (no ROS 2 package '$1', \
+no $rnn_venv/bin/$2, not on PATH): run scripts/setup.sh, or pip install the project, or set RNN_VENV"
 }
 
 rnn_pids=()    # every process started by rnn_spawn, in start order
@@ -78,18 +78,23 @@ rnn_await() {
     done
 }
 
-# rnn_stop GRACE PID...: SIGINT to each process (exactly one), up to GRACE s for all of them to
-# exit, then SIGTERM to their process groups, up to 0.5 s, then SIGKILL. Returns when all are gone.
+# rnn_stop GRACE PID...: SIGINT to each one's process group (exactly one signal for each process,
+# as a terminal's Ctrl-C gives it: `ros2 run` waits only 0.25 s for a child that did not get the
+# SIGINT too, then kills it), up to GRACE s for all of them to exit, then SIGTERM to the groups,
+# up to 0.5 s, then SIGKILL. Returns when all are gone.
 rnn_stop() {
     local grace="$1" p sig; shift
     local left=()
     for p in "$@"; do rnn_alive "$p" && left+=("$p"); done
     [ ${#left[@]} -gt 0 ] || return 0
-    for p in "${left[@]}"; do kill -INT "$p" 2>/dev/null; done
-    for sig in TERM KILL; do
-        rnn_await "$grace" "${left[@]}" && return 0
-        for p in "${left[@]}"; do kill "-$sig" -- "-$p" 2>/dev/null || kill "-$sig" "$p" 2>/dev/null; done
-        grace=0.5
+    for sig in INT TERM KILL; do
+        if [ $sig != INT ]; then
+            rnn_await "$grace" "${left[@]}" && return 0
+            [ $sig = KILL ] || grace=0.5
+        fi
+        for p in "${left[@]}"; do
+            kill "-$sig" -- "-$p" 2>/dev/null || kill "-$sig" "$p" 2>/dev/null
+        done
     done
     rnn_await 1 "${left[@]}"
     return 0

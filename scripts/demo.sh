@@ -11,12 +11,9 @@ case "${1:-}" in -h|--help) sed -n '2,5p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
 [ $# -le 1 ] || rnn_die 2 "one output directory at most, got $#"
 out="${1:-$root/out/demo}"
 
-setup_pid=""
 on_exit() {
     local rc=$?
     trap '' INT TERM
-    # pip in scripts/setup.sh is a foreground job of its shell: signal that whole group.
-    [ -z "$setup_pid" ] || ! rnn_alive "$setup_pid" || kill -INT -- "-$setup_pid" 2>/dev/null
     rnn_stop_all 5  # run_scenario.sh stops its own nodes within its own bounded time
     exit "$rc"
 }
@@ -30,10 +27,7 @@ step() {  # step CMD...: run one step (interruptible at once), stop at the first
     [ "$rnn_rc" = 0 ] || exit "$rnn_rc"
 }
 echo "[demo] checking the project's .venv (scripts/setup.sh; a few minutes the first time)"
-rnn_spawn setup - bash "$root/scripts/setup.sh"
-setup_pid=$rnn_pid
-rnn_wait "$setup_pid"
-[ "$rnn_rc" = 0 ] || exit "$rnn_rc"
+step bash "$root/scripts/setup.sh"
 echo "[demo] PUMA 560 butterfly, 20 s of simulated time, one process per node (≈ 40 s)"
 step bash "$root/scripts/run_scenario.sh" "$root/scenarios/puma_butterfly.yaml" --out "$out"
 echo "figures: $out/overview.png (and $out/*.png); metrics: $out/metrics.json; bag: $out/bag"

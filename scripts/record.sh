@@ -25,7 +25,8 @@ trap 'trap "" INT TERM; echo "$me: stopping the recorder (SIGINT)" >&2; exit 130
 trap 'trap "" INT TERM; echo "$me: stopping the recorder (SIGTERM)" >&2; exit 143' TERM
 
 source "$root/scripts/dds_env.sh"
-echo "[record] into $out, ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, executable: ${cmd[*]} (Ctrl-C to stop)" >&2
+echo "[record] into $out, ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, executable: ${cmd[*]}" \
+    "(Ctrl-C to stop)" >&2
 rnn_spawn bag_recorder - "${cmd[@]}" --ros-args -p "output:=$out" "$@"
 rnn_wait "$rnn_pid"
 exit "$rnn_rc"

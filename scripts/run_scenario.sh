@@ -196,7 +196,9 @@ $(rnn_error_line "$out/$failed.log")" >&2
 fi
 rnn_await 2 "$tail_pid" || rnn_stop 0 "$tail_pid"
 others=()
-for p in "${nodes[@]}"; do [ "$p" = "$plant_pid" ] || [ "$p" = "${rec_pid:-}" ] || others+=("$p"); done
+for p in "${nodes[@]}"; do
+    [ "$p" = "$plant_pid" ] || [ "$p" = "${rec_pid:-}" ] || others+=("$p")
+done
 rnn_stop 5 "${others[@]}"
 if [ $bag = 1 ]; then
     rnn_stop 10 "$rec_pid"

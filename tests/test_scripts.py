@@ -108,8 +108,8 @@ def test_bad_duration_is_one_line_and_starts_nothing(tmp_path: Path, value: str)
     out = tmp_path / "out"
     r = run("run_scenario.sh", str(SCENARIO), "--out", str(out), "--duration", value)
     assert r.returncode == 2
-    assert lines(r.stderr) == [f"run_scenario.sh: error: --duration expects a positive number "
-                               f"of seconds, got '{value}'"]
+    assert lines(r.stderr) == [("run_scenario.sh: error: --duration expects a positive number "
+                                f"of seconds, got '{value}'")]
     assert not out.exists()
 
 
@@ -294,7 +294,11 @@ def test_a_node_failing_at_start_up_ends_the_run_with_its_error(tmp_path: Path) 
     out = tmp_path / "out"
     r = run("run_scenario.sh", str(bad), "--out", str(out), "--duration", "1")
     assert r.returncode == 2
-    assert "trajectory_publisher: error: unknown path 'buterfly'" in r.stderr
+    # The node's own line, as its log has it (its wording belongs to the node).
+    own = [ln for ln in lines((out / "trajectory_publisher.log").read_text())
+           if ln.startswith("trajectory_publisher: error: ")]
+    assert len(own) == 1 and "buterfly" in own[0]
+    assert own[0] in r.stderr
     assert "not matched within" not in r.stdout + r.stderr
     assert not any(alive(p) for p in started_pids(out))
 
@@ -309,7 +313,8 @@ def squatter(tmp_path: Path):
     try:
         def seen() -> bool:
             r = subprocess.run([str(VENV_BIN / "ros2-dds"), "node", "list", "--spin-time", "0.3"],
-                               capture_output=True, text=True, timeout=60, env=dict(os.environ))
+                               capture_output=True, text=True, timeout=60, env=dict(os.environ),
+                               check=False)
             return "/plant_sim" in r.stdout.split()
         wait_for(seen, what="the squatter node in the graph")
         yield p
@@ -361,7 +366,7 @@ def test_one_signal_stops_every_process(tmp_path: Path, phase: str, sig: int,
             return "puma560:" in log if phase == "start-up" else "matched and started" in log
         wait_for(ready, what=f"the run's {phase} phase")
         (os.killpg if to_group else os.kill)(p.pid, sig)
-        stdout, stderr = p.communicate(timeout=HANG_GUARD)
+        _, stderr = p.communicate(timeout=HANG_GUARD)
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
@@ -389,7 +394,8 @@ def test_record_sh_finalises_the_bag_on_ctrl_c(tmp_path: Path) -> None:
     err = tmp_path / "stderr"
     with err.open("w") as fh:
         p = subprocess.Popen(["bash", str(SCRIPTS / "record.sh"), str(bag)], env=user_env(),
-                             start_new_session=True, stdout=subprocess.DEVNULL, stderr=fh, text=True)
+                             start_new_session=True, stdout=subprocess.DEVNULL, stderr=fh,
+                             text=True)
     try:
         wait_for(lambda: "recording" in err.read_text(), what="the recorder's first line")
         os.killpg(p.pid, signal.SIGINT)
