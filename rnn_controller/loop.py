@@ -27,6 +27,7 @@ from typing import Any, Callable, Protocol, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from .config import ControllerConfig
 from .controller import Controller, ControlOutput, Reference
 from .inputs import InputError, JointMap, StampedBuffer, StaleMonitor, advance_reference
 from .qp import Status
@@ -166,7 +167,6 @@ class ControlLoop:
                  log: Log | None = None, monotonic_ns: Callable[[], int] = time.monotonic_ns
                  ) -> None:
         self.controller = controller
-        self.config = controller.config
         self.model = controller.model
         self.lockstep = lockstep
         self.use_omega = self.config.omega_placement == "b0"
@@ -371,6 +371,20 @@ class ControlLoop:
             "solve_time_us": out.solve_time_us, "status": int(out.status),
             "box_adjusted": out.box_adjusted, "active_box": box, "active_torque": tq,
         })
+
+    @property
+    def config(self) -> ControllerConfig:
+        return self.controller.config
+
+    def reconfigure(self, config: ControllerConfig, *, state_timeout_ns: int | None = None,
+                    reference_timeout_ns: int | None = None) -> None:
+        """Apply a new configuration (validated by the caller) from the next instant on; the
+        integral, the warm start and the buffers are kept, so control goes on smoothly."""
+        self.controller.config = config
+        if state_timeout_ns is not None:
+            self.stale.timeout_ns = int(state_timeout_ns)
+        if reference_timeout_ns is not None:
+            self.ref_timeout_ns = int(reference_timeout_ns)
 
     # -- reporting ---------------------------------------------------------------------------
     def diagnostics(self) -> tuple[int, str, dict[str, str]]:

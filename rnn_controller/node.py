@@ -106,6 +106,13 @@ class RnnControllerNode:
         self.loop.on_level_rise = self._on_level_rise
         self.use_omega = self.loop.use_omega
         self.need_omega = self.loop.await_omega
+        # Live tuning: a set is vetted with the start-up rules, then applied between two
+        # instants (the executor runs parameter services between callbacks).
+        self.values = dict(p)
+        self._wide = _widest_limits(urdf, p)
+        self._staged: tuple[ControllerConfig, dict[str, Any]] | None = None
+        node.add_on_set_parameters_callback(self._vet)
+        node.add_post_set_parameters_callback(self._apply)
 
         T = rt.get_message_type
         self.Float64MultiArray = T("std_msgs/msg/Float64MultiArray")
@@ -132,8 +139,7 @@ class RnnControllerNode:
                 T("geometry_msgs/msg/AccelStamped"), "/disturbance", self.on_disturbance,
                 QOS_RELIABLE(100))
         self.ready = Ready(node)
-        self.meta = run_meta(self.config, self.model, scenario=str(p["scenario"]),
-                             transient_s=float(p["transient"]), lockstep=self.lockstep)
+        self.meta = self._run_meta(p)
         self.cmd_layout = _layout([("joints", n)])
         self.state_layout = _layout(self.loop.packer.layout)
         self.started = False
@@ -143,6 +149,51 @@ class RnnControllerNode:
                       f"{self.model.tip_frame!r}, scheme {cfg.scheme}, solver {cfg.solver}{mode}, "
                       f"{'lock-step' if self.lockstep else f'{1 / cfg.dt:g} Hz'}, ω "
                       f"{'into b0' if self.use_omega else 'on the robot (not read)'}")
+
+    # -- live tuning -------------------------------------------------------------------------
+    def _vet(self, params: list[Any]) -> "_Verdict":
+        """Accept a set only if the whole new configuration passes the start-up validation and
+        no limit gets wider than the robot file's (or the start-up value, where wider)."""
+        merged = dict(self.values)
+        merged.update({p.name: p.value for p in params})
+        try:
+            cfg = ControllerConfig.from_params(self.model, {k: merged[k] for k in CONTROL_PARAMETERS})
+        except Exception as exc:  # noqa: BLE001 - the reason goes back to the caller
+            return _Verdict(False, str(exc))
+        for p in params:
+            if p.name in self._wide:
+                lo_or_hi, bound = self._wide[p.name]
+                v = np.asarray(p.value, dtype=float)
+                wider = v < bound - 1e-12 if lo_or_hi == "lower" else v > bound + 1e-12
+                if np.any(wider):
+                    return _Verdict(False, f"{p.name} may not be wider than the robot file's "
+                                           f"limits {bound.tolist()}")
+        self._staged = (cfg, merged)
+        return _Verdict(True, "")
+
+    def _apply(self, params: list[Any]) -> None:
+        if self._staged is None:
+            return
+        cfg, merged = self._staged
+        self._staged = None
+        self.values = merged
+        self.config = cfg
+        self.loop.reconfigure(cfg, state_timeout_ns=int(float(merged["state_timeout"]) * 1e9),
+                              reference_timeout_ns=int(float(merged["reference_timeout"]) * 1e9))
+        self.loop.health.window_ns = int(float(merged["diagnostics_window"]) * 1e9)
+        self.meta = self._run_meta(merged)
+        if self.started:
+            msg = self.String()
+            msg.data = json.dumps(self.meta)
+            self.config_pub.publish(msg)
+        self.log.info("parameters set: " + ", ".join(f"{p.name}={p.value}" for p in params))
+
+    def _run_meta(self, values: dict[str, Any]) -> dict[str, Any]:
+        """/rnn_controller/config: the run's metadata and every controller parameter in force."""
+        meta = run_meta(self.config, self.model, scenario=str(values["scenario"]),
+                        transient_s=float(values["transient"]), lockstep=self.lockstep)
+        meta["parameters"] = {k: values[k] for k in CONTROL_PARAMETERS}
+        return meta
 
     # -- what tests and tools read -----------------------------------------------------------
     @property
@@ -262,6 +313,25 @@ class RnnControllerNode:
         set_stamp(arr.header.stamp, self._now())
         arr.status = [st]
         self.diag_pub.publish(arr)
+
+
+class _Verdict:
+    """The answer of an on-set callback (read as rcl_interfaces/SetParametersResult)."""
+
+    def __init__(self, successful: bool, reason: str) -> None:
+        self.successful, self.reason = successful, reason
+
+
+def _widest_limits(urdf: dict[str, Any], start: dict[str, Any]) -> dict[str, tuple[str, Any]]:
+    """Per limit parameter: ("lower"|"upper", the widest value a live set may give) — the robot
+    file's limit, or the start-up value where that is wider (acceleration: the start-up one)."""
+    out: dict[str, tuple[str, Any]] = {}
+    for name in PER_JOINT:
+        side = "lower" if name.endswith("_lower") else "upper"
+        s = np.asarray(start[name], dtype=float)
+        u = np.asarray(urdf.get(name, s), dtype=float)
+        out[name] = (side, np.minimum(s, u) if side == "lower" else np.maximum(s, u))
+    return out
 
 
 def _vec(v: Any, m: int) -> np.ndarray:

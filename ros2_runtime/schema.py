@@ -84,7 +84,14 @@ class Spec:
         if self.choices:
             out.append(one_of(*self.choices))
         if self.low is not None or self.high is not None:
-            out.append(self._range_check)
+            def check(value: Any) -> str | None:
+                return self._range_check(value)
+
+            # what the parameter store reports as the descriptor's range (see params.in_range)
+            check.bounds = (-math.inf if self.low is None else self.low,  # type: ignore[attr-defined]
+                            math.inf if self.high is None else self.high, self.low_open)
+            check.constraint = f"within {self.range_text()}"  # type: ignore[attr-defined]
+            out.append(check)
         return tuple(out)
 
     def _range_check(self, value: Any) -> str | None:

@@ -209,8 +209,10 @@ def start_nodes(objs: Sequence[Any], nodes: Sequence[Any], timeout: float, settl
     return time.monotonic() - t0
 
 
-class StartupInterrupted(Exception):
-    """SIGINT/SIGTERM arrived while a node was still starting (loading, compiling, matching)."""
+class StartupInterrupted(BaseException):
+    """SIGINT/SIGTERM arrived while a node was still starting (loading, compiling, matching).
+    A BaseException, like KeyboardInterrupt, so that no ``except Exception`` on the way (a
+    parameter validator, a callback guard) turns the stop into an error."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)

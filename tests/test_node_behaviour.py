@@ -349,3 +349,79 @@ def test_parameter_tables_in_msgs_conventions_are_current() -> None:
     p = subprocess.run([sys.executable, str(ROOT / "scripts" / "gen_param_docs.py"), "--check"],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
+
+
+def _set(client_node, target: str, *params) -> list:  # noqa: ANN001
+    """``set_parameters`` on ``target`` over its service: the results, one per parameter."""
+    from ros2_runtime.msgs import rcl_interfaces as rcl
+
+    srv = rt.get_service_type("rcl_interfaces/srv/SetParameters")
+    client = client_node.create_client(srv, f"{target}/set_parameters")
+    assert client.wait_for_service(10.0)
+    msgs = []
+    for name, type_, field, value in params:
+        msgs.append(rcl.Parameter(name, rcl.ParameterValue(type=type_, **{field: value})))
+    future = client.call_async(srv.Request(parameters=msgs))
+    assert rt.spin_until(future.done, timeout_sec=10.0)
+    return list(future.result().results)
+
+
+def test_gains_and_limits_can_be_tuned_on_a_running_controller_and_bad_sets_change_nothing(
+        ) -> None:
+    """Live tuning over ~/set_parameters: invalid sets (a negative gain, lower > upper, a
+    limit wider than the robot file's, a wrong type, a read-only name) are refused with a
+    reason and change nothing; a valid one is applied between two instants and republished
+    on /rnn_controller/config; control goes on throughout."""
+    import json
+
+    from robot_model import RobotModel
+
+    DOUBLE, DOUBLE_ARRAY, STRING = 3, 8, 4
+    with runtime():
+        nodes, objs = make_suite(scenario_args("puma_butterfly", "-p", "lockstep:=false",
+                                               "-p", "control_rate_hz:=200.0"),
+                                 which=("rnn_controller",))
+        ctrl = objs["rnn_controller"]
+        arm_node = rt.create_node("arm")
+        arm = Arm(arm_node, with_disturbance=False)
+        configs = Collector(arm_node, "std_msgs/msg/String", "/rnn_controller/config",
+                            rt.qos_profile_transient_local)
+        start_nodes([ctrl, arm], nodes + [arm_node], timeout=20)
+        nodes = nodes + [arm_node]
+        model = RobotModel.from_name("puma560")
+        q = np.full(6, 0.2)
+        clock = ctrl.node.get_clock()
+
+        def feed() -> bool:
+            t = clock.now().nanoseconds
+            arm.send_reference(t, model.forward_kinematics(q) + 0.01)
+            arm.send_state(t, q)
+            return False
+
+        assert wait_until(lambda: feed() or ctrl.counts["instants"] > 10, nodes, 15)
+        before = ctrl.loop.config
+        refused = [
+            ("alpha", DOUBLE, "double_value", -1.0),
+            ("position_lower", DOUBLE_ARRAY, "double_array_value", [5.0] * 6),  # > upper
+            ("torque_upper", DOUBLE_ARRAY, "double_array_value", [400.0] * 6),  # > the URDF's
+            ("alpha", STRING, "string_value", "fast"),
+            ("control_rate_hz", DOUBLE, "double_value", 500.0),  # read-only
+        ]
+        for p in refused:
+            (res,) = _set(arm_node, "/rnn_controller", p)
+            assert not res.successful and res.reason, p
+            assert ctrl.loop.config is before
+        n0 = ctrl.counts["instants"]
+        assert wait_until(lambda: feed() or ctrl.counts["instants"] > n0 + 10, nodes, 15)
+        (res,) = _set(arm_node, "/rnn_controller", ("alpha", DOUBLE, "double_value", 40.0))
+        assert res.successful, res.reason
+        assert ctrl.loop.config.gains.alpha == 40.0 and ctrl.controller.config.gains.alpha == 40.0
+        assert ctrl.node.get_parameter("alpha").value == 40.0
+        assert json.loads(configs.msgs[0].data)["parameters"]["alpha"] == 21.0
+        assert wait_until(lambda: json.loads(configs.msgs[-1].data)["parameters"]["alpha"]
+                          == 40.0, nodes, 10)
+        n1 = ctrl.counts["instants"]
+        assert wait_until(lambda: feed() or ctrl.counts["instants"] > n1 + 10, nodes, 15)
+        for m in arm.cmds.msgs:
+            d = np.asarray(m.data)
+            assert d.shape == (6,) and np.all(np.isfinite(d)) and np.all(np.abs(d) <= 40.0)
