@@ -81,24 +81,27 @@ rnn_await() {
 # rnn_stop GRACE PID...: SIGINT to each one's process group (exactly one signal for each process,
 # as a terminal's Ctrl-C gives it: `ros2 run` waits only 0.25 s for a child that did not get the
 # SIGINT too, then kills it), up to GRACE s for all of them to exit, then SIGTERM to the groups,
-# up to 0.5 s, then SIGKILL. Returns when all are gone.
+# up to 0.5 s, then SIGKILL. Returns when all are gone. A script that passes on a SIGTERM it got
+# sets rnn_first_signal=TERM. Its stderr is closed off: bash reports a
+# job it reaps after SIGTERM/SIGKILL ("Killed") at its next command, and that is no news here.
 rnn_stop() {
-    local grace="$1" p sig; shift
+    local grace="$1" p sig first=1; shift
     local left=()
     for p in "$@"; do rnn_alive "$p" && left+=("$p"); done
     [ ${#left[@]} -gt 0 ] || return 0
-    for sig in INT TERM KILL; do
-        if [ $sig != INT ]; then
+    for sig in "${rnn_first_signal:-INT}" TERM KILL; do
+        if [ $first = 0 ]; then
             rnn_await "$grace" "${left[@]}" && return 0
-            [ $sig = KILL ] || grace=0.5
+            grace=0.5
         fi
+        first=0
         for p in "${left[@]}"; do
             kill "-$sig" -- "-$p" 2>/dev/null || kill "-$sig" "$p" 2>/dev/null
         done
     done
     rnn_await 1 "${left[@]}"
     return 0
-}
+} 2>/dev/null
 
 # rnn_stop_all [GRACE]: stop every process this script started (reverse order); GRACE
 # defaults to $rnn_grace (0.6 s: a node answers SIGINT in ~0.1-0.3 s).

@@ -19,7 +19,7 @@ on_exit() {
 }
 trap on_exit EXIT
 trap 'exit 130' INT   # run_scenario.sh prints the one line about it
-trap 'exit 143' TERM
+trap 'rnn_first_signal=TERM; exit 143' TERM
 
 step() {  # step CMD...: run one step (interruptible at once), stop at the first failing one
     rnn_spawn "$1" - "$@"

@@ -420,3 +420,77 @@ def processes() -> list[tuple[int, str]]:
             except OSError:
                 pass
     return out
+
+
+# -- stopping, with stand-ins (no DDS) ------------------------------------------------------
+
+def stand_in(bin_dir: Path, exe: str, body: str) -> None:
+    (bin_dir / exe).write_text("#!/bin/sh\n" + body)
+    (bin_dir / exe).chmod(0o755)
+
+
+def start_with_stand_ins(stand_ins: Path, tmp_path: Path, script: str = "run_scenario.sh",
+                         *args: str) -> tuple[subprocess.Popen[str], Path]:
+    out = tmp_path / "out"
+    argv = [str(SCENARIO), "--out", str(out)] if script == "run_scenario.sh" else [str(out)]
+    p = subprocess.Popen(["bash", str(SCRIPTS / script), *argv, *args], start_new_session=True,
+                         env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return p, out
+
+
+def test_nodes_that_ignore_sigint_are_terminated_then_killed(stand_ins: Path,
+                                                             tmp_path: Path) -> None:
+    # As a node may still do while it imports: SIGINT ignored (and, worse, SIGTERM too).
+    b = stand_ins / "bin"
+    stand_in(b, "rnn-record", "trap 'exit 0' INT TERM\nsleep 60 & wait\n")
+    stand_in(b, "rnn_controller", "trap '' INT\nsleep 60 & wait\n")
+    stand_in(b, "trajectory_publisher", "trap '' INT TERM\nsleep 60 & wait\n")
+    stand_in(b, "disturbance_injector", "trap '' INT TERM\nsleep 60 & wait\n")
+    stand_in(b, "plant_sim", "trap '' INT\nsleep 60 & wait\n")
+    p, out = start_with_stand_ins(stand_ins, tmp_path)
+    wait_for(lambda: (out / "pids").exists() and len(lines((out / "pids").read_text())) >= 6,
+             what="every process started")
+    os.killpg(p.pid, signal.SIGINT)
+    _, stderr = p.communicate(timeout=HANG_GUARD)
+    assert p.returncode == 130
+    assert lines(stderr) == [(f"run_scenario.sh: interrupted by SIGINT: stopping every process; "
+                              f"logs and bag in {out}")]
+    assert not [n for pid, n in started_pids(out).items() if alive(pid)]
+    assert not [pid for pid, cmd in processes() if "sleep\x0060" in cmd
+                and Path(f"/proc/{pid}/environ").exists()
+                and str(stand_ins) in Path(f"/proc/{pid}/environ").read_bytes().decode("latin1")]
+
+
+def test_an_error_after_the_run_still_stops_everything(stand_ins: Path, tmp_path: Path) -> None:
+    # Normal end (the plant exits 0), then the analysis fails: exit with its code, all stopped.
+    b = stand_ins / "bin"
+    for exe in ("rnn-record", "rnn_controller", "trajectory_publisher", "disturbance_injector"):
+        stand_in(b, exe, "trap 'exit 0' INT TERM\nsleep 60 & wait\n")
+    stand_in(b, "plant_sim", "echo 'plant_sim: done'\nexit 0\n")
+    p, out = start_with_stand_ins(stand_ins, tmp_path)
+    _, stderr = p.communicate(timeout=HANG_GUARD)
+    assert p.returncode == 3
+    assert "run_scenario.sh: error: rnn-analyze failed (exit 3)" in stderr
+    assert "rnn-analyze: error: stand-in" in stderr
+    names = started_pids(out)
+    assert sorted(names.values()) == sorted([*NODES, "bag_recorder", "tail", "rnn-analyze"])
+    assert not [n for pid, n in names.items() if alive(pid)]
+
+
+@pytest.mark.parametrize("sig, to_group", [(signal.SIGINT, True), (signal.SIGTERM, False)])
+def test_demo_stops_at_once_with_one_line(stand_ins: Path, tmp_path: Path, sig: int,
+                                          to_group: bool) -> None:
+    b = stand_ins / "bin"
+    for exe in ("rnn-record", *NODES):
+        stand_in(b, exe, "trap 'exit 0' INT TERM\nsleep 60 & wait\n")
+    p, out = start_with_stand_ins(stand_ins, tmp_path, "demo.sh")
+    wait_for(lambda: (out / "pids").exists() and len(lines((out / "pids").read_text())) >= 6,
+             what="every process started")
+    (os.killpg if to_group else os.kill)(p.pid, sig)
+    _, stderr = p.communicate(timeout=HANG_GUARD)
+    assert p.returncode == 128 + sig
+    name = signal.Signals(sig).name
+    assert lines(stderr) == [(f"run_scenario.sh: interrupted by {name}: stopping every process; "
+                              f"logs and bag in {out}")]
+    assert not [n for pid, n in started_pids(out).items() if alive(pid)]
