@@ -16,16 +16,17 @@ def bounds(mode: str, n: int = 1) -> JointBounds:
 
 
 def drive(mode: str, q0: float, v0: float, side: str, steps: int = 1500) -> float:
-    """Push a joint as hard as the box allows towards one limit (the plant's semi-implicit Euler);
-    return the worst excursion beyond θ± ∓ ϑ."""
+    """Push a joint as hard as the box allows towards one limit, the acceleration held over each
+    step (integrated exactly, as the plant's RK4 does for a held acceleration); return the worst
+    excursion beyond θ± ∓ ϑ."""
     b = bounds(mode)
     q, v = np.array([q0]), np.array([v0])
     worst = -np.inf
     for _ in range(steps):
         lo, hi, _ = acceleration_box(b, q, v)
         a = hi if side == "up" else lo
+        q = q + v * b.dt + 0.5 * a * b.dt**2
         v = v + a * b.dt
-        q = q + v * b.dt
         worst = max(worst, float(q[0] - 0.9) if side == "up" else float(-0.9 - q[0]))
     return worst
 
@@ -37,14 +38,14 @@ def test_viability_box_never_lets_a_joint_past_its_limit(q0: float, v0: float, s
     dist = (0.9 - q0) if v0 > 0 else (q0 + 0.9)
     if v0 * v0 > 2 * 4.0 * dist:
         return
-    # The bounds are derived for exact integration; the plant's semi-implicit Euler overshoots
-    # θ⁺ − ϑ by O(a·dt²) at most (1.5e-6 rad here), far inside the margin ϑ = 0.1 rad.
-    assert drive("viability", q0, v0, side) <= 1e-5
+    # The bounds are derived for exact integration of the held acceleration: not even the
+    # O(a·dt²) overshoot a first-order integrator would add (1.5e-6 rad here).
+    assert drive("viability", q0, v0, side) <= 1e-12
 
 
 def test_the_papers_spring_term_overshoots_where_viability_does_not() -> None:
     assert drive("paper", 0.0, 2.0, "up") > 0.5  # even past θ⁺ itself (1.0 rad)
-    assert drive("viability", 0.0, 2.0, "up") <= 1e-5
+    assert drive("viability", 0.0, 2.0, "up") <= 1e-12
 
 
 def test_viability_keeps_the_puma_inside_its_angle_limits_under_constant_disturbance(tmp_path) -> None:  # noqa: ANN001
