@@ -681,3 +681,56 @@ def test_restart_after_sigkill_goes_on_recording_into_the_same_bag(tmp_path: Pat
     for f in bag.glob("*.mcap"):  # every file complete, zstd chunks, openable without rosbag2
         with f.open("rb") as fh:
             assert {c.compression for c in make_reader(fh).get_summary().chunk_indexes} <= {"zstd"}
+
+
+def test_core_resume_continues_its_own_bag_and_refuses_any_other_folder(tmp_path: Path) -> None:
+    topics = {"/clock": CONVENTION_TOPICS["/clock"]}
+    bag = tmp_path / "b"
+    with BagRecorder(bag, topics, split_duration=None) as rec:
+        for i in range(5):
+            rec.write("/clock", Clock(clock=Time(sec=i)).serialize(), i)
+    before = {f.name: f.read_bytes() for f in bag.glob("*.mcap")}
+    with BagRecorder(bag, topics, split_duration=None, resume=True) as rec:
+        assert rec.resumed is not None and rec.resumed.messages == 5 and rec.resumed.files == 1
+        assert rec.resumed.last_ns == 4 and rec.resumed.restarts == 1
+        for i in range(5, 8):
+            rec.write("/clock", Clock(clock=Time(sec=i)).serialize(), i)
+    assert [t for t, _ in _read_all(bag)["/clock"]] == list(range(8))
+    assert {f.name: f.read_bytes() for f in bag.glob("b_0.mcap")} == before  # untouched
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["relative_file_paths"] == ["b_0.mcap", "b_1.mcap"]
+    assert info["custom_data"] == {"bag_recorder.restarts": "1",
+                                   "bag_recorder.recovered_messages": "0"}  # fmt: skip
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with BagRecorder(empty, topics, split_duration=None, resume=True) as rec:
+        assert rec.resumed is None
+        rec.write("/clock", Clock().serialize(), 1)
+    assert len(_read_all(empty)["/clock"]) == 1
+
+    def refused(setup: object, match: str) -> None:
+        d = tmp_path / f"foreign_{len(list(tmp_path.iterdir()))}"
+        shutil.copytree(bag, d, ignore=shutil.ignore_patterns("*.mcap"))
+        for f in bag.glob("*.mcap"):
+            shutil.copy(f, d / f.name.replace("b_", f"{d.name}_"))
+        meta = (d / "metadata.yaml").read_text().replace("b_", f"{d.name}_")
+        (d / "metadata.yaml").write_text(meta)
+        setup(d)  # type: ignore[operator]
+        listing = sorted(p.name for p in d.rglob("*"))
+        with pytest.raises(RecorderError, match=match):
+            BagRecorder(d, topics, split_duration=None, resume=True)
+        assert sorted(p.name for p in d.rglob("*")) == listing  # nothing written or removed
+
+    refused(lambda d: (d / "notes.txt").write_text("x"), "not a bag written by bag_recorder .*notes")
+    refused(lambda d: (d / f"{d.name}_7.db3").write_text("x"), "another storage than mcap")
+    refused(lambda d: (d / PARTIAL_DIR / "other_0").mkdir(parents=True), "other_0")
+    refused(lambda d: (d / "metadata.yaml").write_text(
+        (d / "metadata.yaml").read_text().replace("compression_mode: ''", "compression_mode: file")),
+        "compression_mode file")  # fmt: skip
+    refused(lambda d: (d / "metadata.yaml").write_text(
+        (d / "metadata.yaml").read_text().replace(f"- {d.name}_1.mcap", "- elsewhere.mcap")),
+        "lists 'elsewhere.mcap'")  # fmt: skip
+    with pytest.raises(RecorderError, match="records /clock as rosgraph_msgs/msg/Clock"):
+        BagRecorder(bag, {"/clock": "std_msgs/msg/String"}, split_duration=None, resume=True)
+    with pytest.raises(RecorderError, match="exists already"):
+        BagRecorder(bag, topics, split_duration=None)  # resume is the node's choice
