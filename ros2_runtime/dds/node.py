@@ -41,7 +41,7 @@ from ..qos import (
 from . import fastcdr
 from .context import Context
 from .qos import reader_qos, writer_qos
-from .service import Client, Service
+from .service import REPLY_RETRY_S, Client, Service
 from .typehash import user_data_for
 
 __all__ = ["DdsNode", "Publisher", "Subscription", "Timer"]
@@ -623,8 +623,11 @@ class DdsNode:
         return done
 
     def _next_wall_deadline_ns(self) -> int | None:
-        """Time [ns] until the earliest wall-clock timer is due; None if only sim timers."""
+        """Time [ns] until the earliest wall-clock timer is due; None if only sim timers.
+        Replies waiting for their client's reader to match count as due every few ms."""
         best = None
+        if any(s.pending for s in self.services):
+            best = round(REPLY_RETRY_S * 1e9)
         for timer in self.timers:
             if timer.canceled or not timer.clock.uses_wall_time():
                 continue

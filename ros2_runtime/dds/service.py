@@ -6,9 +6,9 @@ rmw_cyclonedds's ``cdds_request_header_t {uint64 guid; int64 seq;}`` before the 
 (:mod:`ros2_runtime.msgs._srv`): ``guid`` is the instance handle of the client's request writer,
 ``seq`` a per-process request counter; the service copies the header into its reply and a
 client keeps only replies whose ``guid`` is its own. Endpoint USER_DATA carries
-``serviceid=…;`` / ``clientid=…;`` (the participant's GUID prefix + a counter); before replying,
-the service waits up to 100 ms for the client's reply reader to be matched, as
-``rmw_send_response`` does. See ros2_runtime/README.md, "Services".
+``serviceid=…;`` / ``clientid=…;`` (the participant's GUID prefix + a counter); a reply is
+sent once the client's reply reader is matched (``rmw_send_response`` blocks up to 100 ms
+for that; here the reply is queued for up to 1 s without blocking the executor). See ros2_runtime/README.md, "Services".
 """
 
 import itertools
@@ -40,8 +40,11 @@ __all__ = ["Client", "Future", "Service", "request_topic", "reply_topic"]
 
 _ANY_STATE = int(SampleState.Any | ViewState.Any | InstanceState.Any)
 _TAKE_BATCH = 64
-#: rmw_send_response waits this long for the client's reply reader [s].
-_CLIENT_MATCH_WAIT_S = 0.1
+#: How long a reply waits for the client's reply reader [s]. rmw_send_response blocks for
+#: at most 100 ms; a queued reply blocks nothing, so it may wait longer (loaded machines).
+_CLIENT_MATCH_WAIT_S = 1.0
+#: How often a node with undelivered replies wakes its executor to retry them [s].
+REPLY_RETRY_S = 0.002
 _POLL_S = 0.002
 _SEQ = itertools.count(1)  # rmw_send_request's process-wide request counter
 _SEQ_LOCK = threading.Lock()
@@ -193,16 +196,29 @@ class _Endpoints:
 
 class Service(_Endpoints):
     """Answers requests with ``callback(request, response) -> response`` (rclpy's signature),
-    from the node's executor. Obtain from :meth:`DdsNode.create_service`."""
+    from the node's executor. Obtain from :meth:`DdsNode.create_service`.
+
+    A reply goes out once the requesting client's reply reader is matched (rmw's
+    check_for_response_reader). rmw_send_response blocks up to 100 ms for that; here the
+    reply waits in ``pending`` instead and is retried on the next executor rounds (the node
+    wakes its executor every few ms meanwhile), so a node's timers never stall behind a
+    client that is still being discovered. After ``reply_wait_s`` (1 s) the reply is
+    dropped and logged (``dropped_replies``), as rmw drops it after its 100 ms.
+    """
 
     def __init__(self, node: "DdsNode", srv_type: ServiceType, name: str,
                  callback: Callable[[Any, Any], Any], qos: QoSProfile) -> None:  # fmt: skip
         super().__init__(node, srv_type, name, qos, is_service=True)
         self.callback = callback
+        self.reply_wait_s = _CLIENT_MATCH_WAIT_S
         self.dropped_replies = 0  # replies not sent: the client's reader never matched
+        self.pending: list[tuple[float, int, Any]] = []  # (deadline, request writer, reply)
 
     def _serve(self) -> int:
-        """Take every waiting request, run the callback, send the replies; returns how many."""
+        """Send the replies now deliverable, then take every waiting request, run the
+        callback and send (or queue) its reply; returns how many requests were served."""
+        if self.pending:
+            self._flush()
         done = 0
         for wire, info in self._take():
             done += 1
@@ -225,39 +241,55 @@ class Service(_Endpoints):
                     key=hash(("service-type", id(self))),
                 )
                 continue
-            if self._client_present(info.publication_handle):
-                self._writer.write(
-                    self.srv_type.response_to_wire(response, wire.cdds_request_header)
-                )
-            else:
-                self.dropped_replies += 1
+            reply = self.srv_type.response_to_wire(response, wire.cdds_request_header)
+            self.pending.append(
+                (time.monotonic() + self.reply_wait_s, info.publication_handle, reply)
+            )
+        if done:
+            self._flush()
         return done
 
-    def _client_present(self, request_writer: int) -> bool:
-        """rmw_send_response's check_for_response_reader: True once the reply reader of the
-        client that wrote the request is matched (or the client has no ``clientid``), False
-        if the client is gone or its reader did not match within 100 ms."""
-        deadline = time.monotonic() + _CLIENT_MATCH_WAIT_S
-        while True:
+    def _flush(self) -> None:
+        now = time.monotonic()
+        keep = []
+        for deadline, writer, reply in self.pending:
+            state = self._client_state(writer)
+            if state == "yes":
+                self._writer.write(reply)
+            elif state == "maybe" and now < deadline:
+                keep.append((deadline, writer, reply))
+            elif state == "maybe":
+                self.dropped_replies += 1
+                self._node.get_logger().warning(
+                    f"service '{self.srv_name}': the client's reply reader did not match"
+                    f" within {self.reply_wait_s} s; reply dropped (#{self.dropped_replies})",
+                    throttle_duration_sec=1.0,
+                    key=hash(("dropped", id(self))),
+                )
+            # "gone": the client went away, nobody to answer (rmw: RMW_RET_OK, no reply)
+        self.pending = keep
+
+    def _client_state(self, request_writer: int) -> str:
+        """rmw's check_for_response_reader: "yes" once the reply reader of the client that
+        wrote the request is matched (or that writer has no ``clientid``), "gone" if the
+        writer is no longer matched, "maybe" while its reader is not (yet)."""
+        try:
+            endpoint = self._reader.get_matched_publication_data(request_writer)
+        except Exception:  # noqa: BLE001 - no longer matched
+            endpoint = None
+        if endpoint is None:
+            return "gone"
+        clientid = _user_data_key(endpoint.qos, "clientid")
+        if clientid is None:
+            return "yes"  # rmw: "a client without a client id, assume all is well"
+        for handle in self._writer.get_matched_subscriptions():
             try:
-                endpoint = self._reader.get_matched_publication_data(request_writer)
-            except Exception:  # noqa: BLE001 - no longer matched
-                endpoint = None
-            if endpoint is None:
-                return False
-            clientid = _user_data_key(endpoint.qos, "clientid")
-            if clientid is None:
-                return True  # rmw: "a client without a client id, assume all is well"
-            for handle in self._writer.get_matched_subscriptions():
-                try:
-                    reader = self._writer.get_matched_subscription_data(handle)
-                except Exception:  # noqa: BLE001 - went away meanwhile
-                    continue
-                if reader is not None and _user_data_key(reader.qos, "clientid") == clientid:
-                    return True
-            if time.monotonic() >= deadline:
-                return False
-            time.sleep(0.01)
+                reader = self._writer.get_matched_subscription_data(handle)
+            except Exception:  # noqa: BLE001 - went away meanwhile
+                continue
+            if reader is not None and _user_data_key(reader.qos, "clientid") == clientid:
+                return "yes"
+        return "maybe"
 
     def destroy(self) -> None:
         self._node._remove_service(self)

@@ -337,3 +337,30 @@ def test_rclpy_adapter_delegates_services_and_parameter_hooks(monkeypatch) -> No
         assert got[2:] == [("on_set", print), ("post_set", repr)]
     finally:
         rt.shutdown()
+
+
+def test_a_reply_waiting_for_its_client_never_stalls_the_node(runtime) -> None:  # noqa: ANN001
+    """While the client's reply reader is not matched yet ("maybe"), the reply is queued and
+    the node's timers go on; it goes out once matched, or is dropped after reply_wait_s."""
+    server = rt.create_node("patient")
+    ticks = []
+    server.create_timer(0.002, lambda: ticks.append(1))
+    service = server.create_service(std_srvs.Trigger, "~/t", lambda req, rep: rep)
+    state = ["maybe"]
+    service._client_state = lambda writer: state[0]
+    node = rt.create_node("impatient", start_parameter_services=False)
+    client = node.create_client(std_srvs.Trigger, "/patient/t")
+    assert client.wait_for_service(10.0)
+    future = client.call_async(std_srvs.Trigger.Request())
+    assert rt.spin_until(lambda: bool(service.pending), timeout_sec=10.0)
+    n0 = len(ticks)
+    rt.spin_until(lambda: len(ticks) >= n0 + 20, timeout_sec=10.0)
+    assert len(ticks) >= n0 + 20 and not future.done()  # timers ran, reply held back
+    state[0] = "yes"
+    assert rt.spin_until(future.done, timeout_sec=10.0)
+    assert service.pending == [] and service.dropped_replies == 0
+    state[0] = "maybe"
+    service.reply_wait_s = 0.05
+    lost = client.call_async(std_srvs.Trigger.Request())
+    assert rt.spin_until(lambda: service.dropped_replies == 1, timeout_sec=10.0)
+    assert service.pending == [] and not lost.done()
