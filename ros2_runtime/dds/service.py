@@ -8,7 +8,8 @@ rmw_cyclonedds's ``cdds_request_header_t {uint64 guid; int64 seq;}`` before the 
 client keeps only replies whose ``guid`` is its own. Endpoint USER_DATA carries
 ``serviceid=…;`` / ``clientid=…;`` (the participant's GUID prefix + a counter); a reply is
 sent once the client's reply reader is matched (``rmw_send_response`` blocks up to 100 ms
-for that; here the reply is queued for up to 1 s without blocking the executor). See ros2_runtime/README.md, "Services".
+for that; here the reply is queued for up to 1 s without blocking the executor).
+See ros2_runtime/README.md, "Services".
 """
 
 import itertools
