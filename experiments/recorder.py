@@ -104,6 +104,7 @@ __all__ = [
     "STORAGE_PRESETS",
     "BagRecorder",
     "RecorderError",
+    "Resumed",
     "TopicSpec",
     "main",
     "offered_qos",
@@ -898,7 +899,7 @@ def _default_output() -> str:
 
 def _fail(exc: object, code: int = 2) -> int:
     """One error line on stderr (``rnn-record: error: ...``), no traceback; returns ``code``."""
-    text = str(exc).removeprefix("bag recorder: ").replace("\n", " ")
+    text = " ".join(str(exc).removeprefix("bag recorder: ").split())  # one line
     sys.stderr.write(f"rnn-record: error: {text}\n")
     sys.stderr.flush()
     return code
