@@ -471,7 +471,7 @@ def _parameter_value(text: str) -> Any:
     return msg
 
 
-def _param_session(opts: argparse.Namespace) -> tuple[Any, Any, str]:
+def _param_target(opts: argparse.Namespace) -> tuple[Any, Any, str]:
     """(runtime, cli node, node FQN); CliError("Node not found") if the node is not in the
     graph within ``--timeout`` [s]."""
     rt, node = _runtime_node()
@@ -536,7 +536,7 @@ def _cmd_param_list(opts: argparse.Namespace) -> int:
 
 def _cmd_param_get(opts: argparse.Namespace) -> int:
     def run(opts: argparse.Namespace) -> int:
-        rt, node, fqn = _param_session(opts)
+        rt, node, fqn = _param_target(opts)
         response = _ParameterClient(node, fqn).call("get_parameters", names=[opts.parameter_name])
         if not response.values:
             raise CliError("Parameter not set")
@@ -557,7 +557,7 @@ def _cmd_param_set(opts: argparse.Namespace) -> int:
     from .msgs import rcl_interfaces as rcl
 
     def run(opts: argparse.Namespace) -> int:
-        rt, node, fqn = _param_session(opts)
+        rt, node, fqn = _param_target(opts)
         param = rcl.Parameter(name=opts.parameter_name, value=_parameter_value(opts.value))
         response = _ParameterClient(node, fqn).call("set_parameters", parameters=[param])
         result = response.results[0]
@@ -573,7 +573,7 @@ def _cmd_param_set(opts: argparse.Namespace) -> int:
 
 def _cmd_param_dump(opts: argparse.Namespace) -> int:
     def run(opts: argparse.Namespace) -> int:
-        rt, node, fqn = _param_session(opts)
+        rt, node, fqn = _param_target(opts)
         client = _ParameterClient(node, fqn)
         names = sorted(client.call("list_parameters").result.names)
         values = [_python_value(v) for v in client.call("get_parameters", names=names).values]
@@ -592,7 +592,7 @@ def _cmd_param_dump(opts: argparse.Namespace) -> int:
 
 def _cmd_param_describe(opts: argparse.Namespace) -> int:
     def run(opts: argparse.Namespace) -> int:
-        rt, node, fqn = _param_session(opts)
+        rt, node, fqn = _param_target(opts)
         response = _ParameterClient(node, fqn).call(
             "describe_parameters", names=opts.parameter_names
         )
