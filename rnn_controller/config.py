@@ -52,6 +52,12 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "clip_torque": (True, "clip the command into [τ⁻, τ⁺] (only the velocity baseline turns it off)"),
     "fallback_to_exact": (True, "if the RNN does not converge, use the exact solver for that instant"),
     "safe_damping": (1.0, "damping of the safe command τ = clip(g(θ) − D θ̇) [Nm·s/rad]"),
+    "recovery": (True, "recovery command while (10) is infeasible or a joint is outside [θ⁻, θ⁺] "
+                       "(off: the solver's fallbacks alone, as the paper leaves it)"),
+    "recovery_rate": (2.0, "k_r of the recovery command [1/s]: return rate of a joint beyond its "
+                           "limit and joint damping while recovering"),
+    "recovery_stall_time": (2.0, "recovery without progress for this long [s] homes the joints to "
+                                 "the middle of their angle range, then resumes the task"),
 }
 
 
@@ -118,6 +124,9 @@ class ControllerConfig:
     clip_torque: bool = True
     fallback_to_exact: bool = True
     safe_damping: float = 1.0
+    recovery: bool = True
+    recovery_rate: float = 2.0
+    recovery_stall_time: float = 2.0
 
     @property
     def n(self) -> int:
@@ -187,6 +196,9 @@ class ControllerConfig:
             clip_torque=_bool("clip_torque", get("clip_torque")),
             fallback_to_exact=_bool("fallback_to_exact", get("fallback_to_exact")),
             safe_damping=float(per_joint("safe_damping", get("safe_damping"), 1)[0]),
+            recovery=_bool("recovery", get("recovery")),
+            recovery_rate=_positive("recovery_rate", get("recovery_rate")),
+            recovery_stall_time=_positive("recovery_stall_time", get("recovery_stall_time")),
         )
 
 

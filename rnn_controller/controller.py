@@ -9,15 +9,42 @@ Fallback policy (the solvers only report; the controller decides):
 2. Scheme (10)/(22) solved by the configured solver (RNN by default, warm-started).
 3. RNN in ``converge`` mode not converged and ``fallback_to_exact`` → the exact solver's answer;
    if that fails too, the nearest point in box ∩ torque rows (status stays NOT_CONVERGED).
-4. Infeasible instant → the solver layer's documented fallback θ̈ (:mod:`.solve`).
+4. Infeasible instant, or a joint outside [θ⁻, θ⁺] → the recovery command below (with
+   ``recovery`` off: the solver layer's documented fallback θ̈, :mod:`.solve`).
 5. Always: τ = M θ̈ + c + g, clipped into [τ⁻, τ⁺] (unless ``clip_torque`` is off, which only the
    velocity baseline's experiments use); a non-finite τ is replaced by the safe command.
 
 The safe command is τ = clip(g(θ) − D θ̇, τ⁻, τ⁺): gravity compensation with damping, inside
 the limits (0 clipped into the limits if even θ is unusable).
 
+Recovery command (``recovery``, default on; k_r = ``recovery_rate`` [1/s]). Where (10) is
+feasible and every joint is inside [θ⁻, θ⁺], (10) is solved exactly as the paper writes it.
+Elsewhere the least-squares fallback of (10) is the wrong aim: against an unreachable b0 it
+saturates every joint and drives the null space anywhere, and the κ1 term of (5) turns a
+joint beyond its limit into an undamped spring. Instead (:func:`.solve.solve_recovery`):
+
+- box: :func:`.joint_bounds.recovery_box` — viability bounds inside [θ⁻ + ϑ, θ⁺ − ϑ], a damped
+  return (time constant 1/k_r) beyond it, always inside [θ̈⁻, θ̈⁺];
+- task: J θ̈ = b_ff + s·u with b_ff = r̈_d − J̇θ̇, u = −αe − βė − γ∫e + ω (the frozen
+  integral) and the largest s ∈ [0, 1] that box ∩ torque rows can reach, i.e. b0 − b_ff
+  saturated along its own direction to what the arm can do (s = 1 is (10b) itself); in the
+  remaining freedom θ̈ nearest −k_r θ̇ (the null space is damped, time constant 1/k_r);
+- if not even b_ff is reachable: θ̈ nearest to J θ̈ = b0 (the relaxed task of (10), but in
+  this box and with the null space damped); if box ∩ torque rows is empty:
+  the torque of a joint-space PD with gravity compensation, diag(M)·(k_r²·(θ beyond θ± ∓ ϑ)
+  + 2k_r θ̇), as nearly as the hard box and the torque rows allow;
+- stall: if ‖e‖ has not dropped below 0.8 of its last mark for ``recovery_stall_time`` s
+  (and is above 1 mm), the task is dropped and the joints go to the middle of their angle
+  range, critically damped (θ̈ nearest −2k_r θ̇ − k_r²(θ − θ_mid)), until within 0.05 rad of it
+  and at rest (0.05 rad/s); then the task recovery resumes. This gets the arm out of postures
+  from which no straight task-space approach respects the angle limits.
+
 The integral ∫₀ᵗ e dt of (10) is accumulated with the stamps of the states it acts on
-(e_int += e·(t − t_prev)); a backward jump of the stamps resets it and the warm start.
+(e_int += e·(t − t_prev)); a backward jump of the stamps resets it and the warm start. With
+``recovery`` on it is frozen (not accumulated) on every instant that does not send (10)'s
+solution — recovery instants and the safe command — so it cannot wind up while the task is
+out of reach, nor jump over a stall (the first instant after a stall with a large error is
+infeasible); the next (10) instant integrates over its own period only.
 """
 
 from __future__ import annotations
@@ -30,14 +57,20 @@ from numpy.typing import NDArray
 
 from .baselines import solve_scheme11, velocity_qp_bounds
 from .config import ControllerConfig
-from .qp import QPResult, Status
+from .joint_bounds import recovery_box
+from .qp import QP10, QPResult, Status
 from .scheme import build_qp
-from .solve import fallback_solution, solve
+from .solve import fallback_solution, solve, solve_recovery
 from .task import task_errors
+from .torque_bounds import torque_rows
 
 __all__ = ["Controller", "ControlOutput", "Reference"]
 
 FloatArray = NDArray[np.float64]
+
+_PROGRESS = 0.8  # recovery progresses while ‖e‖ drops below this fraction of its last mark
+_ON_PATH = 1e-3  # [m] below this error the recovery counts as progressing
+_HOME_TOL = 0.05  # [rad], [rad/s] homing ends within this of the range's middle, at rest
 
 
 @dataclass(frozen=True)
@@ -66,6 +99,10 @@ class ControlOutput:
     xi_lower: FloatArray | None = None
     """ξ⁻ of the instant's QP (None for the velocity baseline and invalid input)."""
     xi_upper: FloatArray | None = None
+    tau_preclip: FloatArray | None = None
+    """τ = M θ̈ + c + g before the final clip into [τ⁻, τ⁺] [Nm] (None on the safe command)."""
+    recovering: bool = False
+    """The recovery command was sent (see the module docstring), not (10)'s solution."""
 
     @property
     def lambdas(self) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -92,6 +129,8 @@ class Controller:
         self.e_int = np.zeros(m)
         self._t_prev: float | None = None
         self._warm: QPResult | None = None
+        self._homing = False
+        self._progress: tuple[float, float] | None = None  # (‖e‖ [m], stamp [s]) of the last progress
 
     def warm_up(self) -> None:
         """Run every solver path once on made-up instants (compiled kernels load or compile on
@@ -155,14 +194,18 @@ class Controller:
                 w = np.zeros(m)  # a bad disturbance sample is dropped, not applied
 
         terms = self.model.terms(q, v)
-        e, _edot = task_errors(terms.r, terms.J, v, r_d, rd_d)
+        e, edot = task_errors(terms.r, terms.J, v, r_d, rd_d)
         if self._t_prev is not None and t < self._t_prev:
             self.reset()
         dt_int = 0.0 if self._t_prev is None else t - self._t_prev
         self._t_prev = t
-        self.e_int = self.e_int + e * dt_int
+        e_int_prev = self.e_int
+        e_int = e_int_prev + e * dt_int  # committed below unless the instant recovers
+        if cfg.scheme == "scheme11" or not cfg.recovery:
+            self.e_int = e_int
 
         t0 = time.perf_counter_ns()
+        recovering = False
         if cfg.scheme == "scheme11":
             b = cfg.bounds
             lo, hi = velocity_qp_bounds(q, cfg.k2, b.position_lower, b.position_upper,
@@ -173,30 +216,86 @@ class Controller:
             box_adj = 0
             xi = (None, None)
         else:
-            qp, inst = build_qp(cfg.scheme, terms, v, q, r_d, rd_d, rdd_d, self.e_int, w, cfg.gains,
-                                cfg.bounds, cfg.tau_lower, cfg.tau_upper)
-            box_adj = inst.box_adjusted
-            xi = (qp.lower, qp.upper)
-            res = solve(qp, cfg.solver, self._warm, settings=cfg.rnn, exact_backend=cfg.exact_backend)
-            if (res.status == Status.NOT_CONVERGED and cfg.solver == "rnn" and cfg.rnn.mode == "converge"
-                    and cfg.fallback_to_exact):
-                ex = solve(qp, "exact", exact_backend=cfg.exact_backend)
-                if ex.status == Status.SOLVED:
-                    ex.fallback = "exact"
-                else:  # neither converged: the nearest point in box ∩ torque rows
-                    ex = fallback_solution(qp, "rnn", "unsolved")
-                    ex.status = Status.NOT_CONVERGED
-                ex.iterations = res.iterations
-                res = ex
-            self._warm = res
+            b = cfg.bounds
+            outside = bool(np.any(q > b.position_upper) or np.any(q < b.position_lower))
+            res = None
+            if not (cfg.recovery and outside):
+                qp, inst = build_qp(cfg.scheme, terms, v, q, r_d, rd_d, rdd_d, e_int, w, cfg.gains,
+                                    cfg.bounds, cfg.tau_lower, cfg.tau_upper)
+                box_adj = inst.box_adjusted
+                xi = (qp.lower, qp.upper)
+                res = self._solve10(qp)
+            if cfg.recovery and (res is None or res.status == Status.INFEASIBLE or self._homing):
+                res, box_adj, xi = self._recover(t, terms, q, v, e, edot, rdd_d, w)
+                recovering = True
+                self._warm = None  # the recovery θ̈ is no KKT guess for the network
+            else:
+                self._warm = res
+                if cfg.recovery:
+                    self.e_int = e_int
             qdd = res.qdd
         solve_us = (time.perf_counter_ns() - t0) / 1e3
 
-        tau = terms.M @ qdd + terms.h
-        if cfg.clip_torque:
-            tau = self._clip_tau(tau)
+        tau_preclip = terms.M @ qdd + terms.h
+        tau = self._clip_tau(tau_preclip) if cfg.clip_torque else tau_preclip
         safe = False
         if not np.all(np.isfinite(tau)):
             tau, safe = self.safe_torque(q, v), True
+            if cfg.recovery:
+                self.e_int = e_int_prev  # no integration while the safe command is sent
         return ControlOutput(tau, qdd, res.status, res, terms.r, e, solve_us, safe=safe,
-                             box_adjusted=box_adj, fallback=res.fallback, xi_lower=xi[0], xi_upper=xi[1])
+                             box_adjusted=box_adj, fallback=res.fallback, xi_lower=xi[0], xi_upper=xi[1],
+                             tau_preclip=None if safe else tau_preclip, recovering=recovering)
+
+    def _solve10(self, qp: QP10) -> QPResult:
+        """(10) (or (22)) by the configured solver, with the exact solver behind the RNN."""
+        cfg = self.config
+        res = solve(qp, cfg.solver, self._warm, settings=cfg.rnn, exact_backend=cfg.exact_backend)
+        if (res.status == Status.NOT_CONVERGED and cfg.solver == "rnn" and cfg.rnn.mode == "converge"
+                and cfg.fallback_to_exact):
+            ex = solve(qp, "exact", exact_backend=cfg.exact_backend)
+            if ex.status == Status.SOLVED:
+                ex.fallback = "exact"
+            else:  # neither converged: the nearest point in box ∩ torque rows
+                ex = fallback_solution(qp, "rnn", "unsolved")
+                ex.status = Status.NOT_CONVERGED
+            ex.iterations = res.iterations
+            res = ex
+        return res
+
+    def _recover(self, t: float, terms, q: FloatArray, v: FloatArray, e: FloatArray, edot: FloatArray,  # noqa: ANN001, PLR0913
+                 rdd_d: FloatArray, w: FloatArray) -> tuple[QPResult, int, tuple[FloatArray, FloatArray]]:
+        """The recovery command (module docstring): the largest reachable share of the task
+        feedback inside the recovery box, the frozen integral included."""
+        cfg = self.config
+        g = cfg.gains
+        b = cfg.bounds
+        lo, hi, adjusted = recovery_box(b, q, v, cfg.recovery_rate)
+        b1, b2 = torque_rows(terms.h, cfg.tau_lower, cfg.tau_upper)
+        b_ff = rdd_d - terms.Jdot_v
+        if cfg.scheme == "scheme10":
+            u = -g.alpha * e - g.beta * edot - g.gamma * self.e_int + w
+        else:
+            u = -g.delta1 * e - g.delta2 * edot + w
+        qp = QP10(terms.J, b_ff + u, terms.M, b1, b2, lo, hi)
+        k = cfg.recovery_rate
+        q_mid = 0.5 * (b.position_lower + b.position_upper)
+        err = float(np.linalg.norm(e))
+        if self._homing:
+            if np.max(np.abs(q - q_mid)) < _HOME_TOL and np.max(np.abs(v)) < _HOME_TOL:
+                self._homing, self._progress = False, None
+        elif self._progress is None or err < _PROGRESS * self._progress[0] or err < _ON_PATH:
+            self._progress = (err, t)
+        elif t - self._progress[1] > cfg.recovery_stall_time:
+            self._homing = True
+        hard = QP10(terms.J, qp.b0, terms.M, b1, b2, b.acceleration_lower, b.acceleration_upper)
+        _M, grav = self.model.dynamics(q, np.zeros(self.model.n))
+        beyond = (np.maximum(q - (b.position_upper - b.margin), 0.0)
+                  + np.minimum(q - (b.position_lower + b.margin), 0.0))
+        tau_pd = self._clip_tau(grav - np.diag(terms.M) * (2.0 * k * v + k * k * beyond))
+        if self._homing:  # critically damped towards the middle of the angle range, task dropped
+            a_ref = -2.0 * k * v - k * k * (q - q_mid)
+        else:
+            a_ref = -k * v
+        res = solve_recovery(qp, b_ff, u, a_ref, hard, tau_pd, terms.h, task=not self._homing)
+        return res, adjusted, (lo, hi)

@@ -15,7 +15,8 @@ import numpy as np
 from .errors import SolverUnavailableError
 from .qp import QP10, QPResult, Status, kkt_residual
 
-__all__ = ["EXACT_BACKENDS", "solve_exact", "solve_relaxed"]
+__all__ = ["EXACT_BACKENDS", "solve_exact", "solve_relaxed", "solve_scaled_task", "solve_nearest",
+           "solve_nearest_torque"]
 
 EXACT_BACKENDS = ("daqp", "quadprog", "proxsuite")
 
@@ -121,16 +122,79 @@ def solve_exact(qp: QP10, backend: str = "daqp") -> QPResult:
     return fn(qp)
 
 
-def solve_relaxed(qp: QP10, weight: float = 1e6) -> np.ndarray | None:
+def solve_relaxed(qp: QP10, weight: float = 1e6, a_ref: np.ndarray | None = None) -> np.ndarray | None:
     """Fallback when (10) is infeasible: the θ̈ in box ∩ torque rows nearest to J θ̈ = b0.
 
-    min ½‖θ̈‖² + ½·weight·‖Jθ̈ − b0‖²  s.t.  M θ̈ ∈ [−b2, b1], θ̈ ∈ [ξ⁻, ξ⁺]   (daqp).
-    Returns None when box and torque rows have no common point either.
+    min ½‖θ̈ − a_ref‖² + ½·weight·‖Jθ̈ − b0‖²  s.t.  M θ̈ ∈ [−b2, b1], θ̈ ∈ [ξ⁻, ξ⁺]   (daqp);
+    ``a_ref`` [rad/s²] defaults to 0. Returns None when box and torque rows have no common
+    point either.
     """
     daqp = _daqp()
     n = qp.n
     H = np.eye(n) + weight * (qp.J.T @ qp.J)
     f = -weight * (qp.J.T @ qp.b0)
+    if a_ref is not None:
+        f = f - np.asarray(a_ref, dtype=np.float64)
+    bu = np.concatenate((qp.upper, qp.b1))
+    bl = np.concatenate((qp.lower, -qp.b2))
+    x, _f, flag, _info = daqp.solve(H, f, qp.M, bu, bl, np.zeros(2 * n, dtype=np.int32))
+    if flag < 1 or x is None:
+        return None
+    return np.asarray(x, dtype=np.float64)
+
+
+def solve_scaled_task(qp: QP10, b_ff: np.ndarray, u: np.ndarray, a_ref: np.ndarray,
+                      weight: float = 1e6) -> tuple[np.ndarray, float] | None:
+    """The recovery command: the largest feasible share s ∈ [0, 1] of the feedback ``u``.
+
+    max s, then min ½‖θ̈ − a_ref‖²  s.t.  J θ̈ = b_ff + s·u,  M θ̈ ∈ [−b2, b1],  θ̈ ∈ [ξ⁻, ξ⁺]
+    (``qp.b0`` is not used), as one daqp problem with the cost ½‖θ̈ − a_ref‖² + ½s² − weight·s.
+    ``b_ff`` [m/s²] is the feed-forward part of b0, ``u`` [m/s²] its feedback part, ``a_ref``
+    [rad/s²] the preferred θ̈. Returns (θ̈, s), or None when not even s = 0 is reachable.
+    """
+    daqp = _daqp()
+    n, m = qp.n, qp.m
+    H = np.eye(n + 1)
+    f = np.concatenate((-np.asarray(a_ref, dtype=np.float64), [-weight]))
+    A = np.zeros((m + n, n + 1))
+    A[:m, :n] = qp.J
+    A[:m, n] = -np.asarray(u, dtype=np.float64)
+    A[m:, :n] = qp.M
+    bu = np.concatenate((qp.upper, [1.0], b_ff, qp.b1))
+    bl = np.concatenate((qp.lower, [0.0], b_ff, -qp.b2))
+    sense = np.zeros(n + 1 + m + n, dtype=np.int32)
+    sense[n + 1:n + 1 + m] = 5
+    x, _f, flag, _info = daqp.solve(H, f, A, bu, bl, sense)
+    if flag < 1 or x is None:
+        return None
+    x = np.asarray(x, dtype=np.float64)
+    return x[:n], float(np.clip(x[n], 0.0, 1.0))
+
+
+def solve_nearest(qp: QP10, a_ref: np.ndarray) -> np.ndarray | None:
+    """The θ̈ of box ∩ torque rows nearest to ``a_ref`` [rad/s²] (the task is dropped), or None
+    when the two have no common point."""
+    daqp = _daqp()
+    n = qp.n
+    bu = np.concatenate((qp.upper, qp.b1))
+    bl = np.concatenate((qp.lower, -qp.b2))
+    x, _f, flag, _info = daqp.solve(np.eye(n), -np.asarray(a_ref, dtype=np.float64), qp.M, bu, bl,
+                                    np.zeros(2 * n, dtype=np.int32))
+    if flag < 1 or x is None:
+        return None
+    return np.asarray(x, dtype=np.float64)
+
+
+
+
+
+def solve_nearest_torque(qp: QP10, tau_ref: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+    """The θ̈ of box ∩ torque rows whose torque M θ̈ + h is nearest to ``tau_ref`` [Nm]
+    (``h`` = c + g [Nm]), or None when the two have no common point."""
+    daqp = _daqp()
+    n = qp.n
+    H = qp.M.T @ qp.M + 1e-9 * np.eye(n)
+    f = -qp.M.T @ (np.asarray(tau_ref, dtype=np.float64) - h)
     bu = np.concatenate((qp.upper, qp.b1))
     bl = np.concatenate((qp.lower, -qp.b2))
     x, _f, flag, _info = daqp.solve(H, f, qp.M, bu, bl, np.zeros(2 * n, dtype=np.int32))

@@ -17,6 +17,15 @@ acceleration/torque control of robot manipulators"): θ̈ such that after one st
 joint can still stop before its angle limit with the hard deceleration θ̈⁻/θ̈⁺, and reaches no
 velocity beyond θ̇±. Unlike the κ1 spring of (5) this keeps θ inside [θ⁻, θ⁺] whenever the
 commanded θ̈ is realised (undisturbed plant, or ω entering b0).
+
+:func:`recovery_box` is the box of the controller's recovery command (see
+:mod:`.controller`), used only while some joint is outside [θ⁻, θ⁺] or (10) is infeasible:
+inside [θ⁻ + ϑ, θ⁺ − ϑ] the viability bounds above; beyond it, a damped return instead of the
+collapsed box, the joint's velocity being held at or below (in magnitude, towards the limit
+it crossed) the return profile v_ret = −k_r·(θ − (θ⁺ − ϑ) + ϑ) ∈ [θ̇⁻, 0] (mirrored below):
+an exponential approach with time constant 1/k_r [s] that enters the margin band at k_r·ϑ
+rad/s, with every θ̈ inside the hard box [θ̈⁻, θ̈⁺] and no spring (no velocity is stored
+that the box would later have to absorb).
 """
 
 from __future__ import annotations
@@ -26,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["JointBounds", "acceleration_box"]
+__all__ = ["JointBounds", "acceleration_box", "recovery_box"]
 
 FloatArray = NDArray[np.float64]
 
@@ -64,6 +73,36 @@ def acceleration_box(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[Floa
     else:
         up = np.minimum(b.kappa1 * (b.position_upper - b.margin - q), b.kappa2 * (b.velocity_upper - v))
         lo = np.maximum(b.kappa1 * (b.position_lower + b.margin - q), b.kappa2 * (b.velocity_lower - v))
+    up = np.clip(up, a_lo, a_hi)
+    lo = np.clip(lo, a_lo, a_hi)
+    bad = lo > up
+    adjusted = int(np.count_nonzero(bad))
+    if adjusted:
+        mid = 0.5 * (lo + up)
+        lo = np.where(bad, mid, lo)
+        up = np.where(bad, mid, up)
+    return lo, up, adjusted
+
+
+def recovery_box(b: JointBounds, q: FloatArray, v: FloatArray,
+                 rate: float) -> tuple[FloatArray, FloatArray, int]:
+    """Box of the recovery command at angles ``q`` [rad] and velocities ``v`` [rad/s].
+
+    ``rate`` is k_r [1/s], the rate of the return of a joint beyond θ± ∓ ϑ (see the module
+    docstring). Returns ξ⁻, ξ⁺ with θ̈⁻ ≤ ξ⁻ ≤ ξ⁺ ≤ θ̈⁺, and the number of joints whose two
+    bounds still crossed and were collapsed onto their midpoint (only when the joint is beyond
+    its velocity limit, moving back, and beyond the other angle limit's band at once).
+    """
+    a_lo, a_hi = b.acceleration_lower, b.acceleration_upper
+    up, lo = _viability(b, q, v)
+    q_hi = b.position_upper - b.margin
+    q_lo = b.position_lower + b.margin
+    # Beyond θ⁺ − ϑ: θ̇ ≤ v_ret within one period (as hard as the box allows), v_ret ≤ 0.
+    v_ret_hi = np.clip(-rate * (q - q_hi + b.margin), b.velocity_lower, 0.0)
+    up = np.where(q > q_hi, np.minimum((v_ret_hi - v) / b.dt, (b.velocity_upper - v) / b.dt), up)
+    # Below θ⁻ + ϑ, mirrored: θ̇ ≥ v_ret ≥ 0.
+    v_ret_lo = np.clip(rate * (q_lo - q + b.margin), 0.0, b.velocity_upper)
+    lo = np.where(q < q_lo, np.maximum((v_ret_lo - v) / b.dt, (b.velocity_lower - v) / b.dt), lo)
     up = np.clip(up, a_lo, a_hi)
     lo = np.clip(lo, a_lo, a_hi)
     bad = lo > up

@@ -30,11 +30,12 @@ import numpy as np
 
 from . import _kernels as K
 from .errors import ConfigError
-from .exact import solve_exact, solve_relaxed
+from .exact import (solve_exact, solve_nearest, solve_nearest_torque, solve_relaxed,
+                    solve_scaled_task)
 from .qp import QP10, QPResult, Status
 from .rnn import RNNSettings, solve_rnn
 
-__all__ = ["solve_qp10", "solve", "SOLVERS", "fallback_solution"]
+__all__ = ["solve_qp10", "solve", "SOLVERS", "fallback_solution", "solve_recovery"]
 
 SOLVERS = ("rnn", "exact")
 
@@ -129,6 +130,51 @@ def solve(qp: QP10, solver: str = "rnn", warm_start: QPResult | None = None, *,
     if not np.all(np.isfinite(res.qdd)):  # cannot happen on finite data; belt and braces
         return _infeasible(qp, name, "non_finite")
     return res
+
+
+def solve_recovery(qp: QP10, b_ff: np.ndarray, u: np.ndarray, a_ref: np.ndarray,  # noqa: PLR0913
+                   hard: QP10, tau_pd: np.ndarray, h: np.ndarray, *, task: bool = True) -> QPResult:
+    """The controller's recovery command (see :mod:`.controller`), in order of preference:
+
+    ``recovery``       J θ̈ = b_ff + s·u with the largest reachable s ∈ [0, 1] (``extra["s"]``),
+                       then θ̈ nearest ``a_ref``, inside box ∩ torque rows;
+    ``recovery_ls``    not even b_ff is reachable: the θ̈ of box ∩ torque rows nearest to
+                       J θ̈ = ``qp.b0`` (= b_ff + u; :func:`~.exact.solve_relaxed` with ``a_ref``);
+    ``recovery_pd``    box ∩ torque rows empty: the θ̈ of ``hard`` (the same rows with the hard
+                       box [θ̈⁻, θ̈⁺]) whose torque is nearest to ``tau_pd`` [Nm], a joint-space
+                       PD torque with gravity compensation saturated at [τ⁻, τ⁺];
+    ``pd``             the hard box ∩ torque rows is empty as well: the θ̈ of ``tau_pd`` itself
+                       (θ̈ = M⁻¹(τ − h), ``h`` = c + g; the acceleration box cannot hold).
+
+    ``task=False`` skips the first two (``recovery_home``: the θ̈ of box ∩ torque rows nearest
+    ``a_ref``). Status SOLVED when s = 1 (the task row of ``qp`` holds exactly), else
+    INFEASIBLE; the multipliers are zero. Units as in
+    :func:`solve_qp10`.
+    """
+    def out(x: np.ndarray, fallback: str, s: float = 0.0) -> QPResult:
+        status = Status.SOLVED if s >= 1.0 - 1e-9 else Status.INFEASIBLE
+        return QPResult(x, _zero_lambdas(qp), status, solver="daqp", fallback=fallback,
+                        extra={"s": s})
+
+    if task:
+        scaled = solve_scaled_task(qp, b_ff, u, a_ref)
+        if scaled is not None:
+            return out(scaled[0], "recovery", scaled[1])
+        x = solve_relaxed(qp, a_ref=a_ref)
+        if x is not None:
+            return out(x, "recovery_ls")
+    else:
+        x = solve_nearest(qp, a_ref)
+        if x is not None:
+            return out(x, "recovery_home")
+    x = solve_nearest_torque(hard, tau_pd, h)
+    if x is not None:
+        return out(x, "recovery_pd")
+    try:
+        x = np.linalg.solve(qp.M, tau_pd - h)
+    except np.linalg.LinAlgError:
+        x = np.linalg.lstsq(qp.M, tau_pd - h, rcond=None)[0]
+    return out(x, "pd")
 
 
 def solve_qp10(J, b0, M, b1, b2, lower, upper, solver: str = "rnn",  # noqa: ANN001, PLR0913

@@ -98,12 +98,13 @@ def test_unconverged_network_falls_back_to_the_exact_solver(puma: RobotModel) ->
 def test_integral_uses_the_state_stamps_and_resets_on_a_backward_jump(puma: RobotModel) -> None:
     c = make(puma)
     q = np.zeros(6)
-    e = puma.forward_kinematics(q) - REF.r
-    c.step(1.0, q, np.zeros(6), REF)
+    ref = Reference(puma.forward_kinematics(q) + 1e-3, np.zeros(3), np.zeros(3))  # (10) feasible
+    e = puma.forward_kinematics(q) - ref.r
+    c.step(1.0, q, np.zeros(6), ref)
     np.testing.assert_array_equal(c.e_int, np.zeros(3))  # first instant: no elapsed time
-    c.step(1.004, q, np.zeros(6), REF)
+    c.step(1.004, q, np.zeros(6), ref)
     np.testing.assert_allclose(c.e_int, 0.004 * e, atol=1e-15)
-    c.step(0.5, q, np.zeros(6), REF)  # time went backwards (e.g. a bag replayed): start over
+    c.step(0.5, q, np.zeros(6), ref)  # time went backwards (e.g. a bag replayed): start over
     np.testing.assert_array_equal(c.e_int, np.zeros(3))
 
 
