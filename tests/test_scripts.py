@@ -424,6 +424,10 @@ def processes() -> list[tuple[int, str]]:
 
 # -- stopping, with stand-ins (no DDS) ------------------------------------------------------
 
+# A stand-in node that runs until SIGINT or SIGTERM and then exits 0, as the real ones do.
+WAITER = "sleep 60 & s=$!\ntrap 'kill $s; exit 0' INT TERM\nwait\n"
+
+
 def stand_in(bin_dir: Path, exe: str, body: str) -> None:
     (bin_dir / exe).write_text("#!/bin/sh\n" + body)
     (bin_dir / exe).chmod(0o755)
@@ -443,7 +447,7 @@ def test_nodes_that_ignore_sigint_are_terminated_then_killed(stand_ins: Path,
                                                              tmp_path: Path) -> None:
     # As a node may still do while it imports: SIGINT ignored (and, worse, SIGTERM too).
     b = stand_ins / "bin"
-    stand_in(b, "rnn-record", "trap 'exit 0' INT TERM\nsleep 60 & wait\n")
+    stand_in(b, "rnn-record", WAITER)
     stand_in(b, "rnn_controller", "trap '' INT\nsleep 60 & wait\n")
     stand_in(b, "trajectory_publisher", "trap '' INT TERM\nsleep 60 & wait\n")
     stand_in(b, "disturbance_injector", "trap '' INT TERM\nsleep 60 & wait\n")
@@ -466,7 +470,7 @@ def test_an_error_after_the_run_still_stops_everything(stand_ins: Path, tmp_path
     # Normal end (the plant exits 0), then the analysis fails: exit with its code, all stopped.
     b = stand_ins / "bin"
     for exe in ("rnn-record", "rnn_controller", "trajectory_publisher", "disturbance_injector"):
-        stand_in(b, exe, "trap 'exit 0' INT TERM\nsleep 60 & wait\n")
+        stand_in(b, exe, WAITER)
     stand_in(b, "plant_sim", "echo 'plant_sim: done'\nexit 0\n")
     p, out = start_with_stand_ins(stand_ins, tmp_path)
     _, stderr = p.communicate(timeout=HANG_GUARD)
@@ -483,7 +487,7 @@ def test_demo_stops_at_once_with_one_line(stand_ins: Path, tmp_path: Path, sig: 
                                           to_group: bool) -> None:
     b = stand_ins / "bin"
     for exe in ("rnn-record", *NODES):
-        stand_in(b, exe, "trap 'exit 0' INT TERM\nsleep 60 & wait\n")
+        stand_in(b, exe, WAITER)
     p, out = start_with_stand_ins(stand_ins, tmp_path, "demo.sh")
     wait_for(lambda: (out / "pids").exists() and len(lines((out / "pids").read_text())) >= 6,
              what="every process started")
