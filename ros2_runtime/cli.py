@@ -820,6 +820,9 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyError, ValueError) as exc:
         print(f"ros2-dds: {exc}", file=sys.stderr)
         return 1
+    except yaml.YAMLError as exc:
+        print(f"ros2-dds: invalid YAML: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

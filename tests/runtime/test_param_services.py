@@ -525,3 +525,21 @@ def test_a_node_shell_offers_its_parameters_while_it_waits_for_peers() -> None:
     finally:
         proc.terminate()
         proc.communicate(timeout=30)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["service", "call", "/x", "std_srvs/srv/SetBool", "{data:[}"], "ros2-dds: invalid YAML"),
+        (["service", "call", "/x", "std_srvs/srv/SetBool", "{nofield: 1}"],
+         "Failed to populate field: SetBool_Request has no field 'nofield'"),
+        (["service", "call", "/x", "std_srvs/srv/SetBool", "-r", "0"],
+         "rate must be greater than zero"),
+        (["service", "call", "/x", "pkg/srv/Unknown"], "The passed service type is invalid"),
+        (["param", "list", "--filter", "(", "--spin-time", "0"], "invalid --filter regex '('"),
+    ],
+)
+def test_cli_bad_input_is_one_line(args: list, message: str) -> None:
+    out = cli(*args)
+    err = [ln for ln in out.stderr.splitlines() if "[INFO]" not in ln]
+    assert out.returncode == 1 and len(err) == 1 and err[0].startswith(message), out.stderr
