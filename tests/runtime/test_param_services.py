@@ -530,7 +530,8 @@ def test_a_node_shell_offers_its_parameters_while_it_waits_for_peers() -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["service", "call", "/x", "std_srvs/srv/SetBool", "{data:[}"], "ros2-dds: invalid YAML"),
+        (["service", "call", "/x", "std_srvs/srv/SetBool", "{data:[}"],
+         "ros2-dds: invalid YAML"),
         (["service", "call", "/x", "std_srvs/srv/SetBool", "{nofield: 1}"],
          "Failed to populate field: SetBool_Request has no field 'nofield'"),
         (["service", "call", "/x", "std_srvs/srv/SetBool", "-r", "0"],
