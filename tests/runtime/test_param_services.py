@@ -504,9 +504,8 @@ def test_a_node_shell_offers_its_parameters_while_it_waits_for_peers() -> None:
 
     exe = str(Path(sys.executable).with_name("trajectory_publisher"))
     scenario = str(Path(__file__).resolve().parents[2] / "scenarios" / "puma_butterfly.yaml")
-    proc = subprocess.Popen([exe, "--ros-args", "--params-file", scenario,
-                             "-p", "match_timeout:=60.0"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    args = [exe, "--ros-args", "--params-file", scenario, "-p", "match_timeout:=60.0"]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         node = "/trajectory_publisher"
         out = cli("param", "get", node, "match_timeout", "--timeout", "30")
