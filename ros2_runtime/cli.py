@@ -527,8 +527,10 @@ def _cmd_param_list(opts: argparse.Namespace) -> int:
                 described = client.call("describe_parameters", names=sorted_names)
                 types = {d.name: _PARAM_TYPE_NAMES.get(d.type, "?") for d in described.descriptors}
             for name in sorted_names:
-                shown = f"  {name} (type: {types.get(name, '?')})" if opts.param_type else f"  {name}"
-                print(shown)
+                if opts.param_type:
+                    print(f"  {name} (type: {types.get(name, '?')})")
+                else:
+                    print(f"  {name}")
         return 0
 
     return _run_param(run, opts)
