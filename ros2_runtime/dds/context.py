@@ -59,6 +59,8 @@ class Context:
         self._closed = False
         self._old_handlers: dict[int, Any] = {}
         self._csid = 0
+        #: Thread id of the executor running callbacks right now (None: none is).
+        self.callback_thread: int | None = None
 
     # -- topics and graph -------------------------------------------------------------
     def topic(self, dds_name: str, msg_type: type) -> Topic:

@@ -1,6 +1,7 @@
 """Single-threaded executor: one waitset for every node of the context, woken by data, the
 next wall-clock timer, or the shutdown guard."""
 
+import threading
 from typing import Iterable
 
 from .context import Context
@@ -33,9 +34,15 @@ class Executor:
 
     def _execute(self) -> int:
         done = 0
-        for node in list(self._nodes):
-            if not node._destroyed:
-                done += node._execute_ready()
+        ctx = self.context
+        outer = ctx.callback_thread
+        ctx.callback_thread = threading.get_ident()  # callbacks run in this thread now
+        try:
+            for node in list(self._nodes):
+                if not node._destroyed:
+                    done += node._execute_ready()
+        finally:
+            ctx.callback_thread = outer
         return done
 
     def spin_once(self, timeout_sec: float | None = None) -> int:

@@ -302,8 +302,9 @@ class Client(_Endpoints):
 
     ``call_async`` returns a :class:`Future` completed by the node's executor (spin it, e.g.
     ``rt.spin_until(fut.done)``); ``call`` blocks on this client's own reader instead, so it
-    works from inside a callback of the same executor — unless the service is served by that
-    same executor (it cannot run while the callback blocks: use ``call_async`` there).
+    works from another thread and from inside a callback; called from inside a callback, it
+    also serves this process's own server of the service meanwhile (in that same thread), so
+    calling a service of a node on the same executor does not deadlock.
     """
 
     def __init__(self, node: "DdsNode", srv_type: ServiceType, name: str,
@@ -360,12 +361,24 @@ class Client(_Endpoints):
             left = 0.2 if deadline is None else min(0.2, deadline - time.monotonic())
             if left <= 0:
                 break
+            local = self._local_services() if ctx.callback_thread == threading.get_ident() else []
+            if local:  # inside a callback: serve this process's own server of it meanwhile
+                left = min(left, 0.002)
             self._own_waitset().wait(max(1, round(left * 1e9)))
+            for service in local:
+                service._serve()
             self._receive()
         if not future.done():
             future.cancel()
             return None
         return future.result()
+
+    def _local_services(self) -> list[Service]:
+        """Services of this name on this context's nodes (served by the blocked executor)."""
+        return [
+            s for n in list(self._node.context.nodes) for s in n.services
+            if s.srv_name == self.srv_name
+        ]  # fmt: skip
 
     def _own_waitset(self) -> WaitSet:
         if self._waitset is None:

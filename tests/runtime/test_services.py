@@ -364,3 +364,29 @@ def test_a_reply_waiting_for_its_client_never_stalls_the_node(runtime) -> None: 
     lost = client.call_async(std_srvs.Trigger.Request())
     assert rt.spin_until(lambda: service.dropped_replies == 1, timeout_sec=10.0)
     assert service.pending == [] and not lost.done()
+
+
+def test_call_from_a_callback_to_a_service_of_the_same_executor(runtime) -> None:  # noqa: ANN001
+    """The executor is blocked in the caller's callback; the service it would have served
+    is served from inside the waiting call (same thread), so no deadlock."""
+    server = rt.create_node("local_server")
+    threads = []
+
+    def on_trigger(req: object, rep: object) -> object:
+        threads.append(threading.get_ident())
+        rep.success, rep.message = True, "served"
+        return rep
+
+    server.create_service(std_srvs.Trigger, "~/go", on_trigger)
+    node = rt.create_node("local_caller", start_parameter_services=False)
+    client = node.create_client(std_srvs.Trigger, "/local_server/go")
+    got = []
+
+    def tick() -> None:
+        if not got:
+            got.append(client.call(std_srvs.Trigger.Request(), timeout_sec=10.0))
+
+    node.create_timer(0.01, tick)
+    assert rt.spin_until(lambda: bool(got), timeout_sec=20.0)
+    assert got[0] is not None and got[0].message == "served"
+    assert threads == [threading.get_ident()]  # served in the executor's thread
