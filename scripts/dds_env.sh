@@ -1,4 +1,6 @@
-# Sourced by the scripts: keep DDS on this machine unless the user configured it.
+# Sourced by the scripts: keep DDS on this machine unless the user configured it. Also for a
+# second shell on a running suite: `export ROS_DOMAIN_ID=<the run's id>; source scripts/dds_env.sh`
+# (the exact line is printed by run_scenario.sh and run_node.sh at start).
 # - CYCLONEDDS_URI: loopback-only unicast (127.0.0.1, no multicast) unless already set.
 # - ROS_DOMAIN_ID: a random id in ROS 2's safe range 1..101 unless already set (other DDS
 #   participants may be live on domain 0 of a shared machine).
