@@ -177,6 +177,9 @@ def bag_summary(bag_path: str | Path) -> dict[str, Any]:
 
 
 MODES = ("auto", "lockstep", "realtime")
+
+#: [ns] state stamps beyond this (≈ 11.6 days) are on a wall clock (ns since 1970).
+WALL_CLOCK_NS = 10**15
 _JOINT_STATES = "/joint_states"
 _COMMANDS = "/effort_controller/commands"
 _DIAGNOSTICS = "/diagnostics"
@@ -215,7 +218,9 @@ def read_run(
     ``lockstep`` (absent: lock-step). Lock-step: two records with the same stamp are an
     error (one record per control instant). Real-time: ticks that acted on a state an
     earlier tick already acted on are left out of the series (the first record of each stamp
-    is kept; :func:`read_bag_run` reports them).
+    is kept; :func:`read_bag_run` reports them), and on a wall clock (stamps past
+    :data:`WALL_CLOCK_NS`) t counts from the first state (its stamp: the ``realtime`` block's
+    ``time_origin_ns``).
 
     Raises:
         BagError: not a bag, truncated or unreadable (the message suggests ``recover_bag``),
@@ -316,7 +321,12 @@ def read_bag_run(
     meta = parse_config_json(config_text)
     if mode == "auto":
         mode = "realtime" if meta.get("lockstep") is False else "lockstep"
-    ts, repeats = _rows_to_timeseries(stamps, rows, meta, str(bag_path), mode=mode)
+    # A real-time run on a wall clock (stamps in ns since 1970): t counts from its first
+    # state, as the publishers' paths do ("Time origin"), so that transient_s and the figures'
+    # time axes mean the same as in a sim-time run.
+    origin = min(stamps) if mode == "realtime" and min(stamps) > WALL_CLOCK_NS else 0
+    ts, repeats = _rows_to_timeseries(stamps, rows, meta, str(bag_path), mode=mode,
+                                      origin_ns=origin)  # fmt: skip
     dt = float(meta.get("dt") or 0.0)
     stamp_arr = np.asarray(stamps, dtype=np.int64)
     commands = np.asarray(command_times, dtype=np.int64) if _COMMANDS in recorded else None
@@ -330,7 +340,7 @@ def read_bag_run(
                 _stamp_of(typestore.deserialize_cdr(raw, timing_types[_JOINT_STATES]))
                 for raw in joint_raw
             ]
-        realtime = realtime_facts(
+        realtime = {"time_origin_ns": origin} | realtime_facts(
             stamp_arr, dt, joint_state_stamps_ns=joint_stamps, command_times_ns=commands,
             diagnostics=_controller_diagnostics(diag_raw, typestore, timing_types[_DIAGNOSTICS])
             if _DIAGNOSTICS in recorded else None,
@@ -389,6 +399,7 @@ def _rows_to_timeseries(
     where: str,
     *,
     mode: str = "lockstep",
+    origin_ns: int = 0,
 ) -> tuple[TimeSeries, list[dict[str, FloatArray]]]:
     """The series (one row per stamp, sorted) and, in real-time mode, the records of the
     ticks left out (a stamp's later records)."""
@@ -437,7 +448,7 @@ def _rows_to_timeseries(
         arrays[label] = stacked[:, 0] if label in _SCALARS else stacked
     arrays["status"] = np.rint(arrays["status"]).astype(np.int8)
     arrays["iterations"] = np.rint(arrays["iterations"]).astype(np.int32)
-    t = sorted_stamps.astype(np.float64) * 1e-9
+    t = (sorted_stamps - origin_ns).astype(np.float64) * 1e-9
     return TimeSeries(t=t, **arrays, meta=meta), repeats
 
 

@@ -27,6 +27,10 @@ IntArray = npt.NDArray[np.int64]
 #: ``missed_deadlines``: periods > 1.5 dt).
 LATE_FACTOR = 1.5
 
+#: [ns] stamps beyond this (≈ 11.6 days) are on a wall clock, not a run's sim time from 0
+#: (experiments.bag.WALL_CLOCK_NS).
+_WALL_CLOCK_NS = 10**15
+
 #: The controller's /diagnostics values copied into ``controller_timing`` (floats).
 _TIMING_KEYS = ("timer_rate_hz", "period_p50_us", "period_p99_us", "period_max_us",
                 "period_jitter_p99_us", "latency_p50_us", "latency_p99_us", "latency_max_us")  # fmt: skip
@@ -152,7 +156,10 @@ def plot_timing(
 
     stamps = np.asarray(state_stamps_ns, dtype=np.int64)
     distinct, ticks = np.unique(stamps, return_counts=True)
-    t = distinct * 1e-9
+    # Wall-clock stamps (ns since 1970) are shown from the first state acted on.
+    origin = int(distinct[0]) if distinct.size and distinct[0] > _WALL_CLOCK_NS else 0
+    t = (distinct - origin) * 1e-9
+    xlabel = "t [s]" if origin == 0 else "t − first state acted on [s]"
     late_ms = LATE_FACTOR * float(dt) * 1e3
     fig = Figure(figsize=(15.0, 4.2), layout="constrained")
     FigureCanvasAgg(fig)
@@ -161,13 +168,13 @@ def plot_timing(
     if distinct.size > 1:
         ax.plot(t[1:], np.diff(distinct) * 1e-6, ".", ms=2.5, color="tab:blue")
     ax.axhline(late_ms, color="0.35", ls="--", lw=1.0, label=f"{LATE_FACTOR:g} dt")
-    ax.set(xlabel="t [s]", ylabel="gap [ms]", title="gap between consecutive states acted on")
+    ax.set(xlabel=xlabel, ylabel="gap [ms]", title="gap between consecutive states acted on")
     ax.legend(fontsize=8, loc="upper right")
     ax = axes[1]
     ax.plot(t, ticks, ".", ms=2.5, color="tab:orange")
     if ticks.size and ticks.max() > 10:
         ax.set_yscale("log")
-    ax.set(xlabel="t [s]", ylabel="ticks", title="control ticks per state (> 1: no fresh state)")
+    ax.set(xlabel=xlabel, ylabel="ticks", title="control ticks per state (> 1: no fresh state)")
     ax = axes[2]
     clocked = None if command_times_ns is None else _clocked(command_times_ns)
     if clocked is not None and clocked.size > 1:

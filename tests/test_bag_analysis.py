@@ -342,6 +342,7 @@ def test_realtime_bag_is_analysed_with_its_timing_facts(
     assert run.mode == "realtime"
     _assert_same_run(run.ts, expected_ts)  # one row per state acted on: its first tick
     got = dict(run.realtime)
+    assert got.pop("time_origin_ns") == 0  # sim-time stamps: t is the stamp
     gap_p99 = got.pop("command_gap_p99_s")
     assert 0.001 <= gap_p99 <= 0.007
     assert got["state_gap_max_s"] == pytest.approx(facts.pop("state_gap_max_s"))

@@ -69,6 +69,8 @@ def test_realtime_run_is_recorded_and_analysed(tmp_path: Path, scenario: str) ->
     metrics = json.loads((out / "metrics.json").read_text())
     rt = metrics["realtime"]
     assert metrics["steps"] == rt["states_acted_on"] > 0
+    # Real-time stamps are on the wall clock; the series counts from the first state.
+    assert rt["time_origin_ns"] > 10**15 and 0 < metrics["duration_s"] < 10.0
     assert rt["control_ticks"] == rt["states_acted_on"] + rt["ticks_without_fresh_state"]
     assert rt["repeated_stamps"] <= rt["ticks_without_fresh_state"]
     assert rt["joint_states_recorded"] > 0
