@@ -68,12 +68,13 @@ class DisturbanceInjectorNode:
         rate = float(p["publish_rate_hz"])
         self.period_ns = int(round(1e9 / rate))
         self.Accel = rt.get_message_type("geometry_msgs/msg/AccelStamped")
-        self.pub = node.create_publisher(self.Accel, "/disturbance", QOS_RELIABLE(100))
+        self.pub = node.create_publisher(self.Accel, "disturbance", QOS_RELIABLE(100))
         self.published = 0
         node.get_logger().info(f"disturbance {self.disturbance.kind!r} ({self.disturbance.dim}-D) at "
                                f"{rate:g} Hz on /disturbance")
         self.match_timeout = float(p["match_timeout"])
-        self.grid = GridPublisher(node, self.pub, "/disturbance", self.period_ns, self.publish_at,
+        self.grid = GridPublisher(node, self.pub, node.resolve_topic_name("disturbance"),
+                                  self.period_ns, self.publish_at,
                                   bool(p["lockstep"]))
         self.matched, self.unmatched, self.start = self.grid.matched, self.grid.unmatched, self.grid.start
 

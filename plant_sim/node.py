@@ -32,8 +32,8 @@ from robot_model import ROBOT_PARAMETERS, model_from_params
 from ros2_runtime.convert import float64_multi_array_to_numpy, joint_state_from_numpy
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
-from ros2_runtime.suite import (QOS_CLOCK_PUB, QOS_RELIABLE, ReadyWatch, run_node, set_stamp,
-                                stamp_ns)
+from ros2_runtime.suite import (QOS_CLOCK_PUB, QOS_RELIABLE, READY_TOPIC, ReadyWatch, run_node,
+                                set_stamp, stamp_ns)
 
 from .plant import INTEGRATORS, Plant, PlantError
 from .stepper import PlantStepper, Step
@@ -70,7 +70,8 @@ SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "s
     Spec("expected_nodes", ["trajectory_publisher", "disturbance_injector", "rnn_controller"], "",
          "nodes that must announce on /sim/ready before step 0", type="string[]",
          read_only=True),
-    Spec("command_topic", "/effort_controller/commands", "", "the effort command topic",
+    Spec("command_topic", "effort_controller/commands", "", "the effort command topic "
+         "(relative: in the node's namespace)",
          read_only=True),
     Spec("match_timeout", 30.0, "s", "give up (exit 2) if the peers are not matched by then",
          **_POS),
@@ -119,14 +120,14 @@ class PlantSimNode:
         T = rt.get_message_type
         self.JointState = T("sensor_msgs/msg/JointState")
         self.Clock = T("rosgraph_msgs/msg/Clock")
-        self.state_pub = node.create_publisher(self.JointState, "/joint_states", QOS_RELIABLE(10))
+        self.state_pub = node.create_publisher(self.JointState, "joint_states", QOS_RELIABLE(10))
         self.clock_pub = node.create_publisher(self.Clock, "/clock", QOS_CLOCK_PUB)
         self.command_topic = node.resolve_topic_name(str(p["command_topic"]))
         self.cmd_sub = node.create_subscription(T("std_msgs/msg/Float64MultiArray"),
                                                 str(p["command_topic"]), self.on_command,
                                                 QOS_RELIABLE(10))
         self.dist_sub = (node.create_subscription(T("geometry_msgs/msg/AccelStamped"),
-                                                  "/disturbance", self.on_disturbance,
+                                                  "disturbance", self.on_disturbance,
                                                   QOS_RELIABLE(100))
                          if self.omega_on_plant else None)
         self.ready = ReadyWatch(node)
@@ -164,12 +165,13 @@ class PlantSimNode:
 
     # -- start-up ----------------------------------------------------------------------------
     def _needed(self) -> dict[str, bool]:
-        need = {"subscriber on /joint_states": self.state_pub.get_subscription_count() >= 1,
-                "publisher of effort commands": self.cmd_sub.get_publisher_count() >= 1}
+        res = self.node.resolve_topic_name
+        need = {f"subscriber on {res('joint_states')}": self.state_pub.get_subscription_count() >= 1,
+                f"publisher on {self.command_topic}": self.cmd_sub.get_publisher_count() >= 1}
         if self.dist_sub is not None:
-            need["publisher on /disturbance"] = self.dist_sub.get_publisher_count() >= 1
+            need[f"publisher on {res('disturbance')}"] = self.dist_sub.get_publisher_count() >= 1
         for name in self.ready.missing(self.expected):
-            need[f"ready from node {name!r} on /sim/ready"] = False
+            need[f"ready from node {name!r} on {res(READY_TOPIC)}"] = False
         return need
 
     def matched(self) -> bool:

@@ -49,7 +49,8 @@ _NODE_SPECS = [
          low=0.0, low_open=True),
     Spec("match_timeout", 30.0, "s", "give up (exit 2) if the peers are not matched by then",
          low=0.0, low_open=True),
-    Spec("command_topic", "/effort_controller/commands", "", "the effort command topic",
+    Spec("command_topic", "effort_controller/commands", "", "the effort command topic "
+         "(relative: in the node's namespace)",
          read_only=True),
     Spec("scenario", "", "", "scenario name, copied into /rnn_controller/config"),
     Spec("transient", 5.0, "s", "analysis: tracking is judged after this time", low=0.0),
@@ -124,19 +125,19 @@ class RnnControllerNode:
         self.command_topic = node.resolve_topic_name(str(p["command_topic"]))
         F = self.Float64MultiArray
         self.cmd_pub = node.create_publisher(F, str(p["command_topic"]), QOS_RELIABLE(10))
-        self.state_pub = node.create_publisher(F, "/rnn_controller/state", QOS_RELIABLE(100))
-        self.config_pub = node.create_publisher(self.String, "/rnn_controller/config", QOS_LATCHED)
+        self.state_pub = node.create_publisher(F, "~/state", QOS_RELIABLE(100))
+        self.config_pub = node.create_publisher(self.String, "~/config", QOS_LATCHED)
         self.diag_pub = node.create_publisher(self.DiagArray, "/diagnostics", QOS_RELIABLE(10))
         self.subs = {
-            "/joint_states": node.create_subscription(
-                T("sensor_msgs/msg/JointState"), "/joint_states", self.on_state, QOS_RELIABLE(10)),
-            "/reference": node.create_subscription(
-                T("trajectory_msgs/msg/MultiDOFJointTrajectory"), "/reference", self.on_reference,
+            "joint_states": node.create_subscription(
+                T("sensor_msgs/msg/JointState"), "joint_states", self.on_state, QOS_RELIABLE(10)),
+            "reference": node.create_subscription(
+                T("trajectory_msgs/msg/MultiDOFJointTrajectory"), "reference", self.on_reference,
                 QOS_RELIABLE(100)),
         }
         if self.use_omega:
-            self.subs["/disturbance"] = node.create_subscription(
-                T("geometry_msgs/msg/AccelStamped"), "/disturbance", self.on_disturbance,
+            self.subs["disturbance"] = node.create_subscription(
+                T("geometry_msgs/msg/AccelStamped"), "disturbance", self.on_disturbance,
                 QOS_RELIABLE(100))
         self.ready = Ready(node)
         self.meta = self._run_meta(p)
@@ -210,12 +211,11 @@ class RnnControllerNode:
 
     # -- start-up ----------------------------------------------------------------------------
     def _needed(self) -> dict[str, bool]:
-        subs = self.subs
-        need = {f"subscriber on {self.command_topic}": self.cmd_pub.get_subscription_count() >= 1,
-                "publisher on /joint_states": subs["/joint_states"].get_publisher_count() >= 1,
-                "publisher on /reference": subs["/reference"].get_publisher_count() >= 1}
-        if self.need_omega:
-            need["publisher on /disturbance"] = subs["/disturbance"].get_publisher_count() >= 1
+        need = {f"subscriber on {self.command_topic}": self.cmd_pub.get_subscription_count() >= 1}
+        for key, sub in self.subs.items():
+            if key != "disturbance" or self.need_omega:
+                need[f"publisher on {self.node.resolve_topic_name(key)}"] = \
+                    sub.get_publisher_count() >= 1
         return need
 
     def matched(self) -> bool:

@@ -28,7 +28,7 @@ from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
 __all__ = ["run_node", "start_nodes", "wait_until", "flush", "GridPublisher", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
            "set_stamp", "QOS_RELIABLE", "QOS_LATCHED", "QOS_CLOCK_PUB"]
 
-READY_TOPIC = "/sim/ready"
+READY_TOPIC = "sim/ready"  # relative: a namespace holds its own run
 
 #: Reliable, volatile, keep last ``depth`` (the suite's data topics).
 def QOS_RELIABLE(depth: int = 10) -> rt.QoSProfile:  # noqa: N802

@@ -21,8 +21,9 @@ BIN = Path(sys.executable).parent
     ("plant_sim", ["-p", "integrator:=midpoint"], "parameter 'integrator' must be one of ['rk4', 'euler'], got 'midpoint'"),
     ("rnn_controller", ["-p", "alpha:=-1.0"], "parameter 'alpha'"),
     ("rnn_controller", ["-p", "alpha:=fast"], "alpha"),
-    ("trajectory_publisher", ["-p", "path:=spiral"], "unknown path 'spiral'"),
-    ("disturbance_injector", ["-p", "kind:=storm"], "unknown disturbance kind 'storm'"),
+    ("trajectory_publisher", ["-p", "path:=spiral"],
+     "parameter 'path' must be one of ['butterfly', 'triangle', 'circle', 'sampled'], got 'spiral'"),
+    ("disturbance_injector", ["-p", "kind:=storm"], "parameter 'kind' must be one of ['none', "),
     ("rnn_controller", ["--params-file", "no/such/scenario.yaml"], "scenario.yaml"),
 ])
 def test_start_up_errors_are_one_clear_line(exe: str, args: list[str], match: str) -> None:

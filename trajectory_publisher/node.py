@@ -79,10 +79,11 @@ class TrajectoryPublisherNode:
             "transform": rt.get_message_type("geometry_msgs/msg/Transform"),
             "twist": rt.get_message_type("geometry_msgs/msg/Twist"),
         }
-        self.pub = node.create_publisher(self.types["msg"], "/reference", QOS_RELIABLE(100))
+        self.pub = node.create_publisher(self.types["msg"], "reference", QOS_RELIABLE(100))
         self.published = 0
         self.match_timeout = float(p["match_timeout"])
-        self.grid = GridPublisher(node, self.pub, "/reference", self.period_ns, self.publish_at,
+        self.grid = GridPublisher(node, self.pub, node.resolve_topic_name("reference"),
+                                  self.period_ns, self.publish_at,
                                   bool(p["lockstep"]))
         self.matched, self.unmatched, self.start = self.grid.matched, self.grid.unmatched, self.grid.start
 
