@@ -358,6 +358,14 @@ def test_one_signal_stops_every_process(tmp_path: Path, phase: str, sig: int,
     out = tmp_path / "out"
     p = start_run(out, "--duration", "30")
     try:
+        assert p.stdout is not None
+        paste = ""
+        while not paste:  # the line for a second shell comes before the nodes start
+            line = p.stdout.readline()
+            assert line, "run_scenario.sh ended before printing the second-shell line"
+            if "from another shell: " in line:
+                paste = line.split("from another shell: ", 1)[1].strip()
+
         def ready() -> bool:
             pids = out / "pids"
             if not pids.exists() or len(lines(pids.read_text())) < 6:
@@ -365,6 +373,13 @@ def test_one_signal_stops_every_process(tmp_path: Path, phase: str, sig: int,
             log = (out / "plant_sim.log").read_text()
             return "puma560:" in log if phase == "start-up" else "matched and started" in log
         wait_for(ready, what=f"the run's {phase} phase")
+        if phase == "running" and sig == signal.SIGINT:
+            # A second shell with nothing but that line sees the run's nodes.
+            second = subprocess.run(["bash", "-c", f"{paste}; exec ros2-dds node list"],
+                                    env={"HOME": os.environ.get("HOME", "/tmp"),
+                                         "PATH": f"{VENV_BIN}:/usr/bin:/bin"},
+                                    capture_output=True, text=True, timeout=60, check=False)
+            assert {f"/{n}" for n in (*NODES, "bag_recorder")} <= set(second.stdout.split())
         (os.killpg if to_group else os.kill)(p.pid, sig)
         _, stderr = p.communicate(timeout=HANG_GUARD)
     finally:
