@@ -131,7 +131,7 @@ rnn_error_line() {
 rnn_positive_double() {
     local v="$2"
     if ! [[ "$v" =~ ^([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?$ ]] \
-        || ! awk -v d="$v" 'BEGIN { exit !(d + 0 > 0) }'; then
+        || ! awk -v d="$v" 'BEGIN { exit !(d + 0 > 0 && d + 0 < 1e300) }'; then
         rnn_die 2 "$1 expects a positive number of seconds, got '$v'"
     fi
     awk -v d="$v" 'BEGIN { s = sprintf("%.15g", d + 0); if (s !~ /[.e]/) s = s ".0";

@@ -69,7 +69,7 @@ on_exit() {
 on_signal() {  # on_signal NAME CODE
     trap '' INT TERM
     echo "$me: interrupted by SIG$1: stopping every process$([ -n "$out" ] && [ "$finished" = 1 ] \
-        && echo "; logs and bag in $out")" >&2
+        && echo "; logs$([ $bag = 1 ] && echo " and bag") in $out")" >&2
     exit "$2"
 }
 trap on_exit EXIT

@@ -103,7 +103,7 @@ def test_usage_is_the_comment_block_only(script: str) -> None:
     assert "set -" not in text and "#!/" not in text and "root=" not in text
 
 
-@pytest.mark.parametrize("value", ["abc", "0", "-1", "nan", "1e", "2s"])
+@pytest.mark.parametrize("value", ["abc", "0", "-1", "nan", "1e", "2s", "1e400"])
 def test_bad_duration_is_one_line_and_starts_nothing(tmp_path: Path, value: str) -> None:
     out = tmp_path / "out"
     r = run("run_scenario.sh", str(SCENARIO), "--out", str(out), "--duration", value)
@@ -111,6 +111,13 @@ def test_bad_duration_is_one_line_and_starts_nothing(tmp_path: Path, value: str)
     assert lines(r.stderr) == [("run_scenario.sh: error: --duration expects a positive number "
                                 f"of seconds, got '{value}'")]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("args", [["--duration"], ["--duration", ""], ["--out"], ["--frobnicate"]])
+def test_bad_options_are_one_line(args: list[str]) -> None:
+    r = run("run_scenario.sh", str(SCENARIO), *args)
+    assert r.returncode == 2 and len(lines(r.stderr)) == 1
+    assert lines(r.stderr)[0].startswith("run_scenario.sh: error: ") and "(see --help)" in r.stderr
 
 
 @pytest.mark.parametrize("value, literal", [("2", "2.0"), ("1e3", "1000.0"), (".5", "0.5"),
