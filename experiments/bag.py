@@ -94,7 +94,7 @@ _STATE_TYPE = "std_msgs/msg/Float64MultiArray"
 _CONFIG_TYPE = "std_msgs/msg/String"
 _RECOVER_HINT = (
     "if the recorder was killed, run experiments.recorder.recover_bag(path) "
-    "(or `ros2 bag reindex`) first"
+    "(or restart rnn-record on it, or `ros2 bag reindex`) first"
 )
 
 # TimeSeries field → state-record label (same names) and dtype conversion done by TimeSeries.

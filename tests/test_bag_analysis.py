@@ -395,6 +395,17 @@ def test_lockstep_bag_with_missing_instants_reports_them(
     metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
     assert metrics["recording"]["missing_instants"] == 4 and "realtime" not in metrics
     assert "4 control instants missing from the bag" in capsys.readouterr().out
+    # A recorder resumed on the bag (the same command line after a kill): counted.
+    from experiments.recorder import CONVENTION_TOPICS, BagRecorder
+
+    with BagRecorder(bag, {"/clock": CONVENTION_TOPICS["/clock"]}, resume=True) as rec:
+        assert rec.resumed is not None and rec.resumed.restarts == 1
+    run = read_bag_run(bag)
+    assert run.recording == {"files": 1, "restarts": 1, "recovered_messages": 0,
+                             "missing_instants": 4}  # fmt: skip
+    _assert_same_run(run.ts, read_run(write_run_bag(tmp_path / "again", ts, order=order)))
+    assert analyze.main([str(bag), "--out", str(tmp_path / "r2"), "--no-figures"]) == 0
+    assert "1 recorder restart(s)" in capsys.readouterr().out
 
 
 def test_realtime_facts_match_wall_clock_stamps_as_the_record_carries_them() -> None:
