@@ -256,10 +256,18 @@ def write_params(path: Path) -> dict:
     """The user's params file: the scenario's sections for the two nodes of the recipe (a real
     arm has no plant_sim and no disturbance_injector)."""
     scenario = yaml.safe_load(SCENARIO.read_text())
-    keep = ("/**", "trajectory_publisher", "rnn_controller")
-    params = {k: v for k, v in scenario.items() if k in keep}
+    keep = ("/**", "trajectory_publisher", "rnn_controller")  # also as /**/NODE (any namespace)
+    params = {k: v for k, v in scenario.items() if k.removeprefix("/**/") in keep}
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return scenario
+
+
+def node_section(params: dict, node: str) -> dict:
+    """The ``ros__parameters`` of ``node`` in a params file (``NODE:`` or ``/**/NODE:``)."""
+    for key in (node, f"/**/{node}"):
+        if key in params:
+            return params[key]["ros__parameters"]
+    raise KeyError(f"no section for {node!r} in {list(params)}")
 
 
 def stop(proc: subprocess.Popen) -> int | None:
@@ -286,7 +294,7 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     params = tmp_path / "task.yaml"
     scenario = write_params(params)
     initial = dict(zip([f"joint{i}" for i in range(1, 7)],
-                       scenario["plant_sim"]["ros__parameters"]["initial_position"]))
+                       node_section(scenario, "plant_sim")["initial_position"]))
     held = {j: float(initial.get(j, 0.0)) + OFFSETS[j] for j in HARDWARE_JOINTS}
     values = {"my_task.yaml": shlex.quote(str(params)), "my_arm.urdf": shlex.quote(str(URDF)),
               "tool0": TIP, "[j1,j2,j3,j4,j5,j6,j7]": "[" + ",".join(CONTROLLER_JOINTS) + "]",
