@@ -520,3 +520,29 @@ def test_demo_stops_at_once_with_one_line(stand_ins: Path, tmp_path: Path, sig: 
     assert lines(stderr) == [(f"run_scenario.sh: interrupted by {name}: stopping every process; "
                               f"logs and bag in {out}")]
     assert not [n for pid, n in started_pids(out).items() if alive(pid)]
+
+
+@pytest.mark.parametrize("sig, to_group", [(signal.SIGINT, True), (signal.SIGTERM, False)])
+def test_run_node_stops_its_node_on_one_signal(stand_ins: Path, tmp_path: Path, sig: int,
+                                               to_group: bool) -> None:
+    stand_in(stand_ins / "bin", "rnn_controller", WAITER)
+    p = subprocess.Popen(["bash", str(SCRIPTS / "run_node.sh"), "rnn_controller", str(SCENARIO)],
+                         env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
+                         start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        assert p.stderr is not None
+        while "from another shell" not in (line := p.stderr.readline()):
+            assert line, "run_node.sh ended before starting its node"
+        node = str(stand_ins / "bin" / "rnn_controller")
+        wait_for(lambda: any(node in cmd for _, cmd in processes()), what="the node")
+        (os.killpg if to_group else os.kill)(p.pid, sig)
+        _, stderr = p.communicate(timeout=HANG_GUARD)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert p.returncode == 128 + sig
+    name = signal.Signals(sig).name
+    assert lines(stderr) == [f"run_node.sh: interrupted by {name}: stopping rnn_controller"]
+    assert not [pid for pid, cmd in processes() if node in cmd]
