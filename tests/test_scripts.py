@@ -347,7 +347,7 @@ def test_nodes_of_the_same_name_on_the_domain_are_refused(squatter, tmp_path: Pa
 
 
 def start_run(out: Path, *args: str) -> subprocess.Popen[str]:
-    """run_scenario.sh in a session of its own, as a terminal's foreground job would be."""
+    """run_scenario.sh in its own process group, as a terminal runs a foreground job."""
     return subprocess.Popen(["bash", str(SCRIPTS / "run_scenario.sh"), str(SCENARIO), "--out",
                              str(out), *args], env=user_env(), start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
