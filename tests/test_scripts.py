@@ -546,3 +546,47 @@ def test_run_node_stops_its_node_on_one_signal(stand_ins: Path, tmp_path: Path, 
     name = signal.Signals(sig).name
     assert lines(stderr) == [f"run_node.sh: interrupted by {name}: stopping rnn_controller"]
     assert not [pid for pid, cmd in processes() if node in cmd]
+
+
+def test_ctrl_c_on_a_terminal_gives_each_node_exactly_one_sigint(stand_ins: Path,
+                                                                  tmp_path: Path) -> None:
+    # A real terminal: Ctrl-C (^C on a pty) signals its foreground process group.
+    import pty
+
+    count = tmp_path / "sigints"
+    counter = ("sleep 60 & s=$!\n"
+               f"trap 'echo \"$0\" >> {count}; sleep 0.5; kill $s; exit 0' INT\n"
+               "trap 'kill $s; exit 0' TERM\nwait\n")
+    for exe in ("rnn-record", *NODES):
+        stand_in(stand_ins / "bin", exe, counter)
+    out = tmp_path / "out"
+    master, slave = pty.openpty()
+    # setsid -c: a new session whose controlling terminal is the pty (the script's stdin).
+    p = subprocess.Popen(["setsid", "-c", "bash", str(SCRIPTS / "run_scenario.sh"), str(SCENARIO),
+                          "--out", str(out)], stdin=slave, stdout=slave, stderr=slave,
+                         env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")))
+    os.close(slave)
+    try:
+        wait_for(lambda: (out / "pids").exists() and len(lines((out / "pids").read_text())) >= 6,
+                 what="every process started")
+        os.write(master, b"\x03")
+        p.wait(timeout=HANG_GUARD)
+        text = b""
+        while True:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:
+                break
+            if not chunk:
+                break
+            text += chunk
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+        os.close(master)
+    assert p.returncode == 130
+    assert text.decode(errors="replace").count("interrupted by SIGINT") == 1
+    got = sorted(Path(ln).name for ln in lines(count.read_text()))
+    assert got == sorted(["rnn-record", *NODES])  # each exactly once
+    assert not [n for pid, n in started_pids(out).items() if alive(pid)]
