@@ -56,7 +56,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
                        "(off: the solver's fallbacks alone, as the paper leaves it)"),
     "recovery_rate": (2.0, "k_r of the recovery command [1/s]: return rate of a joint beyond its "
                            "limit and joint damping while recovering"),
-    "recovery_stall_time": (2.0, "recovery without progress for this long [s] homes the joints to "
+    "recovery_stall_time": (5.0, "recovery without progress for this long [s] homes the joints to "
                                  "the middle of their angle range, then resumes the task"),
 }
 
@@ -126,7 +126,7 @@ class ControllerConfig:
     safe_damping: float = 1.0
     recovery: bool = True
     recovery_rate: float = 2.0
-    recovery_stall_time: float = 2.0
+    recovery_stall_time: float = 5.0
 
     @property
     def n(self) -> int:
