@@ -111,6 +111,8 @@ def load_scenario(path: str | Path) -> Scenario:
     sections: dict[str, dict[str, Any]] = {}
     for key, body in data.items():
         node = str(key).lstrip("/")
+        if node.startswith("**/"):  # /**/NODE: that node in any namespace (-r __ns:=/left)
+            node = node[3:]
         if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
             raise ScenarioError(f"scenario {file.name}: section {key!r} needs a 'ros__parameters:' mapping")
         params = dict(body["ros__parameters"])

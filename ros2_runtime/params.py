@@ -279,10 +279,12 @@ def own_override_names(rules: list[ParamRule], node_fqn: str) -> set[str]:
     node never declares is almost certainly a typo (ROS 2 ignores it silently); wildcard
     sections (``/**``) and plain ``-p`` carry keys meant for other nodes too."""
     names: set[str] = set()
+    base = node_fqn.rsplit("/", 1)[-1]
     for rule in rules:
         if rule.file is not None:
             for key, params in load_params_file(rule.file):
-                if "*" not in key and key in (node_fqn, "/" + node_fqn.rsplit("/", 1)[-1]):
+                last = key.rsplit("/", 1)[-1]
+                if last == base and _pattern(key).match(node_fqn):  # NODE, /ns/NODE, /**/NODE
                     names.update(params)
         elif rule.node is not None and "/" + rule.node.lstrip("/") in (
             node_fqn, "/" + node_fqn.rsplit("/", 1)[-1]

@@ -3,6 +3,7 @@
 # Planar set-up as read consistently (see README): the printed θ± = ±1 rad excludes
 # θ1(0) = π/2 and leaves the circle unreachable, so θ± = ±2 rad here; gravity is normal
 # to the plane of motion (robot_model/README.md).
+# Node sections as /**/NODE: they apply in any namespace (run_scenario.sh --namespace).
 /**:
   ros__parameters:
     scenario: planar_circle_random_plantside
@@ -12,14 +13,14 @@
     control_rate_hz: 1000.0
     task_dim: 2
     omega_placement: plant
-trajectory_publisher:
+/**/trajectory_publisher:
   ros__parameters:
     path: circle
-disturbance_injector:
+/**/disturbance_injector:
   ros__parameters:
     kind: random
     seed: 0
-rnn_controller:
+/**/rnn_controller:
   ros__parameters:
     scheme: scheme10
     solver: rnn
@@ -43,7 +44,7 @@ rnn_controller:
     acceleration_upper: [4.0, 4.0, 4.0, 4.0]
     torque_lower: [-0.3, -0.3, -0.3, -0.3]
     torque_upper: [2.0, 2.0, 2.0, 2.0]
-plant_sim:
+/**/plant_sim:
   ros__parameters:
     initial_position: [1.5707963267948966, -1.0471975511965976, -0.7853981633974483, 0.0]
     initial_velocity: [0.0, 0.0, 0.0, 0.0]

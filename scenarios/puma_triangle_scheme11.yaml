@@ -2,6 +2,7 @@
 # Paper Section 4.1.2, Fig. 2 (eq. (21)); scheme 11.
 # The velocity-level baseline has no torque or acceleration limits: its torque is
 # applied unclipped (clip_torque: false); θ̈ = (θ̇_cmd − θ̇)/Δt with Δt = 1 ms.
+# Node sections as /**/NODE: they apply in any namespace (run_scenario.sh --namespace).
 /**:
   ros__parameters:
     scenario: puma_triangle_scheme11
@@ -11,13 +12,13 @@
     control_rate_hz: 1000.0
     task_dim: 3
     omega_placement: b0
-trajectory_publisher:
+/**/trajectory_publisher:
   ros__parameters:
     path: triangle
-disturbance_injector:
+/**/disturbance_injector:
   ros__parameters:
     kind: none
-rnn_controller:
+/**/rnn_controller:
   ros__parameters:
     scheme: scheme11
     solver: rnn
@@ -42,7 +43,7 @@ rnn_controller:
     torque_lower: [-40.0, -40.0, -40.0, -40.0, -40.0, -40.0]
     torque_upper: [40.0, 40.0, 40.0, 40.0, 40.0, 40.0]
     clip_torque: false
-plant_sim:
+/**/plant_sim:
   ros__parameters:
     initial_position: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     initial_velocity: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

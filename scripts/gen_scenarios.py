@@ -58,6 +58,7 @@ def scenario(robot: str, path: str, dist: str | None, plantside: bool, scheme: s
         lines += ["# The velocity-level baseline has no torque or acceleration limits: its torque is",
                   "# applied unclipped (clip_torque: false); θ̈ = (θ̇_cmd − θ̇)/Δt with Δt = 1 ms."]
     lines += [
+        "# Node sections as /**/NODE: they apply in any namespace (run_scenario.sh --namespace).",
         "/**:",
         "  ros__parameters:",
         f"    scenario: {name}",
@@ -67,10 +68,10 @@ def scenario(robot: str, path: str, dist: str | None, plantside: bool, scheme: s
         "    control_rate_hz: 1000.0",
         f"    task_dim: {3 if puma else 2}",
         f"    omega_placement: {'plant' if plantside else 'b0'}",
-        "trajectory_publisher:",
+        "/**/trajectory_publisher:",
         "  ros__parameters:",
         f"    path: {path}",
-        "disturbance_injector:",
+        "/**/disturbance_injector:",
         "  ros__parameters:",
         f"    kind: {dist or 'none'}",
     ]
@@ -79,7 +80,7 @@ def scenario(robot: str, path: str, dist: str | None, plantside: bool, scheme: s
     lim_q = 4.0 if puma else 2.0
     tau_lo, tau_hi = (-40.0, 40.0) if puma else (-0.3, 2.0)
     lines += [
-        "rnn_controller:",
+        "/**/rnn_controller:",
         "  ros__parameters:",
         f"    scheme: {scheme}",
         "    solver: rnn",
@@ -107,7 +108,7 @@ def scenario(robot: str, path: str, dist: str | None, plantside: bool, scheme: s
     if scheme == "scheme11":
         lines.append("    clip_torque: false")
     lines += [
-        "plant_sim:",
+        "/**/plant_sim:",
         "  ros__parameters:",
         f"    initial_position: {_list(q0)}",
         f"    initial_velocity: {_list([0.0] * n)}",

@@ -202,3 +202,35 @@ def test_realtime_publisher_on_the_wall_clock_starts_the_path_at_its_start() -> 
     ts = np.linspace(0.0, 0.05, 501)
     r = path.sample(ts)[0]
     assert np.min(np.linalg.norm(r - np.array([p.x, p.y, p.z]), axis=1)) < 1e-6
+
+
+def test_two_suites_in_namespaces_share_a_domain_without_crossing() -> None:
+    """/left runs the PUMA butterfly, /right the PUMA triangle under constant ω, at the same
+    time on one domain in lock-step: each gives its own scenario's rnn-sim numbers exactly
+    (any message crossing over would change them), and nothing reaches the bare names."""
+    duration = 0.3
+    runs = {"/left": "puma_butterfly", "/right": "puma_triangle_constant"}
+    with runtime():
+        nodes, objs, cols = [], [], {}
+        spy = rt.create_node("spy")
+        for ns, name in runs.items():
+            n, o = make_suite(scenario_args(name, "-p", f"duration:={duration}", "-r",
+                                            f"__ns:={ns}"))
+            nodes += n
+            objs.append(o)
+            cols[ns] = Collector(spy, "std_msgs/msg/Float64MultiArray", f"{ns}/rnn_controller/state")
+        bare = Collector(spy, "sensor_msgs/msg/JointState", "/joint_states")
+        start_nodes([x for o in objs for x in o.values()], nodes, timeout=30)
+        plants = [o["plant_sim"] for o in objs]
+        assert wait_until(lambda: all(p.done for p in plants)
+                          and all(len(c.msgs) >= plants[0].steps for c in cols.values()),
+                          nodes + [spy], timeout=90)
+        assert [p.exit_code for p in plants] == [0, 0]
+        assert objs[0]["plant_sim"].node.get_fully_qualified_name() == "/left/plant_sim"
+        recs = {ns: records(c.msgs) for ns, c in cols.items()}
+    assert bare.msgs == []
+    for ns, name in runs.items():
+        ts = sim_run(name, duration)
+        tau = np.array([r["tau"] for r in recs[ns]])
+        assert len(tau) == len(ts)
+        np.testing.assert_array_equal(tau, ts.tau)
