@@ -143,6 +143,66 @@ class Timing:
         return out
 
 
+@dataclass(frozen=True)
+class Envelope:
+    """What a plausible input looks like; anything outside is dropped, never acted on.
+
+    - joint angles within [θ⁻, θ⁺] (the wider of the robot file's and the controller's) widened
+      by ``position_margin`` [rad] on each side — a state past that is a sensor fault, not an
+      overshoot to recover from;
+    - joint velocities within ``velocity_factor`` × the velocity limits;
+    - references within ``reach`` [m] of the base (r_d) and ``max_rate`` for ṙ_d [m/s] and
+      r̈_d [m/s²]; ω within ``max_rate`` [m/s²];
+    - real-time only (stamps on the node's clock): a stamp not ahead of the node's clock by
+      more than ``stamp_tolerance_ns``, and a joint state not older than its timeout on
+      arrival nor older than the last accepted one.
+    """
+
+    q_lower: FloatArray
+    q_upper: FloatArray
+    v_max: FloatArray
+    reach: float
+    max_rate: float = 1e3
+    stamp_tolerance_ns: int = 500_000_000
+
+    @classmethod
+    def for_controller(cls, controller: Controller, *, position_margin: float = 1.0,
+                       velocity_factor: float = 3.0, stamp_tolerance_s: float = 0.5
+                       ) -> "Envelope":
+        model, b = controller.model, controller.config.bounds
+        lim = model.limits
+        lo = np.minimum(lim.position_lower, b.position_lower) - position_margin
+        hi = np.maximum(lim.position_upper, b.position_upper) + position_margin
+        vmax = np.maximum(np.maximum(np.abs(b.velocity_lower), np.abs(b.velocity_upper)),
+                          lim.velocity) * velocity_factor
+        # Reach: the farthest tip position over a spread of postures inside the limits (+50 %).
+        rng = np.random.default_rng(0)
+        qs = rng.uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi), (256, model.n))
+        reach = 1.5 * max(float(np.linalg.norm(model.forward_kinematics(q))) for q in qs) + 0.1
+        return cls(lo, hi, vmax, reach, stamp_tolerance_ns=int(stamp_tolerance_s * 1e9))
+
+    def state(self, q: FloatArray, v: FloatArray) -> str:
+        """Why (θ, θ̇) is implausible, or ''."""
+        bad = np.flatnonzero((q < self.q_lower) | (q > self.q_upper))
+        if bad.size:
+            i = int(bad[0])
+            return (f"joint {i + 1} angle {q[i]:.4g} rad outside the plausible range "
+                    f"[{self.q_lower[i]:.4g}, {self.q_upper[i]:.4g}]")
+        bad = np.flatnonzero(np.abs(v) > self.v_max)
+        if bad.size:
+            i = int(bad[0])
+            return (f"joint {i + 1} velocity {v[i]:.4g} rad/s beyond the plausible "
+                    f"±{self.v_max[i]:.4g}")
+        return ""
+
+    def reference(self, r: FloatArray, rd: FloatArray, rdd: FloatArray) -> str:
+        if float(np.max(np.abs(r))) > self.reach or float(np.linalg.norm(r)) > self.reach:
+            return f"r_d {np.round(r, 4).tolist()} m is beyond the robot's reach ({self.reach:.3g} m)"
+        if max(float(np.max(np.abs(rd))), float(np.max(np.abs(rdd)))) > self.max_rate:
+            return f"ṙ_d or r̈_d beyond ±{self.max_rate:g}"
+        return ""
+
+
 class _Quiet:
     def info(self, msg: str, **kw: Any) -> None: ...
     def warning(self, msg: str, **kw: Any) -> None: ...
@@ -164,8 +224,8 @@ class ControlLoop:
 
     def __init__(self, controller: Controller, *, lockstep: bool, state_timeout_ns: int,
                  reference_timeout_ns: int, await_omega: bool, diagnostics_window_ns: int,
-                 log: Log | None = None, monotonic_ns: Callable[[], int] = time.monotonic_ns
-                 ) -> None:
+                 log: Log | None = None, monotonic_ns: Callable[[], int] = time.monotonic_ns,
+                 envelope: Envelope | None = None) -> None:
         self.controller = controller
         self.model = controller.model
         self.lockstep = lockstep
@@ -175,6 +235,7 @@ class ControlLoop:
         self.log: Log = log or _Quiet()
         self._mono = monotonic_ns
         self.joints = JointMap(self.model.joint_names)
+        self.envelope = envelope or Envelope.for_controller(controller)
         self.refs = StampedBuffer()
         self.omegas = StampedBuffer()
         self.stale = StaleMonitor(int(state_timeout_ns))
@@ -183,11 +244,12 @@ class ControlLoop:
         self.pending: list[tuple[int, FloatArray, FloatArray]] = []
         self.counts = {"instants": 0, "infeasible": 0, "not_converged": 0, "stale": 0,
                        "dropped_states": 0, "dropped_samples": 0, "safe": 0,
-                       "callback_errors": 0}
+                       "callback_errors": 0, "implausible": 0}
         self.health = Health(int(diagnostics_window_ns), monotonic_ns)
         self.timing = Timing(self.config.dt)
         self.packer = StatePacker(self.model.n, self.model.m)
         self._state_rx_ns = 0
+        self._last_now_ns = 0  # the node's clock as of the last joint state or tick [ns]
         #: called with True when the reported level rises (the shell publishes at once).
         self.on_level_rise: Callable[[], None] = lambda: None
 
@@ -199,6 +261,10 @@ class ControlLoop:
         try:
             try:
                 q, v = self.joints.extract(list(names), position, velocity)
+                why = self.envelope.state(q, v) or self._stamp_problem(int(stamp_ns), now_ns)
+                if why:
+                    self.counts["implausible"] += 1
+                    raise InputError(why)
             except InputError as exc:
                 self.counts["dropped_states"] += 1
                 self._problem(ERROR, f"dropped joint state: {exc}")
@@ -220,6 +286,12 @@ class ControlLoop:
                      rdd: FloatArray) -> list[Command]:
         """A reference sample (r_d, ṙ_d, r̈_d at ``stamp_ns``)."""
         try:
+            why = self.envelope.reference(r, rd, rdd) if np.all(np.isfinite(r)) else ""
+            if not why and not self.lockstep:
+                why = self._ahead(int(stamp_ns))
+            if why:
+                self.counts["implausible"] += 1
+                raise InputError(why)
             self.refs.put(int(stamp_ns), r, rd, rdd)
         except InputError as exc:
             self.dropped_sample("/reference", exc)
@@ -229,11 +301,44 @@ class ControlLoop:
     def on_disturbance(self, stamp_ns: int, omega: FloatArray) -> list[Command]:
         """A disturbance sample ω(stamp) [m/s²]."""
         try:
-            self.omegas.put(int(stamp_ns), omega)
+            w = np.asarray(omega, dtype=np.float64)
+            why = f"ω beyond ±{self.envelope.max_rate:g} m/s²" \
+                if np.any(np.abs(w) > self.envelope.max_rate) else ""
+            if not why and not self.lockstep:
+                why = self._ahead(int(stamp_ns))
+            if why:
+                self.counts["implausible"] += 1
+                raise InputError(why)
+            self.omegas.put(int(stamp_ns), w)
         except InputError as exc:
             self.dropped_sample("/disturbance", exc)
             return []
         return self._drain() if self.lockstep else []
+
+    def _ahead(self, stamp_ns: int) -> str:
+        """Real-time: a stamp ahead of the node's clock by more than the tolerance."""
+        now = self._clock_ns()
+        if now and stamp_ns - now > self.envelope.stamp_tolerance_ns:
+            return f"stamp {(stamp_ns - now) * 1e-9:.3g} s ahead of the node's clock"
+        return ""
+
+    def _stamp_problem(self, stamp_ns: int, now_ns: int) -> str:
+        """Real-time: a state stamped ahead of ``now_ns``, older than the state timeout on
+        arrival, or older than the last accepted state."""
+        if self.lockstep:
+            return ""
+        self._last_now_ns = now_ns
+        if stamp_ns - now_ns > self.envelope.stamp_tolerance_ns:
+            return f"stamp {(stamp_ns - now_ns) * 1e-9:.3g} s ahead of the node's clock"
+        if now_ns - stamp_ns > self.stale.timeout_ns:
+            return (f"stamp {(now_ns - stamp_ns) * 1e-9:.3g} s old on arrival (state_timeout "
+                    f"{self.stale.timeout_ns * 1e-9:g} s)")
+        if self.latest is not None and stamp_ns < self.latest[0]:
+            return "stamp older than the last accepted joint state"
+        return ""
+
+    def _clock_ns(self) -> int:
+        return self._last_now_ns
 
     def dropped_sample(self, topic: str, reason: object) -> None:
         """A sample the shell could not even convert (malformed message): counted, logged."""
@@ -249,6 +354,7 @@ class ControlLoop:
 
     # -- acting ------------------------------------------------------------------------------
     def _tick(self, now_ns: int) -> Command:
+        self._last_now_ns = now_ns
         self.timing.tick(self._mono())
         if self.latest is None or self.stale.stale(now_ns):
             self.counts["stale"] += 1

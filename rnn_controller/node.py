@@ -29,7 +29,7 @@ from ros2_runtime.suite import QOS_LATCHED, QOS_RELIABLE, Ready, run_node, set_s
 from .config import PARAMETERS as CONTROL_PARAMETERS
 from .config import PER_JOINT, ControllerConfig, run_meta
 from .controller import Controller
-from .loop import Command, ControlLoop
+from .loop import Command, ControlLoop, Envelope
 
 __all__ = ["RnnControllerNode", "main", "SCHEMA", "ROBOT_SCHEMA", "NODE_PARAMETERS"]
 
@@ -49,6 +49,13 @@ _NODE_SPECS = [
          low=0.0, low_open=True),
     Spec("match_timeout", 30.0, "s", "give up (exit 2) if the peers are not matched by then",
          low=0.0, low_open=True),
+    Spec("plausible_position_margin", 1.0, "rad", "joint states beyond the angle limits (the "
+         "wider of the robot file's and θ±) by more than this are dropped", low=0.0,
+         read_only=True),
+    Spec("plausible_velocity_factor", 3.0, "", "joint states faster than this × the velocity "
+         "limits are dropped", low=1.0, read_only=True),
+    Spec("stamp_tolerance", 0.5, "s", "real-time: samples stamped further ahead of the node's "
+         "clock are dropped", low=0.0, low_open=True, read_only=True),
     Spec("command_topic", "effort_controller/commands", "", "the effort command topic "
          "(relative: in the node's namespace)",
          read_only=True),
@@ -98,8 +105,12 @@ class RnnControllerNode:
         controller.warm_up()
         self.lockstep = bool(p["lockstep"])
         self.match_timeout = float(p["match_timeout"])
+        envelope = Envelope.for_controller(
+            controller, position_margin=float(p["plausible_position_margin"]),
+            velocity_factor=float(p["plausible_velocity_factor"]),
+            stamp_tolerance_s=float(p["stamp_tolerance"]))
         self.loop = ControlLoop(
-            controller, lockstep=self.lockstep,
+            controller, lockstep=self.lockstep, envelope=envelope,
             state_timeout_ns=int(float(p["state_timeout"]) * 1e9),
             reference_timeout_ns=int(float(p["reference_timeout"]) * 1e9),
             await_omega=bool(p["disturbance_required"]),

@@ -215,3 +215,62 @@ def test_state_packer_refuses_a_field_of_the_wrong_size() -> None:
     fields["q"] = 0.0  # a scalar where 6 values belong: no silent broadcast
     with pytest.raises(StateRecordError, match="'q': expected 6"):
         packer.pack(fields)
+
+
+# -- plausibility ---------------------------------------------------------------------------
+
+def _tracking_loop(puma: RobotModel, lockstep: bool = False) -> tuple[ControlLoop, np.ndarray]:
+    loop = _loop(puma, lockstep=lockstep)
+    q = np.full(6, 0.2)
+    loop.on_reference(0, puma.forward_kinematics(q), np.zeros(3), np.zeros(3))
+    return loop, q
+
+
+@pytest.mark.parametrize("bad", ["velocity", "angle"])
+def test_finite_but_absurd_joint_states_are_dropped_not_acted_on(puma: RobotModel, bad: str) -> None:
+    loop, q = _tracking_loop(puma)
+    loop.on_state(1_000_000, NAMES, q, np.zeros(6), now_ns=1_000_000)
+    good = loop.on_tick(now_ns=1_500_000)
+    qb, vb = q.copy(), np.zeros(6)
+    if bad == "velocity":
+        vb[1] = 1e308
+    else:
+        qb[2] = 27.8
+    loop.on_state(2_000_000, NAMES, qb, vb, now_ns=2_000_000)
+    assert loop.counts["implausible"] == 1 and loop.counts["dropped_states"] == 1
+    assert loop.latest is not None and loop.latest[0] == 1_000_000  # still the good one
+    cmd = loop.on_tick(now_ns=2_500_000)
+    assert not cmd.safe and np.all(np.abs(cmd.tau) <= 40.0)
+    np.testing.assert_allclose(cmd.tau, good.tau, atol=5.0)  # acted on the last good state
+    level, message, _ = loop.diagnostics()
+    assert level == 2 and "plausible" in message
+
+
+def test_a_safe_command_never_comes_from_an_absurd_velocity(puma: RobotModel) -> None:
+    loop = _loop(puma, lockstep=True)
+    out = loop.on_state(0, NAMES, np.zeros(6), np.full(6, 1e308), now_ns=0)
+    assert len(out) == 1 and out[0].safe
+    _M, g = puma.dynamics(np.zeros(6), np.zeros(6))  # no state accepted yet: at rest, θ = 0
+    assert np.all(np.abs(out[0].tau) <= 40.0)
+
+
+@pytest.mark.parametrize("stamp_offset_ns,why", [(-1_000_000_000, "old on arrival"),
+                                                 (10**18, "ahead of the node's clock")])
+def test_realtime_joint_states_with_implausible_stamps_are_dropped(puma: RobotModel,
+                                                                  stamp_offset_ns: int,
+                                                                  why: str) -> None:
+    loop, q = _tracking_loop(puma)
+    now = 5_000_000_000
+    loop.on_state(now + stamp_offset_ns, NAMES, q, np.zeros(6), now_ns=now)
+    assert loop.latest is None and loop.counts["implausible"] == 1
+    assert why in loop.diagnostics()[1]
+
+
+def test_references_beyond_reach_or_far_ahead_are_dropped(puma: RobotModel) -> None:
+    loop = _loop(puma, lockstep=False)
+    loop.on_state(1_000_000, NAMES, np.full(6, 0.2), np.zeros(6), now_ns=1_000_000)
+    loop.on_reference(1_000_000, np.full(3, 1e308), np.zeros(3), np.zeros(3))
+    loop.on_reference(2**62, np.zeros(3) + 0.3, np.zeros(3), np.zeros(3))
+    loop.on_disturbance(1_000_000, np.array([1e308, 0.0, 0.0]))
+    assert loop.counts["implausible"] == 3 and len(loop.refs) == 0 and len(loop.omegas) == 0
+    assert loop.on_tick(now_ns=1_500_000).safe  # no usable reference: safe, not 1e308
