@@ -36,7 +36,7 @@ from ros2_runtime.suite import (QOS_CLOCK_PUB, QOS_RELIABLE, READY_TOPIC, ReadyW
                                 set_stamp, stamp_ns)
 
 from .plant import INTEGRATORS, Plant, PlantError
-from .stepper import PlantStepper, Step
+from .stepper import STALE_COMMANDS, PlantStepper, Step
 
 __all__ = ["PlantSimNode", "main", "PARAMETERS", "SCHEMA"]
 
@@ -62,8 +62,9 @@ SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "s
          "naming what did not arrive", **_POS),
     Spec("stale_command_timeout", 0.05, "s", "real-time: a command older than this is stale",
          **_POS),
-    Spec("stale_command", "zero", "", "what a stale command becomes: zero torque, or hold the "
-         "last one", choices=("zero", "hold")),
+    Spec("stale_command", "brake", "", "real-time, once the command is stale: brake (hold the "
+         "posture, as a real arm's brakes do), zero (zero torque: the arm falls or coasts), or "
+         "hold (keep applying the last command)", choices=STALE_COMMANDS),
     Spec("omega_placement", "b0", "", "plant: ω acts on the robot (θ̈ += J⁺ω); b0: the "
          "controller adds it, the plant ignores /disturbance", choices=("b0", "plant"),
          read_only=True),
@@ -112,7 +113,7 @@ class PlantSimNode:
         self.stepper = PlantStepper(
             self.plant, step_ns=step_ns, steps=int(round(float(p["duration"]) / self.dt)),
             lockstep=self.lockstep, stale_ns=int(float(p["stale_command_timeout"]) * 1e9),
-            hold=p["stale_command"] == "hold", omega_on_plant=self.omega_on_plant)
+            stale_command=str(p["stale_command"]), omega_on_plant=self.omega_on_plant)
         self.expected = list(p["expected_nodes"])
         self.match_timeout = float(p["match_timeout"])
         self.publish_clock = bool(p["publish_clock"])

@@ -7,8 +7,9 @@ step it reports and owns the clocks. Tests call it directly.
 - **Lock-step**: after a state is published (:meth:`published`), the next valid command
   advances exactly one step — once ω for that instant is there too, when ω acts on the robot.
 - **Real-time**: :meth:`on_tick` (the node's timer at the step) integrates under the newest
-  valid command; a command older than ``stale_ns`` is replaced by zero torque, or kept with
-  ``hold``.
+  valid command. Once it is older than ``stale_ns``: ``brake`` (default) holds the posture as
+  a real arm's brakes do (θ̇ = 0, θ kept, actuators off), ``zero`` applies zero torque (the arm
+  falls or coasts), ``hold`` keeps applying the last command.
 
 The torque actually applied over the last step is :attr:`applied` (what the next state
 reports as JointState.effort), never the last command when that one was not applied.
@@ -23,7 +24,10 @@ from numpy.typing import NDArray
 
 from .plant import Plant, PlantError
 
-__all__ = ["PlantStepper", "Step"]
+__all__ = ["PlantStepper", "Step", "STALE_COMMANDS"]
+
+#: What the plant does once the command in force is stale (real-time mode).
+STALE_COMMANDS: tuple[str, ...] = ("brake", "zero", "hold")
 
 FloatArray = NDArray[np.float64]
 
@@ -42,7 +46,10 @@ class PlantStepper:
     """See the module doc. ``step_ns``: the plant step [ns]; ``steps``: the run's length."""
 
     def __init__(self, plant: Plant, *, step_ns: int, steps: int, lockstep: bool, stale_ns: int,
-                 hold: bool, omega_on_plant: bool) -> None:
+                 omega_on_plant: bool, stale_command: str = "brake") -> None:
+        if stale_command not in STALE_COMMANDS:
+            raise PlantError(f"stale_command: expected one of {', '.join(STALE_COMMANDS)}, got "
+                             f"{stale_command!r}")
         self.plant = plant
         self.n = plant.model.n
         self.m = plant.model.m
@@ -51,7 +58,8 @@ class PlantStepper:
         self.steps = int(steps)
         self.lockstep = lockstep
         self.stale_ns = int(stale_ns)
-        self.hold = hold
+        self.stale_command = stale_command
+        self.braked = 0  # real-time steps spent on the brakes
         self.omega_on_plant = omega_on_plant
         self.k = 0
         self.tau = np.zeros(self.n)          # last valid command
@@ -113,8 +121,10 @@ class PlantStepper:
         if self.done:
             return Step.NONE
         tau = self.tau
-        if self.tau_k is None or (self.k - self.tau_k) * self.step_ns > self.stale_ns:
-            if not self.hold:
+        if self.stale():
+            if self.stale_command == "brake":
+                return self._brake()
+            if self.stale_command == "zero":
                 tau = np.zeros(self.n)
         return self._integrate(tau, self._omega_now())
 
@@ -144,6 +154,15 @@ class PlantStepper:
             return Step.NONE if was else Step.BLOCKED  # BLOCKED once: the wait starts then
         self.blocked_on_omega = False
         return self._integrate(self.tau, w)
+
+    def _brake(self) -> Step:
+        """One step on the brakes: the posture is held, the actuators apply nothing."""
+        self.plant.v = np.zeros(self.n)
+        self.plant.t += self.dt
+        self.applied = np.zeros(self.n)
+        self.braked += 1
+        self.k += 1
+        return Step.FINISHED if self.k >= self.steps else Step.STEPPED
 
     def _integrate(self, tau: FloatArray, w: FloatArray | None) -> Step:
         try:

@@ -132,8 +132,8 @@ def test_health_level_says_what_is_true_now() -> None:
 def _stepper(lockstep: bool, **kw) -> PlantStepper:  # noqa: ANN003
     model = RobotModel.from_name("planar4")
     plant = Plant(model, np.zeros(4))
-    args = dict(step_ns=1_000_000, steps=5, lockstep=lockstep, stale_ns=2_000_000, hold=False,
-                omega_on_plant=False)
+    args = dict(step_ns=1_000_000, steps=5, lockstep=lockstep, stale_ns=2_000_000,
+                stale_command="zero", omega_on_plant=False)
     args.update(kw)
     return PlantStepper(plant, **args)
 
@@ -170,8 +170,8 @@ def test_bad_commands_are_counted_and_change_nothing() -> None:
 
 
 def test_realtime_stepper_applies_zero_or_holds_once_the_command_is_stale() -> None:
-    for hold, expect in ((False, [0.0, 0, 0, 0]), (True, [0.3, 0, 0, 0])):
-        st = _stepper(False, steps=100, hold=hold)
+    for mode, expect in (("zero", [0.0, 0, 0, 0]), ("hold", [0.3, 0, 0, 0])):
+        st = _stepper(False, steps=100, stale_command=mode)
         st.on_command([0.3, 0, 0, 0])
         for _ in range(3):  # the steps starting 0, 1, 2 ms after the command (≤ stale_ns)
             assert st.on_tick() is Step.STEPPED
@@ -274,3 +274,23 @@ def test_references_beyond_reach_or_far_ahead_are_dropped(puma: RobotModel) -> N
     loop.on_disturbance(1_000_000, np.array([1e308, 0.0, 0.0]))
     assert loop.counts["implausible"] == 3 and len(loop.refs) == 0 and len(loop.omegas) == 0
     assert loop.on_tick(now_ns=1_500_000).safe  # no usable reference: safe, not 1e308
+
+
+def test_realtime_stepper_brakes_by_default_once_the_command_is_stale() -> None:
+    """The default, as real arms do on loss of command: the posture is held (θ̇ = 0), the
+    actuators apply nothing — the arm neither falls nor coasts."""
+    st = _stepper(False, steps=100, stale_command="brake")
+    st.on_command([0.5, 0, 0, 0])
+    for _ in range(3):
+        st.on_tick()
+    assert np.any(st.plant.v != 0)
+    q_held = st.plant.q.copy()
+    for _ in range(50):
+        assert st.on_tick() is Step.STEPPED
+        np.testing.assert_array_equal(st.plant.q, q_held)
+        np.testing.assert_array_equal(st.plant.v, np.zeros(4))
+        np.testing.assert_array_equal(st.applied, np.zeros(4))
+    assert st.braked == 50
+    st.on_command([0.1, 0, 0, 0])  # a fresh command releases the brakes
+    st.on_tick()
+    assert np.any(st.plant.v != 0) and st.braked == 50

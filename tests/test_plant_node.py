@@ -69,7 +69,8 @@ def test_lockstep_without_commands_stops_with_a_message() -> None:
 
 def test_realtime_stale_command_falls_back_to_zero_torque() -> None:
     with runtime():
-        nodes, plant, fake = _plant("-p", "lockstep:=false", "-p", "stale_command_timeout:=0.02",
+        nodes, plant, fake = _plant("-p", "lockstep:=false", "-p", "stale_command:=zero",
+                                    "-p", "stale_command_timeout:=0.02",
                                     "-p", "duration:=5.0")
         fake.send([2.0, 0.0, 0.0, 0.0])
         assert wait_until(lambda: plant.tau_stamp is not None, nodes, 5)
