@@ -1,10 +1,11 @@
 """ros2_runtime: the small ROS 2 node interface of this suite, on two backends.
 
 - ``dds``: Cyclone DDS (PyPI ``cyclonedds``) speaking ROS 2 Jazzy's wire conventions;
-- ``rclpy``: a real ROS 2 install, when ``rclpy`` is importable.
+- ``rclpy``: a real ROS 2 install, when ``rclpy`` is importable and asked for.
 
-Selection: ``init(backend=...)``, else ``$RNN_ROS_BACKEND`` (``rclpy|dds|auto``), else rclpy
-if importable, else dds; the choice is logged at start. Typical node::
+Selection: ``init(backend=...)``, else ``$RNN_ROS_BACKEND`` (``rclpy|dds|auto``), else auto,
+which is dds (the path the tests run) even where rclpy imports; the choice and its reason are
+one log line at start. Typical node::
 
     import sys
     import ros2_runtime as rt
@@ -28,7 +29,7 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from .backend import ENV_VAR, select_backend
+from .backend import ENV_VAR, select_backend_with_reason
 from .clock import Clock, ClockType, Duration, Time
 from .errors import (
     ArgumentError,
@@ -100,6 +101,11 @@ __all__ = [
 ]
 
 _runtime: Any = None
+#: False after ``--disable-rosout-logs`` among init()'s arguments: rcl decides /rosout for the
+#: whole context from its global arguments (rcl logging.c rcl_logging_configure_with_output_handler
+#: sets g_rcl_logging_rosout_enabled; rclpy node.cpp creates a node's /rosout publisher only if
+#: rcl_logging_rosout_enabled() and enable_rosout).
+_rosout_enabled = True
 
 
 def init(
@@ -114,21 +120,25 @@ def init(
     ``args``: the full ``sys.argv`` (its ``--ros-args`` apply to every node). ``domain_id``
     overrides ``$ROS_DOMAIN_ID``. SIGINT/SIGTERM then make :func:`spin` return.
     """
-    global _runtime
+    global _runtime, _rosout_enabled
     if _runtime is not None:
         raise Ros2RuntimeError("ros2_runtime.init() called twice without shutdown()")
-    name = select_backend(backend)
+    name, reason = select_backend_with_reason(backend)
     if name == "rclpy":
         from .rclpy_backend import RclpyRuntime
 
         _runtime = RclpyRuntime(args, domain_id)
+        if install_signal_handlers:
+            _runtime.install_signal_handlers()
     else:
+        from .arguments import parse_ros_args
         from .dds.runtime import DdsRuntime
 
+        _rosout_enabled = parse_ros_args(args).rosout_enabled
         _runtime = DdsRuntime(args, domain_id)
         if install_signal_handlers:
             _runtime.context.install_signal_handlers()
-    Logger("ros2_runtime").info(_runtime.describe())
+    Logger("ros2_runtime").info(f"{_runtime.describe()}: {reason}")
     return name
 
 
@@ -155,16 +165,19 @@ def create_node(
     """A node named ``name`` in ``namespace``; ``args`` (a full argv) may carry ``--ros-args``
     (``-p``, ``--params-file``, ``-r`` incl. ``__node``/``__ns``). Calls :func:`init` if
     needed. ``parameter_overrides`` win over the command line. Log lines also go to /rosout
-    unless ``enable_rosout`` is false, and the node offers the six parameter services (and
+    unless ``enable_rosout`` is false or init() got ``--disable-rosout-logs``, and the node offers the six parameter services (and
     publishes /parameter_events) unless ``start_parameter_services`` is false (as in rclpy)."""
-    return _rt().create_node(
+    rt = _rt()
+    enable_rosout = enable_rosout and (rt.name != "dds" or _rosout_enabled)
+    return rt.create_node(
         name, namespace, args, parameter_overrides, enable_rosout, start_parameter_services
     )
 
 
 def _nodes(nodes: Any) -> list[Any]:
     if nodes is None:
-        return list(getattr(_rt(), "context").nodes) if backend_name() == "dds" else []
+        rt = _rt()
+        return list(rt.context.nodes) if rt.name == "dds" else list(rt.nodes)
     return list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
 
 
@@ -179,17 +192,8 @@ def spin_once(nodes: Any = None, timeout_sec: float | None = None) -> None:
 
 
 def spin_until(condition: Callable[[], bool], nodes: Any = None, timeout_sec: float | None = None) -> bool:
-    """Spin until ``condition()`` holds; False on timeout [s] or shutdown (dds backend)."""
+    """Spin until ``condition()`` holds; False on timeout [s] or shutdown."""
     rt = _rt()
-    if rt.name != "dds":
-        import time
-
-        deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
-        while not condition():
-            if deadline is not None and time.monotonic() > deadline:
-                return False
-            rt.spin_once(_nodes(nodes), 0.05)
-        return True
     return bool(rt.spin_until(_nodes(nodes), condition, timeout_sec))
 
 
@@ -222,7 +226,8 @@ def request_shutdown() -> None:
 
 def shutdown() -> None:
     """Destroy every node and the participant; safe to call twice."""
-    global _runtime
+    global _runtime, _rosout_enabled
+    _rosout_enabled = True
     if _runtime is not None:
         runtime, _runtime = _runtime, None
         runtime.close()

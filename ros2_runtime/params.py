@@ -4,7 +4,9 @@ override resolution, and a typed, validated parameter store for one node.
 Typing of a plain (unquoted) YAML scalar follows rcl_yaml_param_parser: ``true/yes/on/y``
 (3 casings) and their negatives are bool; what C ``strtol(s, 0)`` parses whole is an integer
 (so ``0x1A`` is 26 and ``010`` is 8); what ``strtod`` parses whole is a double (``1e3``,
-``.inf``, ``nan``); anything else, and every quoted scalar, is a string. A sequence takes its
+``.inf``, ``nan``); anything else, every quoted scalar and every ``!!str``-tagged one
+(``!!str 1e3``, ``!!str y``) is a string. Block scalars (``|``, ``>``) are typed like plain
+ones, as parse.c's get_value looks only at the quoted styles. A sequence takes its
 elements' type, which must all be the same.
 """
 
@@ -99,7 +101,6 @@ _STRTOD = re.compile(
     re.IGNORECASE,
 )
 _STR_TAG = "tag:yaml.org,2002:str"
-_RESOLVER = yaml.resolver.Resolver()
 _INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
 
 
@@ -139,12 +140,28 @@ def _strtod(text: str) -> float | None:
     return value
 
 
+class _TagLoader(yaml.SafeLoader):
+    """Composes like yaml.compose, and marks each scalar written with an explicit tag: the
+    composed node alone cannot tell ``!!str 1e3`` from a plain ``1e3`` (PyYAML resolves both
+    to ``str``, its YAML 1.1 float needs a dot), which rcl types differently."""
+
+    def compose_scalar_node(self, anchor: Any) -> yaml.ScalarNode:
+        tag = self.peek_event().tag
+        node = super().compose_scalar_node(anchor)
+        node.explicit_tag = None if tag in (None, "!") else tag  # type: ignore[attr-defined]
+        return node
+
+
+def _compose(text: str) -> yaml.Node | None:
+    return yaml.compose(text, Loader=_TagLoader)
+
+
 def _scalar(node: yaml.ScalarNode, where: str) -> tuple[Any, ParameterType]:
     text = node.value
-    if node.style in ("'", '"', "|", ">"):
+    if getattr(node, "explicit_tag", None) == _STR_TAG:
+        return text, ParameterType.STRING  # parse.c get_value: YAML_STR_TAG is a string
+    if node.style in ("'", '"'):  # get_value: only the quoted styles are always strings
         return text, ParameterType.STRING
-    if node.tag == _STR_TAG and _RESOLVER.resolve(yaml.ScalarNode, text, (True, False)) != _STR_TAG:
-        return text, ParameterType.STRING  # an explicit !!str tag, which rcl honours
     if text == "":
         raise ParametersFileError(f"{where}: no value")
     if text in _TRUE:
@@ -182,7 +199,7 @@ def _value(node: yaml.Node, where: str) -> Any:
 def parse_yaml_value(text: str, name: str = "?") -> Any:
     """Type a ``-p name:=text`` value as rcl does (rcl_parse_yaml_value)."""
     try:
-        node = yaml.compose(text)
+        node = _compose(text)
     except yaml.YAMLError as exc:
         raise ParametersFileError(f"parameter '{name}': invalid YAML value {text!r}: {exc}") from exc
     if node is None:
@@ -225,7 +242,7 @@ def load_params_file(path: str) -> list[tuple[str, dict[str, Any]]]:
     except OSError as exc:
         raise ParametersFileError(f"cannot read parameters file {path!r}: {exc}") from exc
     try:
-        root = yaml.compose(text)
+        root = _compose(text)
     except yaml.YAMLError as exc:
         raise ParametersFileError(f"parameters file {path!r} is not valid YAML: {exc}") from exc
     out: list[tuple[str, dict[str, Any]]] = []

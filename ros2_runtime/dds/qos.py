@@ -1,9 +1,13 @@
 """ROS QoS profile -> Cyclone DDS QoS, as rmw_cyclonedds create_readwrite_qos does it.
 
-SYSTEM_DEFAULT resolves to KEEP_LAST 1 / RELIABLE (Cyclone's 100 ms blocking) / VOLATILE,
-set explicitly, since the Python binding's reader default would be best effort; RELIABLE
-blocks indefinitely; TRANSIENT_LOCAL writers keep ``durability_service.history`` = the history, so
-late joiners get ``depth`` samples; autodispose off; XCDR1 pinned; the type hash in USER_DATA.
+As rmw_cyclonedds_cpp 2.2 (Jazzy) rmw_node.cpp create_readwrite_qos: SYSTEM_DEFAULT history
+is KEEP_LAST with the profile's depth (depth 0, "system default", is KEEP_LAST 1);
+SYSTEM_DEFAULT reliability is RELIABLE with an infinite max blocking time, like RELIABLE (set
+explicitly, since the Python binding's reader default would be best effort); SYSTEM_DEFAULT
+durability is VOLATILE; SYSTEM_DEFAULT liveliness is AUTOMATIC, and the lease duration is kept
+(infinite when unspecified) whatever the liveliness kind. TRANSIENT_LOCAL writers keep
+``durability_service.history`` = the history, so late joiners get ``depth`` samples;
+autodispose off; XCDR1 pinned; the type hash in USER_DATA.
 """
 
 from cyclonedds.core import Policy, Qos
@@ -28,15 +32,11 @@ def _common(profile: QoSProfile, user_data: bytes | None) -> list[object]:
         Policy.WriterDataLifecycle(autodispose=False),
         Policy.DataRepresentation(use_cdrv0_representation=True),
     ]
-    if profile.history is HistoryPolicy.KEEP_LAST:
-        policies.append(Policy.History.KeepLast(profile.depth))
-    elif profile.history is HistoryPolicy.KEEP_ALL:
+    if profile.history is HistoryPolicy.KEEP_ALL:
         policies.append(Policy.History.KeepAll)
-    else:
-        policies.append(Policy.History.KeepLast(1))
-    if profile.reliability is ReliabilityPolicy.SYSTEM_DEFAULT:
-        policies.append(Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)))
-    elif profile.reliability is ReliabilityPolicy.RELIABLE:
+    else:  # KEEP_LAST and SYSTEM_DEFAULT; depth 0 (RMW_QOS_POLICY_DEPTH_SYSTEM_DEFAULT) is 1
+        policies.append(Policy.History.KeepLast(profile.depth or 1))
+    if profile.reliability in (ReliabilityPolicy.RELIABLE, ReliabilityPolicy.SYSTEM_DEFAULT):
         policies.append(Policy.Reliability.Reliable(max_blocking_time=_INFINITY))
     elif profile.reliability is ReliabilityPolicy.BEST_EFFORT:
         policies.append(Policy.Reliability.BestEffort)
@@ -53,7 +53,7 @@ def _common(profile: QoSProfile, user_data: bytes | None) -> list[object]:
         if profile.liveliness_lease_duration_ns == INFINITE
         else profile.liveliness_lease_duration_ns
     )
-    if profile.liveliness is LivelinessPolicy.AUTOMATIC:
+    if profile.liveliness in (LivelinessPolicy.AUTOMATIC, LivelinessPolicy.SYSTEM_DEFAULT):
         policies.append(Policy.Liveliness.Automatic(lease_duration=lease))
     elif profile.liveliness is LivelinessPolicy.MANUAL_BY_TOPIC:
         policies.append(Policy.Liveliness.ManualByTopic(lease_duration=lease))

@@ -163,8 +163,10 @@ def test_throttled_logging() -> None:
 
 # -- backend selection -----------------------------------------------------------------
 SELECT_TABLE = [
-    (None, {}, True, "rclpy"),
+    (None, {}, True, "dds"),  # auto is the tested dds path even where rclpy imports
     (None, {}, False, "dds"),
+    (None, {"RNN_ROS_BACKEND": "auto"}, True, "dds"),
+    (None, {"RNN_ROS_BACKEND": "rclpy"}, True, "rclpy"),
     (None, {"RNN_ROS_BACKEND": "dds"}, True, "dds"),
     (None, {"RNN_ROS_BACKEND": "RCLPY"}, True, "rclpy"),
     (None, {"RNN_ROS_BACKEND": "auto"}, False, "dds"),
@@ -175,6 +177,17 @@ SELECT_TABLE = [
 @pytest.mark.parametrize(("requested", "env", "importable", "expected"), SELECT_TABLE)
 def test_select_backend(requested, env, importable, expected) -> None:  # noqa: ANN001
     assert select_backend(requested, env, probe=lambda: importable) == expected
+
+
+def test_select_backend_reason_is_one_line() -> None:
+    from ros2_runtime.backend import select_backend_with_reason
+
+    name, why = select_backend_with_reason(None, {}, probe=lambda: True)
+    assert name == "dds" and "RNN_ROS_BACKEND=rclpy selects it" in why and "\n" not in why
+    assert select_backend_with_reason(None, {"RNN_ROS_BACKEND": "rclpy"}, probe=lambda: True) == (
+        "rclpy", "requested by RNN_ROS_BACKEND")
+    assert select_backend_with_reason("dds", {}, probe=lambda: True)[1] == (
+        "requested by init(backend=...)")
 
 
 def test_select_backend_errors() -> None:
