@@ -11,7 +11,8 @@ ros2_controllers' tests drive ``update()``: call ``on_state`` / ``on_reference``
 - **Real-time**: ``on_tick`` (the node's timer at the control rate) acts on the newest state,
   with the reference at that state's stamp (exact, or the latest earlier sample advanced by at
   most ``reference_timeout_ns``); if no state is newer than ``state_timeout_ns``, or there is no
-  reference, it returns the safe command.
+  reference, it returns the safe command — blended in over ``blend_s`` and out again once
+  control has held for ``resume_ticks`` periods, so that a hiccup is no torque step.
 
 Every command leaves through :meth:`ControlLoop._command`: finite and inside [τ⁻, τ⁺] (unless
 the configuration asks for an unclipped baseline), whatever happened before. Nothing raised
@@ -225,7 +226,8 @@ class ControlLoop:
     def __init__(self, controller: Controller, *, lockstep: bool, state_timeout_ns: int,
                  reference_timeout_ns: int, await_omega: bool, diagnostics_window_ns: int,
                  log: Log | None = None, monotonic_ns: Callable[[], int] = time.monotonic_ns,
-                 envelope: Envelope | None = None) -> None:
+                 envelope: Envelope | None = None, blend_s: float = 0.05,
+                 resume_ticks: int = 10) -> None:
         self.controller = controller
         self.model = controller.model
         self.lockstep = lockstep
@@ -244,12 +246,17 @@ class ControlLoop:
         self.pending: list[tuple[int, FloatArray, FloatArray]] = []
         self.counts = {"instants": 0, "infeasible": 0, "not_converged": 0, "stale": 0,
                        "dropped_states": 0, "dropped_samples": 0, "safe": 0,
-                       "callback_errors": 0, "implausible": 0}
+                       "callback_errors": 0, "implausible": 0, "safe_episodes": 0}
         self.health = Health(int(diagnostics_window_ns), monotonic_ns)
         self.timing = Timing(self.config.dt)
         self.packer = StatePacker(self.model.n, self.model.m)
         self._state_rx_ns = 0
         self._last_now_ns = 0  # the node's clock as of the last joint state or tick [ns]
+        self.blend_ns = int(blend_s * 1e9)
+        self.resume_ticks = int(resume_ticks)
+        self._safe_weight = 0.0
+        self._fresh = 0
+        self._last_control: FloatArray | None = None
         #: called with True when the reported level rises (the shell publishes at once).
         self.on_level_rise: Callable[[], None] = lambda: None
 
@@ -346,11 +353,51 @@ class ControlLoop:
         self.log.error(f"dropped {topic} sample: {reason}", throttle_duration_sec=1.0)
 
     def on_tick(self, now_ns: int) -> Command:
-        """Real-time deadline at ``now_ns`` (node clock): the command for this period."""
+        """Real-time deadline at ``now_ns`` (node clock): the command for this period, blended
+        (see :meth:`_blend`) so that entering or leaving the safe command is no torque step."""
         try:
-            return self._tick(now_ns)
+            cmd = self._tick(now_ns)
         except Exception as exc:  # noqa: BLE001 - a failing period still gets the safe command
-            return self._failed("control period", exc, True)[0]
+            cmd = self._failed("control period", exc, True)[0]
+        return self._blend(cmd)
+
+    def _blend(self, cmd: Command) -> Command:
+        """τ = (1 − a)·τ_control + a·τ_safe, with a ramping to 1 over ``blend_ns`` while the
+        safe command is due and back to 0 once control has resumed for ``resume_ticks``
+        periods in a row (hysteresis: one late state does not toggle it). τ_control is the
+        last controlled command while the safe one is due. A convex mix of two commands inside
+        [τ⁻, τ⁺] stays inside. ``blend_ns = 0``: no blending."""
+        if self.blend_ns <= 0:
+            return cmd
+        step = self.config.dt * 1e9 / self.blend_ns
+        if cmd.safe:
+            self._fresh = 0
+            if self._safe_weight == 0.0:
+                self.counts["safe_episodes"] += 1
+            self._safe_weight = min(1.0, self._safe_weight + step)
+            base = self._last_control
+            safe_tau = cmd.tau
+        else:
+            self._fresh += 1
+            self._last_control = cmd.tau
+            if self._safe_weight == 0.0:
+                return cmd
+            if self._fresh >= self.resume_ticks:
+                self._safe_weight = max(0.0, self._safe_weight - step)
+            base = cmd.tau
+            safe_tau = self._gate(self.controller.safe_torque(*self._last_safe_state()))
+        a = self._safe_weight
+        if base is None or a >= 1.0:
+            return cmd if cmd.safe else Command(safe_tau)
+        tau = self._gate((1.0 - a) * base + a * safe_tau)
+        record = cmd.record
+        if record is not None:  # the record carries what was published
+            record = record.copy()
+            record[self.packer.slices["tau"]] = tau
+        return Command(tau, record)
+
+    def _last_safe_state(self) -> tuple[FloatArray | None, FloatArray | None]:
+        return self.last_good if self.last_good is not None else (None, None)
 
     # -- acting ------------------------------------------------------------------------------
     def _tick(self, now_ns: int) -> Command:

@@ -49,6 +49,10 @@ _NODE_SPECS = [
          low=0.0, low_open=True),
     Spec("match_timeout", 30.0, "s", "give up (exit 2) if the peers are not matched by then",
          low=0.0, low_open=True),
+    Spec("safe_blend_time", 0.05, "s", "real-time: entering and leaving the safe command blends "
+         "the torque over this time (0: switch at once)", low=0.0),
+    Spec("safe_resume_periods", 10, "", "real-time: control periods in a row before blending "
+         "back out of the safe command (hysteresis)", low=1),
     Spec("plausible_position_margin", 1.0, "rad", "joint states beyond the angle limits (the "
          "wider of the robot file's and θ±) by more than this are dropped", low=0.0,
          read_only=True),
@@ -111,6 +115,7 @@ class RnnControllerNode:
             stamp_tolerance_s=float(p["stamp_tolerance"]))
         self.loop = ControlLoop(
             controller, lockstep=self.lockstep, envelope=envelope,
+            blend_s=float(p["safe_blend_time"]), resume_ticks=int(p["safe_resume_periods"]),
             state_timeout_ns=int(float(p["state_timeout"]) * 1e9),
             reference_timeout_ns=int(float(p["reference_timeout"]) * 1e9),
             await_omega=bool(p["disturbance_required"]),

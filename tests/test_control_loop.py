@@ -294,3 +294,50 @@ def test_realtime_stepper_brakes_by_default_once_the_command_is_stale() -> None:
     st.on_command([0.1, 0, 0, 0])  # a fresh command releases the brakes
     st.on_tick()
     assert np.any(st.plant.v != 0) and st.braked == 50
+
+
+def test_entering_and_leaving_the_safe_command_is_blended_with_hysteresis(puma: RobotModel) -> None:
+    """Real-time: a lost state stream ramps the torque to the safe command over blend_s (no
+    step), one fresh state does not switch back, resume_ticks in a row ramp it back out."""
+    config = ControllerConfig.from_params(puma, {})
+    loop = ControlLoop(Controller(puma, config), lockstep=False, state_timeout_ns=5_000_000,
+                       reference_timeout_ns=50_000_000, await_omega=False,
+                       diagnostics_window_ns=10**9, blend_s=0.02, resume_ticks=5)
+    q = np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
+    r = puma.forward_kinematics(q)
+    t = 0
+    taus = []
+
+    def tick(fresh: bool) -> Command:
+        nonlocal t
+        t += 1_000_000
+        if fresh:
+            loop.on_reference(t, r + 0.05, np.zeros(3), np.zeros(3))
+            loop.on_state(t, NAMES, q, np.zeros(6), now_ns=t)
+        cmd = loop.on_tick(now_ns=t)
+        taus.append(cmd.tau)
+        return cmd
+
+    for _ in range(20):
+        assert not tick(True).safe
+    tau_ctrl = taus[-1]
+    safe = loop.controller.safe_torque(q, np.zeros(6))
+    assert np.max(np.abs(tau_ctrl - safe)) > 1.0  # a real jump to smooth out
+    for _ in range(40):  # the stream stops: stale after 5 ms, then 20 ms of blending
+        tick(False)
+    np.testing.assert_allclose(taus[-1], safe, atol=1e-12)
+    jumps = np.max(np.abs(np.diff(np.array(taus), axis=0)), axis=1)
+    assert jumps.max() <= np.max(np.abs(tau_ctrl - safe)) / 20 + 1e-9  # 20 steps of 1 ms
+    assert loop.counts["safe_episodes"] == 1
+    n = len(taus)
+    tick(True)  # one fresh state: still (all but) the safe command
+    np.testing.assert_allclose(taus[-1], safe, atol=1e-9)
+    tick(False)
+    for _ in range(60):
+        tick(True)
+    assert loop.counts["safe_episodes"] == 1
+    later = np.max(np.abs(np.diff(np.array(taus[n:]), axis=0)), axis=1)
+    assert later.max() <= np.max(np.abs(tau_ctrl - safe)) / 20 + 1.0
+    assert not np.allclose(taus[-1], safe)  # back to control
+    for tau in taus:
+        assert np.all(np.abs(tau) <= 40.0)

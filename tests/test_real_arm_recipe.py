@@ -258,6 +258,12 @@ def write_params(path: Path) -> dict:
     scenario = yaml.safe_load(SCENARIO.read_text())
     keep = ("/**", "trajectory_publisher", "rnn_controller")  # also as /**/NODE (any namespace)
     params = {k: v for k, v in scenario.items() if k.removeprefix("/**/") in keep}
+    # Blending into and out of the safe command mixes the two; this test checks that every
+    # command is exactly a record's τ or the safe one, so it switches without blending
+    # (tests/test_control_loop.py tests the blend itself).
+    for k, v in params.items():
+        if k.removeprefix("/**/") == "rnn_controller":
+            v["ros__parameters"]["safe_blend_time"] = 0.0
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return scenario
 
