@@ -16,15 +16,18 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from disturbance_injector.disturbances import Disturbance, disturbance_from_params
 from plant_sim.plant import Plant
+from plant_sim.schedule import ParameterChange, parse_parameter_changes
 from rnn_controller.config import ControllerConfig, controller_params, run_meta
+from rnn_controller.config import PARAMETERS as CONTROLLER_PARAMETERS
 from rnn_controller.controller import Controller, Reference
+from rnn_controller.tuning import retune, widest_limits
 from robot_model import RobotModel, model_from_params
 from trajectory_publisher.paths import Path as TaskPath
 from trajectory_publisher.paths import path_from_params
@@ -47,6 +50,8 @@ class Setup:
     plant: Plant
     dt: float
     steps: int
+    changes: list[ParameterChange] = field(default_factory=list)
+    """Scheduled parameter changes (``plant_sim: parameter_changes``), applied in :func:`run`."""
 
     @property
     def omega_on_plant(self) -> bool:
@@ -71,7 +76,40 @@ def build_setup(scenario: Scenario) -> Setup:
                   integrator=str(pparams.get("integrator", "rk4")))
     dt = step_ns(config.dt) / 1e9
     steps = int(round(scenario.duration / dt))
-    return Setup(scenario, model, path, dist, Controller(model, config), plant, dt, steps)
+    try:
+        changes = parse_parameter_changes(pparams.get("parameter_changes", []), step_ns(config.dt))
+    except ValueError as exc:
+        raise ScenarioError(f"scenario {scenario.name}: {exc}") from None
+    other = sorted({c.node for c in changes} - {"rnn_controller"})
+    if other:
+        raise ScenarioError(f"scenario {scenario.name}: parameter_changes for {other}: the "
+                            f"in-process run changes rnn_controller's parameters only")
+    return Setup(scenario, model, path, dist, Controller(model, config), plant, dt, steps, changes)
+
+
+def _retuner(setup: Setup) -> Callable[[ParameterChange], None]:
+    """Applies a scheduled change to the controller with the node's rules
+    (:func:`rnn_controller.tuning.retune`); an invalid one ends the run with its reason."""
+    model, ctrl = setup.model, setup.controller
+    cparams = setup.scenario.params("rnn_controller")
+    values = {k: cparams.get(k, d) for k, (d, _doc) in CONTROLLER_PARAMETERS.items()}
+    cfg, b = ctrl.config, ctrl.config.bounds
+    start = {"position_lower": b.position_lower, "position_upper": b.position_upper,
+             "velocity_lower": b.velocity_lower, "velocity_upper": b.velocity_upper,
+             "acceleration_lower": b.acceleration_lower, "acceleration_upper": b.acceleration_upper,
+             "torque_lower": cfg.tau_lower, "torque_upper": cfg.tau_upper}
+    wide = widest_limits(model, start)
+
+    def apply(change: ParameterChange) -> None:
+        nonlocal values
+        try:
+            new, values = retune(model, values, {change.name: change.value}, wide)
+        except Exception as exc:  # noqa: BLE001 - ConfigError and friends: one clear line
+            raise ScenarioError(f"scenario {setup.scenario.name}: parameter change "
+                                f"{change.describe()} refused: {exc}") from None
+        ctrl.config = new
+
+    return apply
 
 
 def step_ns(dt: float) -> int:
@@ -87,6 +125,11 @@ def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeS
     cfg = ctrl.config
     meta = run_meta(cfg, model, scenario=sc.name, transient_s=sc.transient, disturbance=setup.disturbance.kind,
                     path=setup.path.name)
+    if setup.changes:
+        meta["parameter_changes"] = [f"t = {c.k * step_ns(setup.dt) * 1e-9:g} s: "
+                                     f"{c.describe()}" for c in setup.changes]
+    retune_now = _retuner(setup)
+    pending = list(setup.changes)
     out = TimeSeriesBuilder(setup.steps, model.n, model.m, meta)
     dt = setup.dt
     dt_ns = step_ns(dt)
@@ -94,6 +137,8 @@ def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeS
     next_report = t_wall + 2.0
     for k in range(setup.steps):
         t = (k * dt_ns) * 1e-9
+        while pending and pending[0].k <= k:  # before instant k, as the node suite does
+            retune_now(pending.pop(0))
         q, v = plant.q, plant.v
         ps = setup.path(t)
         w = setup.disturbance(t)

@@ -36,6 +36,7 @@ from ros2_runtime.suite import (QOS_CLOCK_PUB, QOS_RELIABLE, READY_TOPIC, ReadyW
                                 set_stamp, stamp_ns)
 
 from .plant import INTEGRATORS, Plant, PlantError
+from .schedule import ParameterChange, parse_parameter_changes
 from .stepper import STALE_COMMANDS, PlantStepper, Step
 
 __all__ = ["PlantSimNode", "main", "PARAMETERS", "SCHEMA"]
@@ -78,6 +79,9 @@ SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "s
          **_POS),
     Spec("publish_clock", True, "", "real-time: also publish /clock with the time it stamps "
          "(lock-step always does)", read_only=True),
+    Spec("parameter_changes", [], "", "lock-step: changes 'T NODE NAME VALUE' the plant sets "
+         "over NODE's ~/set_parameters before it publishes the state of the first instant ≥ T s "
+         "(plant_sim/schedule.py)", type="string[]", read_only=True),
     Spec("base_dir", ".", "", "relative robot_description_file paths start here",
          read_only=True),
 ])
@@ -115,6 +119,15 @@ class PlantSimNode:
             lockstep=self.lockstep, stale_ns=int(float(p["stale_command_timeout"]) * 1e9),
             stale_command=str(p["stale_command"]), omega_on_plant=self.omega_on_plant)
         self.expected = list(p["expected_nodes"])
+        self.changes = parse_parameter_changes(list(p["parameter_changes"]), step_ns)
+        if self.changes and not self.lockstep:
+            raise PlantError("parameter 'parameter_changes': scheduled changes need lock-step "
+                             "(the plant sets them at exact instants)")
+        self._set_srv = rt.get_service_type("rcl_interfaces/srv/SetParameters") \
+            if self.changes else None
+        self._clients = {c.node: node.create_client(self._set_srv, f"{c.node}/set_parameters")
+                         for c in self.changes}
+        self._changing: ParameterChange | None = None
         self.match_timeout = float(p["match_timeout"])
         self.publish_clock = bool(p["publish_clock"])
 
@@ -171,6 +184,8 @@ class PlantSimNode:
                 f"publisher on {self.command_topic}": self.cmd_sub.get_publisher_count() >= 1}
         if self.dist_sub is not None:
             need[f"publisher on {res('disturbance')}"] = self.dist_sub.get_publisher_count() >= 1
+        for target, client in self._clients.items():
+            need[f"service {res(target)}/set_parameters"] = client.service_is_ready()
         for name in self.ready.missing(self.expected):
             need[f"ready from node {name!r} on {res(READY_TOPIC)}"] = False
         return need
@@ -234,6 +249,9 @@ class PlantSimNode:
         or /clock with use_sim_time), as a real arm's joint_state_broadcaster stamps them; /clock
         then carries that same time, so that use_sim_time nodes stay on the plant's time."""
         st = self.stepper
+        if self.changes and self.changes[0].k <= st.k:  # set it first, publish on the reply
+            self._send_change(self.changes.pop(0))
+            return
         t = st.t_ns if self.lockstep else self.node.get_clock().now().nanoseconds
         if st.k % 500 == 0:
             now = time.monotonic()
@@ -254,10 +272,40 @@ class PlantSimNode:
         st.published()
         self.wait_since = time.monotonic()
 
+    def _send_change(self, change: ParameterChange) -> None:
+        assert self._set_srv is not None
+        T = rt.get_message_type
+        param = T("rcl_interfaces/msg/Parameter")()
+        param.name = change.name
+        param.value = _parameter_value(T("rcl_interfaces/msg/ParameterValue")(), change.value)
+        req = self._set_srv.Request()
+        req.parameters = [param]
+        self._changing = change
+        self.wait_since = time.monotonic()
+        future = self._clients[change.node].call_async(req)
+        future.add_done_callback(lambda f: self._change_done(change, f))
+
+    def _change_done(self, change: ParameterChange, future: Any) -> None:
+        self._changing = None
+        try:
+            result = future.result().results[0]
+        except Exception as exc:  # noqa: BLE001 - no reply at all
+            result, reason = None, str(exc)
+        if result is None or not result.successful:
+            reason = reason if result is None else result.reason
+            self.log.error(f"scheduled change {change.describe()} at t = "
+                           f"{self.stepper.t_ns * 1e-9:.3f} s refused: {reason}; stopping")
+            self.exit_code, self.done = 1, True
+            return
+        self.log.info(f"t = {self.stepper.t_ns * 1e-9:.3f} s: set {change.describe()}")
+        self._publish_step()
+
     def on_watchdog(self) -> None:
         if self.done or not self.lockstep:
             return
         what = self.stepper.waiting_for()
+        if self._changing is not None:
+            what = f"a reply of {self._changing.node}/set_parameters"
         if what and time.monotonic() - self.wait_since > self.command_timeout:
             if what == "an effort command":
                 what = f"an effort command on {self.command_topic}"
@@ -277,6 +325,29 @@ class PlantSimNode:
                       f"time ({sim / max(wall, 1e-9):.2f}x real time); {self.ignored} commands "
                       f"ignored{lat_txt}")
         self.done = True
+
+
+def _parameter_value(msg: Any, value: Any) -> Any:
+    """An rcl_interfaces/ParameterValue for a YAML value (type codes of ParameterType)."""
+    if isinstance(value, bool):
+        msg.type, msg.bool_value = 1, value
+    elif isinstance(value, int):
+        msg.type, msg.integer_value = 2, value
+    elif isinstance(value, float):
+        msg.type, msg.double_value = 3, value
+    elif isinstance(value, str):
+        msg.type, msg.string_value = 4, value
+    elif isinstance(value, list) and value and all(isinstance(v, str) for v in value):
+        msg.type, msg.string_array_value = 9, list(value)
+    elif isinstance(value, list) and value and all(isinstance(v, bool) for v in value):
+        msg.type, msg.bool_array_value = 6, list(value)
+    elif isinstance(value, list) and value and all(isinstance(v, int) for v in value):
+        msg.type, msg.integer_array_value = 7, list(value)
+    elif isinstance(value, list) and value and all(isinstance(v, (int, float)) for v in value):
+        msg.type, msg.double_array_value = 8, [float(v) for v in value]
+    else:
+        raise PlantError(f"parameter_changes: cannot send {value!r} as a parameter value")
+    return msg
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,6 +30,7 @@ from .config import PARAMETERS as CONTROL_PARAMETERS
 from .config import PER_JOINT, ControllerConfig, run_meta
 from .controller import Controller
 from .loop import Command, ControlLoop, Envelope
+from .tuning import retune, widest_limits
 
 __all__ = ["RnnControllerNode", "main", "SCHEMA", "ROBOT_SCHEMA", "NODE_PARAMETERS"]
 
@@ -126,7 +127,7 @@ class RnnControllerNode:
         # Live tuning: a set is vetted with the start-up rules, then applied between two
         # instants (the executor runs parameter services between callbacks).
         self.values = dict(p)
-        self._wide = _widest_limits(urdf, p)
+        self._wide = widest_limits(self.model, p)
         self._staged: tuple[ControllerConfig, dict[str, Any]] | None = None
         node.add_on_set_parameters_callback(self._vet)
         node.add_post_set_parameters_callback(self._apply)
@@ -169,22 +170,14 @@ class RnnControllerNode:
 
     # -- live tuning -------------------------------------------------------------------------
     def _vet(self, params: list[Any]) -> "_Verdict":
-        """Accept a set only if the whole new configuration passes the start-up validation and
-        no limit gets wider than the robot file's (or the start-up value, where wider)."""
-        merged = dict(self.values)
-        merged.update({p.name: p.value for p in params})
+        """Accept a set only under the rules of :mod:`rnn_controller.tuning` (node-only
+        parameters such as the timeouts were checked by their schema already)."""
+        changes = {p.name: p.value for p in params if p.name in CONTROL_PARAMETERS}
         try:
-            cfg = ControllerConfig.from_params(self.model, {k: merged[k] for k in CONTROL_PARAMETERS})
+            cfg, merged = retune(self.model, self.values, changes, self._wide)
         except Exception as exc:  # noqa: BLE001 - the reason goes back to the caller
             return _Verdict(False, str(exc))
-        for p in params:
-            if p.name in self._wide:
-                lo_or_hi, bound = self._wide[p.name]
-                v = np.asarray(p.value, dtype=float)
-                wider = v < bound - 1e-12 if lo_or_hi == "lower" else v > bound + 1e-12
-                if np.any(wider):
-                    return _Verdict(False, f"{p.name} may not be wider than the robot file's "
-                                           f"limits {bound.tolist()}")
+        merged.update({p.name: p.value for p in params})
         self._staged = (cfg, merged)
         return _Verdict(True, "")
 
@@ -336,18 +329,6 @@ class _Verdict:
 
     def __init__(self, successful: bool, reason: str) -> None:
         self.successful, self.reason = successful, reason
-
-
-def _widest_limits(urdf: dict[str, Any], start: dict[str, Any]) -> dict[str, tuple[str, Any]]:
-    """Per limit parameter: ("lower"|"upper", the widest value a live set may give) — the robot
-    file's limit, or the start-up value where that is wider (acceleration: the start-up one)."""
-    out: dict[str, tuple[str, Any]] = {}
-    for name in PER_JOINT:
-        side = "lower" if name.endswith("_lower") else "upper"
-        s = np.asarray(start[name], dtype=float)
-        u = np.asarray(urdf.get(name, s), dtype=float)
-        out[name] = (side, np.minimum(s, u) if side == "lower" else np.maximum(s, u))
-    return out
 
 
 def _vec(v: Any, m: int) -> np.ndarray:

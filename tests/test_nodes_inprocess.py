@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import ros2_runtime as rt
-from node_harness import Collector, make_suite, records, runtime, scenario_args, start_nodes, wait_until
+from node_harness import ROOT, Collector, make_suite, records, runtime, scenario_args, start_nodes, wait_until
 from ros2_runtime.convert import joint_state_from_numpy
 from ros2_runtime.suite import QOS_RELIABLE, Ready, set_stamp
 
@@ -234,3 +234,34 @@ def test_two_suites_in_namespaces_share_a_domain_without_crossing() -> None:
         tau = np.array([r["tau"] for r in recs[ns]])
         assert len(tau) == len(ts)
         np.testing.assert_array_equal(tau, ts.tau)
+
+
+def test_scheduled_parameter_changes_apply_at_the_same_instant_in_process_and_over_services(
+        tmp_path) -> None:  # noqa: ANN001
+    """parameter_changes: rnn-sim applies them to its controller, the lock-step plant sets them
+    over the controller's ~/set_parameters before the state of that instant: same numbers."""
+    text = (ROOT / "scenarios" / "puma_butterfly.yaml").read_text()
+    text = text.replace("/**/plant_sim:\n  ros__parameters:\n",
+                        "/**/plant_sim:\n  ros__parameters:\n    parameter_changes: "
+                        "['0.15 rnn_controller alpha 40.0', '0.25 rnn_controller gamma 5.0']\n")
+    f = tmp_path / "tuned.yaml"
+    f.write_text(text)
+    duration = 0.4
+    with runtime():
+        nodes, objs = make_suite(scenario_args(f, "-p", f"duration:={duration}"))
+        spy = rt.create_node("spy")
+        col = Collector(spy, "std_msgs/msg/Float64MultiArray", "/rnn_controller/state")
+        start_nodes(list(objs.values()), nodes, timeout=20)
+        plant = objs["plant_sim"]
+        assert wait_until(lambda: plant.done and len(col.msgs) >= plant.steps, nodes + [spy],
+                          timeout=60)
+        assert plant.exit_code == 0
+        assert objs["rnn_controller"].node.get_parameter("gamma").value == 5.0
+        recs = records(col.msgs)
+    ts = sim_run(str(f), duration)
+    plain = sim_run("puma_butterfly", duration)
+    tau = np.array([r["tau"] for r in recs])
+    np.testing.assert_array_equal(tau, ts.tau)
+    k = 150  # the first instant with t ≥ 0.15 s: before it the runs agree, after it they do not
+    np.testing.assert_array_equal(ts.tau[:k], plain.tau[:k])
+    assert not np.array_equal(ts.tau[k:k + 5], plain.tau[k:k + 5])
