@@ -1,4 +1,4 @@
-"""robot_model: URDF robots (PUMA 560, 4-DOF planar arm) and their kinematics and dynamics.
+"""robot_model: URDF robots (PUMA 560, 4-DOF planar arm, Franka Panda): kinematics, dynamics.
 
 Plain numpy + Pinocchio; no ROS. The main entry point is :class:`RobotModel`::
 
@@ -15,12 +15,24 @@ from robot_model.errors import (
     UnknownJointError,
     UnknownRobotError,
 )
-from robot_model.model import PACKAGED_ROBOTS, TASKS, JointLimits, ModelTerms, RobotModel
+from robot_model.model import (
+    EXTERNAL_ROBOTS,
+    PACKAGED_ROBOTS,
+    ROBOT_NAMES,
+    TASKS,
+    ExternalRobot,
+    JointLimits,
+    ModelTerms,
+    RobotModel,
+)
 from robot_model.params import ROBOT_PARAMETERS, model_from_params
 from robot_model.sidecar import Sidecar, load_sidecar, sidecar_path
 
 __all__ = [
+    "EXTERNAL_ROBOTS",
+    "ExternalRobot",
     "PACKAGED_ROBOTS",
+    "ROBOT_NAMES",
     "ROBOT_PARAMETERS",
     "model_from_params",
     "TASKS",

@@ -40,6 +40,42 @@ TASKS: dict[str, int] = {"position": 3, "xy": 2}
 """Task types and their dimension m: "position" = (x, y, z), "xy" = planar (x, y)."""
 
 PACKAGED_ROBOTS: tuple[str, ...] = ("puma560", "planar4")
+"""URDFs shipped in this package (each with its sidecar YAML)."""
+
+
+@dataclass(frozen=True)
+class ExternalRobot:
+    """A robot whose URDF comes from an installed distribution, with this package's defaults.
+
+    Attributes:
+        distribution: The installed distribution that holds the URDF (a PyPI name).
+        urdf: The URDF's path inside that distribution's install tree.
+        tip_frame: Default tip frame.
+        joints: The actuated joints, in order; the URDF's other movable joints are locked at
+            their neutral position (0 rad / 0 m).
+        description: Free text.
+    """
+
+    distribution: str
+    urdf: str
+    tip_frame: str
+    joints: tuple[str, ...]
+    description: str
+
+
+EXTERNAL_ROBOTS: dict[str, ExternalRobot] = {
+    "panda": ExternalRobot(
+        distribution="example-robot-data",
+        urdf="cmeel.prefix/share/example-robot-data/robots/panda_description/urdf/panda.urdf",
+        tip_frame="panda_hand_tcp",
+        joints=tuple(f"panda_joint{i}" for i in range(1, 8)),
+        description="Franka Emika Panda (example-robot-data), 7 arm joints; the two finger "
+        "joints are locked at 0 m; tip = panda_hand_tcp; no armature, no friction.",
+    ),
+}
+"""Robots loaded from other installed packages: name → where the URDF is and its defaults."""
+
+ROBOT_NAMES: tuple[str, ...] = PACKAGED_ROBOTS + tuple(EXTERNAL_ROBOTS)
 """Names accepted by :meth:`RobotModel.from_name` / :meth:`RobotModel.packaged_urdf`."""
 
 _URDF_DIR = Path(__file__).resolve().parent / "urdf"
@@ -89,6 +125,30 @@ def _names(names: Sequence[str]) -> str:
     return ", ".join(repr(n) for n in names)
 
 
+def _is_continuous(jm: Any) -> bool:
+    """True for Pinocchio's unbounded revolute joints (URDF ``continuous``: nq=2, nv=1)."""
+    return bool(jm.nq == 2 and jm.nv == 1 and "RUB" in jm.shortname())
+
+
+def _external_urdf(name: str, robot: ExternalRobot) -> Path:
+    """The installed URDF of an external robot, or RobotFileError naming what to install."""
+    from importlib import metadata
+
+    try:
+        dist = metadata.distribution(robot.distribution)
+    except metadata.PackageNotFoundError:
+        msg = (
+            f"robot {name!r} needs the {robot.distribution!r} package "
+            f"(pip install {robot.distribution})"
+        )
+        raise RobotFileError(msg) from None
+    path = Path(str(dist.locate_file(robot.urdf)))
+    if not path.is_file():
+        msg = f"robot {name!r}: {robot.distribution} is installed but has no {robot.urdf}"
+        raise RobotFileError(msg)
+    return path
+
+
 class RobotModel:
     """A serial manipulator: forward kinematics, task Jacobian and rigid-body dynamics.
 
@@ -108,7 +168,8 @@ class RobotModel:
 
     Raises:
         RobotFileError: The URDF or sidecar is missing or invalid, or the URDF has joints
-            this class cannot handle (only 1-DoF joints are supported).
+            this class cannot handle (supported: revolute, prismatic and continuous joints;
+            a continuous joint is one angle [rad] here, Pinocchio's (cos, sin) inside).
         UnknownFrameError: ``tip_frame`` is not a frame of the model.
         UnknownJointError: A name of ``joint_names`` (or of the sidecar armature) is not a
             movable joint of the URDF.
@@ -138,17 +199,20 @@ class RobotModel:
         self.sidecar: Sidecar | None = load_sidecar(self.urdf_path)
         movable = tuple(full.names[j] for j in range(1, full.njoints))
         for j in range(1, full.njoints):
-            if full.joints[j].nq != 1 or full.joints[j].nv != 1:
+            jm = full.joints[j]
+            if jm.nv != 1 or not (jm.nq == 1 or _is_continuous(jm)):
                 msg = (
-                    f"{self.urdf_path}: joint {full.names[j]!r} has nq={full.joints[j].nq}, "
-                    f"nv={full.joints[j].nv}; only 1-DoF joints (revolute, prismatic) are "
-                    "supported"
+                    f"{self.urdf_path}: joint {full.names[j]!r} ({jm.shortname()}) has "
+                    f"nq={jm.nq}, nv={jm.nv}; only 1-DoF joints (revolute, prismatic, "
+                    "continuous) are supported"
                 )
                 raise RobotFileError(msg)
 
         selected = self._select_joints(movable, joint_names)
         locked = [full.getJointId(name) for name in movable if name not in selected]
-        model = pin.buildReducedModel(full, locked, np.zeros(full.nq)) if locked else full
+        # Locked joints sit at the neutral configuration: 0 rad / 0 m, and (cos, sin) = (1, 0)
+        # for a continuous joint.
+        model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
         self.joint_names: tuple[str, ...] = selected
         self.n: int = len(selected)
 
@@ -158,6 +222,16 @@ class RobotModel:
         identity = bool(np.array_equal(perm, np.arange(self.n)))
         self._perm: NDArray[np.intp] | None = None if identity else perm
         self._inv_perm: NDArray[np.intp] | None = None if identity else np.argsort(perm)
+        # Configuration space (nq) vs velocity space (nv = n): each joint's first q index, and
+        # which joints (Pinocchio order) are continuous, stored as (cos, sin) in q.
+        self._idx_q: NDArray[np.intp] = np.array(
+            [model.joints[j].idx_q for j in range(1, model.njoints)], dtype=np.intp
+        )
+        cont = np.array([_is_continuous(model.joints[j]) for j in range(1, model.njoints)])
+        self._continuous: NDArray[np.intp] | None = np.flatnonzero(cont) if cont.any() else None
+        self.continuous_joints: tuple[str, ...] = tuple(
+            name for k, name in enumerate(pin_order) if cont[k]
+        )
 
         if not model.existFrame(tip_frame):
             frames = [f.name for f in model.frames if f.name != "universe"]
@@ -179,9 +253,14 @@ class RobotModel:
         self._zero_a: FloatArray = np.zeros(self.n)
         self._tril = np.tril_indices(self.n, -1)
 
+        lower = np.array(model.lowerPositionLimit, dtype=np.float64)[self._idx_q]
+        upper = np.array(model.upperPositionLimit, dtype=np.float64)[self._idx_q]
+        if self._continuous is not None:  # no angle limit; Pinocchio's are on cos and sin
+            lower[self._continuous] = -np.inf
+            upper[self._continuous] = np.inf
         self.limits: JointLimits = JointLimits(
-            position_lower=self._from_pin(np.array(model.lowerPositionLimit, dtype=np.float64)),
-            position_upper=self._from_pin(np.array(model.upperPositionLimit, dtype=np.float64)),
+            position_lower=self._from_pin(lower),
+            position_upper=self._from_pin(upper),
             velocity=self._from_pin(np.array(model.velocityLimit, dtype=np.float64)),
             effort=self._from_pin(np.array(model.effortLimit, dtype=np.float64)),
         )
@@ -191,16 +270,19 @@ class RobotModel:
     # --- construction helpers -------------------------------------------------------------
     @staticmethod
     def packaged_urdf(name: str) -> Path:
-        """Return the path of a packaged URDF.
+        """Return the path of a packaged URDF, or of an external robot's installed URDF.
 
         Args:
-            name: One of :data:`PACKAGED_ROBOTS` ("puma560", "planar4").
+            name: One of :data:`ROBOT_NAMES` ("puma560", "planar4", "panda").
 
         Raises:
-            UnknownRobotError: ``name`` is not a packaged robot (never mapped to another one).
+            UnknownRobotError: ``name`` is not a known robot (never mapped to another one).
+            RobotFileError: An external robot's distribution is not installed.
         """
+        if name in EXTERNAL_ROBOTS:
+            return _external_urdf(name, EXTERNAL_ROBOTS[name])
         if name not in PACKAGED_ROBOTS:
-            msg = f"unknown robot {name!r}; packaged robots are {_names(PACKAGED_ROBOTS)}"
+            msg = f"unknown robot {name!r}; packaged robots are {_names(ROBOT_NAMES)}"
             raise UnknownRobotError(msg)
         return _URDF_DIR / f"{name}.urdf"
 
@@ -209,16 +291,20 @@ class RobotModel:
         """Load a packaged robot with the defaults of its sidecar (tip frame, task, armature).
 
         Args:
-            name: One of :data:`PACKAGED_ROBOTS`.
+            name: One of :data:`ROBOT_NAMES`.
             **overrides: Keyword arguments of :class:`RobotModel` that replace the defaults,
                 e.g. ``armature=False`` or ``joint_names=[...]``.
 
         Raises:
-            UnknownRobotError: ``name`` is not a packaged robot.
+            UnknownRobotError: ``name`` is not a known robot.
+            RobotFileError: An external robot's distribution is not installed.
         """
         path = cls.packaged_urdf(name)
         sidecar = load_sidecar(path)
         kwargs: dict[str, Any] = {}
+        if name in EXTERNAL_ROBOTS:
+            kwargs["tip_frame"] = EXTERNAL_ROBOTS[name].tip_frame
+            kwargs["joint_names"] = list(EXTERNAL_ROBOTS[name].joints)
         if sidecar is not None:
             if sidecar.tip_frame is not None:
                 kwargs["tip_frame"] = sidecar.tip_frame
@@ -322,6 +408,21 @@ class RobotModel:
         """Reorder a joint vector from this model's order into Pinocchio's."""
         return x if self._inv_perm is None else x[self._inv_perm]
 
+    def _q_to_pin(self, q: FloatArray) -> FloatArray:
+        """Joint angles (n,) [rad or m] in this model's order → Pinocchio's configuration (nq,).
+
+        A continuous joint's angle becomes its (cos, sin); every other joint is one entry.
+        """
+        qp = self._to_pin(q)
+        if self._continuous is None:
+            return qp
+        out = np.empty(self._model.nq)
+        out[self._idx_q] = qp
+        c = self._continuous
+        out[self._idx_q[c]] = np.cos(qp[c])
+        out[self._idx_q[c] + 1] = np.sin(qp[c])
+        return out
+
     def _from_pin(self, x: FloatArray) -> FloatArray:
         """Reorder a joint vector from Pinocchio's order into this model's."""
         return x if self._perm is None else x[self._perm]
@@ -371,7 +472,7 @@ class RobotModel:
         Returns:
             r [m], shape (m,).
         """
-        qp = self._to_pin(self._vector("q", q))
+        qp = self._q_to_pin(self._vector("q", q))
         pin.forwardKinematics(self._model, self._data, qp)
         placement = pin.updateFramePlacement(self._model, self._data, self._frame_id)
         return np.array(placement.translation[: self.m])
@@ -387,7 +488,7 @@ class RobotModel:
             ``(r, J, Jdot_v)``: r [m] (m,), J [m/rad] (m, n) with dr/dt = J v, and
             Jdot_v = dJ/dt v [m/s^2] (m,), all in world axes.
         """
-        qp = self._to_pin(self._vector("q", q))
+        qp = self._q_to_pin(self._vector("q", q))
         vp = self._to_pin(self._vector("v", v))
         pin.forwardKinematics(self._model, self._data, qp, vp, self._zero_a)
         pin.computeJointJacobians(self._model, self._data)
@@ -411,7 +512,7 @@ class RobotModel:
             ``(M, h)``: M [kg m^2] (n, n), symmetric, armature included; h = c(q, v) + g(q)
             [Nm] (n,).
         """
-        qp = self._to_pin(self._vector("q", q))
+        qp = self._q_to_pin(self._vector("q", q))
         vp = self._to_pin(self._vector("v", v))
         M = self._mass_matrix(qp)
         h = self._from_pin(np.array(pin.nonLinearEffects(self._model, self._data, qp, vp)))
@@ -430,7 +531,7 @@ class RobotModel:
         Returns:
             The :class:`ModelTerms` at (q, v); its arrays are fresh copies.
         """
-        qp = self._to_pin(self._vector("q", q))
+        qp = self._q_to_pin(self._vector("q", q))
         vp = self._to_pin(self._vector("v", v))
         model, data = self._model, self._data
         pin.forwardKinematics(model, data, qp, vp, self._zero_a)
@@ -451,7 +552,7 @@ class RobotModel:
         Returns:
             tau [Nm], shape (n,), armature torque ``armature * a`` included (``pin.rnea``).
         """
-        qp = self._to_pin(self._vector("q", q))
+        qp = self._q_to_pin(self._vector("q", q))
         vp = self._to_pin(self._vector("v", v))
         ap = self._to_pin(self._vector("a", a))
         return self._from_pin(np.array(pin.rnea(self._model, self._data, qp, vp, ap)))
@@ -468,7 +569,7 @@ class RobotModel:
             a [rad/s^2], shape (n,) (``pin.aba``, armature included; the inverse of
             :meth:`inverse_dynamics`).
         """
-        qp = self._to_pin(self._vector("q", q))
+        qp = self._q_to_pin(self._vector("q", q))
         vp = self._to_pin(self._vector("v", v))
         taup = self._to_pin(self._vector("tau", tau))
         return self._from_pin(np.array(pin.aba(self._model, self._data, qp, vp, taup)))
@@ -484,7 +585,7 @@ class RobotModel:
         Returns:
             ``pin.integrate(model, q, v * dt)`` [rad], shape (n,).
         """
-        qp = self._to_pin(self._vector("q", q))
+        qp = self._q_to_pin(self._vector("q", q))
         vp = self._to_pin(self._vector("v", v))
         if isinstance(dt, bool) or not isinstance(dt, int | float | np.floating | np.integer):
             msg = f"dt: expected a finite number of seconds, got {dt!r}"
@@ -492,4 +593,7 @@ class RobotModel:
         if not math.isfinite(dt):
             msg = f"dt: expected a finite number of seconds, got {dt!r}"
             raise ModelInputError(msg)
+        if self._continuous is not None:
+            # Every joint is 1-DoF: the angle grows by v dt, not wrapped into (-pi, pi].
+            return self._from_pin(self._to_pin(self._vector("q", q)) + vp * float(dt))
         return self._from_pin(np.array(pin.integrate(self._model, qp, vp * float(dt))))

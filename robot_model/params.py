@@ -12,7 +12,7 @@ __all__ = ["ROBOT_PARAMETERS", "model_from_params"]
 
 #: name → (default, description) of the parameters that choose the robot.
 ROBOT_PARAMETERS: dict[str, tuple[Any, str]] = {
-    "robot": ("puma560", "packaged robot: puma560 | planar4 (ignored if robot_description_file is set)"),
+    "robot": ("puma560", "packaged robot: puma560 | planar4 | panda (ignored if robot_description_file is set)"),
     "robot_description_file": ("", "path of a URDF file (relative to base_dir)"),
     "tip_frame": ("", "frame whose origin tracks the path (default: the robot's)"),
     "task": ("", "position (x, y, z) | xy (planar); default: the robot's"),
