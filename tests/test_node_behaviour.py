@@ -425,3 +425,27 @@ def test_gains_and_limits_can_be_tuned_on_a_running_controller_and_bad_sets_chan
         for m in arm.cmds.msgs:
             d = np.asarray(m.data)
             assert d.shape == (6,) and np.all(np.isfinite(d)) and np.all(np.abs(d) <= 40.0)
+
+
+def test_the_whole_path_is_published_once_latched_for_viewers() -> None:
+    """~/path (nav_msgs/Path, transient local): a viewer that subscribes late still gets it,
+    and its poses are the path's positions every 10 ms."""
+    from trajectory_publisher.paths import make_path
+
+    with runtime():
+        nodes, objs = make_suite(scenario_args("puma_butterfly", "-p", "lockstep:=false",
+                                               "-p", "path_preview:=2.0"),
+                                 which=("trajectory_publisher",))
+        tp = objs["trajectory_publisher"]
+        spy = rt.create_node("spy")
+        Collector(spy, "trajectory_msgs/msg/MultiDOFJointTrajectory", "/reference")  # a peer
+        start_nodes([tp], nodes + [spy], timeout=20)
+        late = rt.create_node("viewer")  # subscribes after it was published
+        paths = Collector(late, "nav_msgs/msg/Path", "/trajectory_publisher/path",
+                          rt.qos_profile_transient_local)
+        assert wait_until(lambda: len(paths.msgs) == 1, nodes + [spy, late], 10)
+    msg = paths.msgs[0]
+    assert msg.header.frame_id == "world" and len(msg.poses) == 201
+    want = make_path("butterfly").sample(np.arange(0.0, 2.0 + 1e-12, 0.01))[0]
+    got = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses])
+    np.testing.assert_allclose(got, want, atol=1e-12)

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 import ros2_runtime as rt
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
-from ros2_runtime.suite import QOS_RELIABLE, GridPublisher, run_node, set_stamp
+from ros2_runtime.suite import QOS_LATCHED, QOS_RELIABLE, GridPublisher, run_node, set_stamp
 
 from .paths import PATHS, Path, path_from_params
 
@@ -34,6 +36,9 @@ SCHEMA = Schema([
     Spec("lockstep", True, "", "one sample per /clock value, one period ahead; false: a timer "
          "on the node's clock", read_only=True),
     Spec("base_dir", ".", "", "relative path_file paths start here", read_only=True),
+    Spec("path_preview", 20.0, "s", "length of the whole path published once, latched, on "
+         "~/path (nav_msgs/Path, for RViz or Foxglove); 0: none", low=0.0, read_only=True),
+    Spec("frame_id", "world", "", "frame of ~/path (the task's base frame)", read_only=True),
     Spec("match_timeout", 30.0, "s", "give up (exit 2) if no subscriber is matched by then",
          **_POS),
 ])
@@ -85,7 +90,37 @@ class TrajectoryPublisherNode:
         self.grid = GridPublisher(node, self.pub, node.resolve_topic_name("reference"),
                                   self.period_ns, self.publish_at,
                                   bool(p["lockstep"]))
-        self.matched, self.unmatched, self.start = self.grid.matched, self.grid.unmatched, self.grid.start
+        self.matched, self.unmatched = self.grid.matched, self.grid.unmatched
+        self.preview_s = float(p["path_preview"])
+        self.frame_id = str(p["frame_id"])
+        self.path_pub = (node.create_publisher(rt.get_message_type("nav_msgs/msg/Path"), "~/path",
+                                               QOS_LATCHED) if self.preview_s > 0 else None)
+
+    def start(self) -> None:
+        if self.path_pub is not None:
+            self.path_pub.publish(self.path_message())
+        self.grid.start()
+
+    def path_message(self, spacing_s: float = 0.01) -> Any:
+        """The whole path over ``path_preview`` s as nav_msgs/Path (one pose per 10 ms, z = 0
+        for planar paths, identity orientation), stamped with the node's clock."""
+        Path_ = rt.get_message_type("nav_msgs/msg/Path")
+        Pose = rt.get_message_type("geometry_msgs/msg/PoseStamped")
+        ts = np.arange(0.0, self.preview_s + 1e-12, spacing_s)
+        r = self.path.sample(ts)[0]
+        msg = Path_()
+        msg.header.frame_id = self.frame_id
+        set_stamp(msg.header.stamp, self.node.get_clock().now().nanoseconds)
+        poses = []
+        for row in r:
+            ps = Pose()
+            ps.header.frame_id = self.frame_id
+            ps.pose.position.x = float(row[0])
+            ps.pose.position.y = float(row[1])
+            ps.pose.position.z = float(row[2]) if row.size > 2 else 0.0
+            poses.append(ps)
+        msg.poses = poses
+        return msg
 
     def publish_at(self, t_ns: int, t: float) -> None:
         s = self.path(t)
