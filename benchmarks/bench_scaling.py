@@ -117,7 +117,7 @@ def measure(scenario_file: Path, duration: float, repeat: int, recenter: bool) -
     if recenter:  # the butterfly, starting at the tip's start position
         shape0 = make_path("butterfly", center=np.zeros(3))(0.0).r
         setup.path = make_path("butterfly", center=model.forward_kinematics(plant.q) - shape0)
-    steps = int(round(duration / setup.dt))
+    steps = round(duration / setup.dt)
     step_us = np.empty(steps)
     qps = []
     err = np.empty(steps)
