@@ -103,16 +103,17 @@ def test_constant_disturbance_in_b0_scheme22_keeps_a_steady_error_scheme10_remov
 
 
 @pytest.mark.parametrize("path", ["butterfly", "triangle"])
-def test_constant_disturbance_acting_on_the_puma_defeats_scheme10(runs, path: str) -> None:  # noqa: ANN001
+def test_constant_disturbance_acting_on_the_puma_defeats_scheme10_until_the_recovery(runs, path: str) -> None:  # noqa: ANN001
     # The same ω = (1, 1, 1) m/s² that (10) removes when it enters b0 (test above), acting on the
     # robot (θ̈ += J⁺ω): rejecting it drives the self-motion (joint 4 past θ⁺) until the task
-    # is infeasible inside the bounds for seconds at a time, and (10) loses the path.
+    # is infeasible inside the bounds; (10) alone loses the path there (README), the recovery
+    # command (default on) brings the joint back and the tip onto the path.
     _, m_b0 = runs[f"puma_{path}_constant"]
     _, m = runs[f"puma_{path}_constant_plantside"]
     assert m_b0["tracking_error_max"] < 2e-4
-    assert m["tracking_error_max"] > 0.05
-    assert m["infeasible_steps"] > 1000
+    assert m["infeasible_steps"] > 100
     assert m["max_violation"]["position"] > 0.1
+    assert m["tracking_error_final"] < 2e-4
     # The commands stay in their bounds; the robot's actual θ̈ does not (J⁺ω comes on top).
     assert m["max_violation"]["acceleration"] <= 1e-6 and m["max_violation"]["torque"] <= 1e-6
     assert m["max_violation"]["actual_acceleration"] > 0.1
