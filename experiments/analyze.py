@@ -32,6 +32,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )  # fmt: skip
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument(
+        "--namespace", default="",
+        help="the suite ran under this namespace (run_scenario.sh --namespace): its topics",
+    )  # fmt: skip
+    parser.add_argument(
         "--mode", choices=("auto", "lockstep", "realtime"), default="auto",
         help="how the run was made (default: the config's 'lockstep'; absent: lock-step)",
     )  # fmt: skip
@@ -46,7 +50,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"rnn-analyze: error: --transient must be ≥ 0 s, got {opts.transient}\n")
         return 2
     try:
-        run = read_bag_run(opts.bag, mode=opts.mode)
+        run = read_bag_run(opts.bag, mode=opts.mode, namespace=opts.namespace)
     except ExperimentError as exc:
         sys.stderr.write(f"rnn-analyze: error: {exc}\n")
         return 2

@@ -238,9 +238,12 @@ def read_bag_run(
     state_topic: str = STATE_TOPIC,
     config_topic: str = CONFIG_TOPIC,
     mode: str = "auto",
+    namespace: str = "",
 ) -> RunFromBag:
     """:func:`read_run`'s series plus the run's mode, the real-time facts and what the
-    recorder says of the recording (:class:`RunFromBag`). Same errors as :func:`read_run`."""
+    recorder says of the recording (:class:`RunFromBag`). Same errors as :func:`read_run`.
+    ``namespace``: the suite ran under it (``run_scenario.sh --namespace``): every topic is
+    read with it in front."""
     import yaml
     from rosbags.rosbag2.errors import ReaderError
     from rosbags.typesys import Stores, get_typestore
@@ -248,6 +251,11 @@ def read_bag_run(
     if mode not in MODES:
         msg = f"mode must be one of {list(MODES)}, got {mode!r}"
         raise BagError(msg)
+    ns = namespace.rstrip("/")
+    if ns and not ns.startswith("/"):
+        ns = "/" + ns
+    state_topic, config_topic = ns + state_topic, ns + config_topic
+    js_topic, cmd_topic = ns + _JOINT_STATES, ns + _COMMANDS
     typestore = get_typestore(Stores.ROS2_JAZZY)
     reader = _open_reader(bag_path)
     try:
@@ -268,8 +276,8 @@ def read_bag_run(
             if bad:
                 msg = f"{str(bag_path)!r}: {topic} has type {bad[0]}, expected {want}"
                 raise BagError(msg)
-        timing_types = {_JOINT_STATES: "sensor_msgs/msg/JointState",
-                        _COMMANDS: "std_msgs/msg/Float64MultiArray",
+        timing_types = {js_topic: "sensor_msgs/msg/JointState",
+                        cmd_topic: "std_msgs/msg/Float64MultiArray",
                         _DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"}  # fmt: skip
         timing_conns = [
             c for c in reader.connections if timing_types.get(c.topic) == c.msgtype
@@ -285,10 +293,10 @@ def read_bag_run(
             for conn, t_ns, raw in reader.messages(
                 connections=[*state_conns, *config_conns, *timing_conns]
             ):
-                if conn.topic == _JOINT_STATES and conn in timing_conns:
+                if conn.topic == js_topic and conn in timing_conns:
                     joint_raw.append(bytes(raw))
                     continue
-                if conn.topic == _COMMANDS and conn in timing_conns:
+                if conn.topic == cmd_topic and conn in timing_conns:
                     command_times.append(int(t_ns))
                     continue
                 if conn.topic == _DIAGNOSTICS and conn in timing_conns:
@@ -329,15 +337,15 @@ def read_bag_run(
                                       origin_ns=origin)  # fmt: skip
     dt = float(meta.get("dt") or 0.0)
     stamp_arr = np.asarray(stamps, dtype=np.int64)
-    commands = np.asarray(command_times, dtype=np.int64) if _COMMANDS in recorded else None
+    commands = np.asarray(command_times, dtype=np.int64) if cmd_topic in recorded else None
     realtime = None
     if mode == "realtime":
         from .realtime import realtime_facts, repeat_violation
 
         joint_stamps = None
-        if _JOINT_STATES in recorded:
+        if js_topic in recorded:
             joint_stamps = [
-                _stamp_of(typestore.deserialize_cdr(raw, timing_types[_JOINT_STATES]))
+                _stamp_of(typestore.deserialize_cdr(raw, timing_types[js_topic]))
                 for raw in joint_raw
             ]
         realtime = {"time_origin_ns": origin} | realtime_facts(

@@ -177,15 +177,28 @@ class RecorderError(BagError):
     """Bad recorder configuration or a failure while writing."""
 
 
-def parse_topic_specs(entries: Sequence[str]) -> dict[str, TopicSpec]:
+def namespaced(topic: str, namespace: str) -> str:
+    """A conventions topic as a suite under ``namespace`` has it: the nodes' relative names
+    move into the namespace, ``/clock`` and ``/diagnostics`` stay absolute."""
+    ns = namespace.rstrip("/")
+    return topic if not ns or topic in _ABSOLUTE else ns + topic
+
+
+_ABSOLUTE = frozenset({"/clock", "/diagnostics", "/parameter_events", "/rosout"})
+
+
+def parse_topic_specs(entries: Sequence[str], namespace: str = "") -> dict[str, TopicSpec]:
     """``topics`` parameter entries → topic specs.
 
-    An entry is a conventions topic (``/joint_states``) or ``topic:=pkg/msg/Type`` for any
-    other topic (also allowed to override a conventions topic's type).
+    An entry is a conventions topic (``/joint_states``; under ``namespace`` also
+    ``NS/joint_states``) or ``topic:=pkg/msg/Type`` for any other topic (also allowed to
+    override a conventions topic's type).
 
     Raises:
         RecorderError: an unknown topic without a type, a malformed type, a repeated topic.
     """
+    conventions = dict(CONVENTION_TOPICS)
+    conventions.update({namespaced(t, namespace): spec for t, spec in CONVENTION_TOPICS.items()})
     out: dict[str, TopicSpec] = {}
     for entry in entries:
         topic, sep, msgtype = (s.strip() for s in entry.partition(":="))
@@ -196,10 +209,10 @@ def parse_topic_specs(entries: Sequence[str]) -> dict[str, TopicSpec]:
             if msgtype.count("/") != 2 or "/msg/" not in msgtype:
                 msg = f"topics: type of {topic!r} must look like pkg/msg/Name, got {msgtype!r}"
                 raise RecorderError(msg)
-            known = CONVENTION_TOPICS.get(topic)
+            known = conventions.get(topic)
             spec = TopicSpec(msgtype, known.offered if known else offered_qos(10))
-        elif topic in CONVENTION_TOPICS:
-            spec = CONVENTION_TOPICS[topic]
+        elif topic in conventions:
+            spec = conventions[topic]
         else:
             msg = (
                 f"topics: {topic!r} is not a topic of msgs_conventions.md; give its type as "
@@ -921,9 +934,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         try:
             node = rt.create_node("bag_recorder", args=args)
+            ns = node.get_namespace()
             topics_param = node.declare_parameter(
                 "topics",
-                list(CONVENTION_TOPICS),
+                [namespaced(t, ns) for t in CONVENTION_TOPICS],
                 type_=rt.ParameterType.STRING_ARRAY,
                 validators=[rt.not_empty],
                 description="topics to record; other than the conventions' as topic:=pkg/msg/Type",
@@ -963,7 +977,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 type_=rt.ParameterType.STRING_ARRAY,
                 description="announce on /sim/ready once each of these topics has a publisher",
             ).value
-            specs = parse_topic_specs(topics_param)
+            specs = parse_topic_specs(topics_param, ns)
             not_recorded = [t for t in ready_topics if t not in specs]
             if not_recorded:
                 msg = f"parameter 'ready_topics': {not_recorded} are not among the recorded topics"

@@ -2,6 +2,7 @@
 # Run one scenario as the node suite: one process per node over DDS, record a bag, analyse it.
 #
 #   scripts/run_scenario.sh SCENARIO.yaml [--out DIR] [--realtime] [--no-bag] [--duration S]
+#                                         [--namespace NS]
 #
 # Starts bag_recorder, rnn_controller, trajectory_publisher, disturbance_injector and plant_sim
 # with the scenario as their --params-file (`ros2 run PKG EXE` when a ROS 2 install provides the
@@ -13,7 +14,9 @@
 # about a second. DIR defaults to bags/<scenario>-<time>/; the bag is DIR/bag/. DIR must be new,
 # empty, or an earlier output of this script (marked by DIR/.rnn-run), whose files it replaces.
 # Refuses to start when nodes of the suite already run on the ROS_DOMAIN_ID you set; without
-# one, it draws a random free one. Exit code: 0, or the first failing step's.
+# one, it draws a random free one. --namespace NS runs the whole suite under NS (-r __ns:=NS:
+# its topics are NS/joint_states, ..., its recorder records them, rnn-analyze reads them), so
+# several suites can share one domain. Exit code: 0, or the first failing step's.
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 me=run_scenario.sh
@@ -21,12 +24,12 @@ usage() { sed -n '2,/^[^#]/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit "${1:-2}"; }
 source "$root/scripts/common.sh"
 
 [ $# -ge 1 ] || usage
-scenario=""; out=""; realtime=0; bag=1; duration=""
+scenario=""; out=""; realtime=0; bag=1; duration=""; ns=""
 while [ $# -gt 0 ]; do
     case "$1" in
-        --out|--duration)
+        --out|--duration|--namespace)
             [ $# -ge 2 ] && [ -n "$2" ] || rnn_die 2 "$1 needs a value (see --help)"
-            if [ "$1" = --out ]; then out="$2"; else duration="$2"; fi
+            case "$1" in --out) out="$2" ;; --duration) duration="$2" ;; *) ns="$2" ;; esac
             shift 2 ;;
         --realtime) realtime=1; shift ;;
         --no-bag) bag=0; shift ;;
@@ -41,6 +44,11 @@ done
 if [ -n "$duration" ]; then
     # ROS 2 types parameters by their literal: plant_sim's duration is a double, so 2 -> 2.0.
     duration="$(rnn_positive_double --duration "$duration")" || exit 2
+fi
+if [ -n "$ns" ]; then
+    [[ "$ns" =~ ^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$ ]] || \
+        rnn_die 2 "--namespace '$ns' is not a ROS 2 namespace (e.g. /left)"
+    ns="/${ns#/}"
 fi
 scenario="$(cd "$(dirname "$scenario")" && pwd)/$(basename "$scenario")"
 name="$(basename "$scenario" .yaml)"
@@ -86,7 +94,10 @@ choose another --out or empty it"
 fi
 
 # -- DDS domain: never join a domain where nodes of the suite already run --------------------
-ours=(trajectory_publisher disturbance_injector rnn_controller plant_sim bag_recorder)
+ours=()
+for n in trajectory_publisher disturbance_injector rnn_controller plant_sim bag_recorder; do
+    ours+=("${ns#/}${ns:+/}$n")
+done
 chosen=0
 [ -n "${ROS_DOMAIN_ID:-}" ] || [ "${RNN_DDS_USE_NETWORK:-0}" = 1 ] && chosen=1
 source "$root/scripts/dds_env.sh"
@@ -140,6 +151,7 @@ rnn_pidfile="$out/pids"
 
 # -- the run --------------------------------------------------------------------------------
 common=(--ros-args --params-file "$scenario" -p "base_dir:=$(dirname "$scenario")")
+[ -z "$ns" ] || common+=(-r "__ns:=$ns")
 [ -z "$duration" ] || common+=(-p "duration:=$duration")
 # Real-time: the publishers follow the plant's /clock (wall-paced sim time); the controller
 # keeps its own wall-clock timer. Lock-step: stamps carry time; the publishers listen to
@@ -148,7 +160,7 @@ if [ $realtime = 1 ]; then mode=(-p lockstep:=false); simtime=(-p use_sim_time:=
 else mode=(-p lockstep:=true); simtime=(); fi
 expected="[trajectory_publisher,disturbance_injector,rnn_controller$([ $bag = 1 ] && echo ,bag_recorder)]"
 
-echo "[run_scenario] $name: $([ $realtime = 1 ] && echo real-time || echo lock-step), \
+echo "[run_scenario] $name${ns:+ in $ns}: $([ $realtime = 1 ] && echo real-time || echo lock-step), \
 ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, output $out"
 echo "[run_scenario] executables: ${rnn_sources[*]}"
 echo "[run_scenario] to use ros2-dds (or ros2) on this run from another shell: $(rnn_paste_line)"
@@ -166,7 +178,7 @@ start_node() {  # start_node NAME CMD...
 if [ $bag = 1 ]; then
     start_node bag_recorder "${cmd_rec[@]}" "${common[@]}" ${simtime[@]+"${simtime[@]}"} \
         -p "output:=$out/bag" \
-        -p "ready_topics:=[/joint_states,/effort_controller/commands,/reference,/disturbance,/rnn_controller/state,/rnn_controller/config,/clock]"
+        -p "ready_topics:=[$ns/joint_states,$ns/effort_controller/commands,$ns/reference,$ns/disturbance,$ns/rnn_controller/state,$ns/rnn_controller/config,/clock]"
     rec_pid=$rnn_pid
 fi
 # The controller runs its own wall-clock timer in real-time mode, as on a real arm.
@@ -208,7 +220,7 @@ if [ $bag = 1 ]; then
         rnn_die "$rnn_rc" "bag_recorder exited with code $rnn_rc: \
 $(rnn_error_line "$out/bag_recorder.log")"
     fi
-    rnn_spawn rnn-analyze - "${cmd_analyze[@]}" "$out/bag" --out "$out"
+    rnn_spawn rnn-analyze - "${cmd_analyze[@]}" "$out/bag" --out "$out" ${ns:+--namespace "$ns"}
     rnn_wait "$rnn_pid"
     [ "$rnn_rc" = 0 ] || rnn_die "$rnn_rc" "rnn-analyze failed (exit $rnn_rc)"
 fi
