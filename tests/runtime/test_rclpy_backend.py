@@ -198,6 +198,9 @@ class _QoS:
             raise ValueError("History and/or depth settings are required.")
         self.__dict__.update(kw)
 
+    def __getitem__(self, key: str) -> Any:  # for tests that read one policy by name
+        return getattr(self, key)
+
 
 class _Publisher:
     def __init__(self, msg_type: type, topic: str, qos: _QoS) -> None:
@@ -232,6 +235,8 @@ class _Node:
         if not context.ok():
             raise RCLError("context is not valid")
         self.name, self.context, self.cli_args = name, context, cli_args
+        self.kw = {"cli_args": cli_args, "namespace": namespace, "enable_rosout": enable_rosout,
+                   "start_parameter_services": start_parameter_services}  # fmt: skip
         self.enable_rosout = enable_rosout
         self._parameters: dict[str, _Param] = {}
         self._descriptors: dict[str, ParameterDescriptor] = {}
