@@ -779,3 +779,46 @@ def test_flush_waits_for_acks_of_reliable_publishers(fake: dict) -> None:
     reliable, sensor = raw.publishers
     assert len(reliable.acked_waits) == 1 and 0 < reliable.acked_waits[0] <= 2_000_000_000
     assert sensor.acked_waits == []
+
+
+def test_run_node_on_rclpy_stops_cleanly_on_sigterm(fake: dict) -> None:
+    """suite.run_node end to end on the adapter: start-up (its StartupInterrupted handlers
+    installed over the runtime's and restored), the run, a SIGTERM from a callback, close(),
+    flush, exit 0, and the signal handlers of before."""
+    from ros2_runtime.suite import run_node
+
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    JointState = sys.modules["sensor_msgs.msg"].JointState
+    closed: list = []
+
+    class Obj:
+        match_timeout = 5.0
+
+        def __init__(self, node: Any) -> None:
+            self.node, self.ticks = node, 0
+            self.pub = node.create_publisher(JointState, "/out", 10)
+
+        def matched(self) -> bool:
+            return True
+
+        def unmatched(self) -> list:
+            return []
+
+        def start(self) -> None:
+            self.node.create_timer(0.001, self.tick)
+
+        def tick(self) -> None:
+            self.ticks += 1
+            self.pub.publish(JointState())
+            if self.ticks == 5:
+                signal.raise_signal(signal.SIGTERM)
+
+        def close(self) -> None:
+            closed.append(self.ticks)
+
+    assert run_node("n", Obj, ["prog"]) == 0
+    assert closed == [5]  # nothing ran after the signal
+    (raw,) = fake["nodes"]
+    assert len(raw.publishers[0].sent) == 5 and len(raw.publishers[0].acked_waits) == 1
+    assert raw.destroyed and not rt.ok()
+    assert {s: signal.getsignal(s) for s in before} == before
