@@ -31,8 +31,9 @@ joint beyond its limit into an undamped spring. Instead (:func:`.solve.solve_rec
   remaining freedom θ̈ nearest −k_r θ̇ (the null space is damped, time constant 1/k_r);
 - if not even b_ff is reachable: θ̈ nearest to J θ̈ = b0 (the relaxed task of (10), but in
   this box and with the null space damped); if box ∩ torque rows is empty:
-  the torque of a joint-space PD with gravity compensation, diag(M)·(k_r²·(θ beyond θ± ∓ ϑ)
-  + 2k_r θ̇), as nearly as the hard box and the torque rows allow;
+  the torque of a joint-space PD with gravity compensation, g − diag(M)·(2k_r θ̇ + k_r²·d),
+  d the excursion beyond θ± ∓ ϑ plus ϑ (0 inside), as nearly as the hard box and the torque
+  rows allow;
 - stall: if ‖e‖ has not dropped below 0.8 of its last mark for ``recovery_stall_time`` s
   (and is above 1 mm), the task is dropped and the joints go to the middle of their angle
   range, critically damped (θ̈ nearest −2k_r θ̇ − k_r²(θ − θ_mid)), until within 0.05 rad of it
@@ -290,8 +291,10 @@ class Controller:
             self._homing = True
         hard = QP10(terms.J, qp.b0, terms.M, b1, b2, b.acceleration_lower, b.acceleration_upper)
         _M, grav = self.model.dynamics(q, np.zeros(self.model.n))
-        beyond = (np.maximum(q - (b.position_upper - b.margin), 0.0)
-                  + np.minimum(q - (b.position_lower + b.margin), 0.0))
+        q_hi, q_lo = b.position_upper - b.margin, b.position_lower + b.margin
+        # Beyond θ± ∓ ϑ the spring aims a further ϑ inside, where the return box can be met.
+        beyond = (np.where(q > q_hi, q - q_hi + b.margin, 0.0)
+                  + np.where(q < q_lo, q - q_lo - b.margin, 0.0))
         tau_pd = self._clip_tau(grav - np.diag(terms.M) * (2.0 * k * v + k * k * beyond))
         if self._homing:  # critically damped towards the middle of the angle range, task dropped
             a_ref = -2.0 * k * v - k * k * (q - q_mid)
