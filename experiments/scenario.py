@@ -39,7 +39,8 @@ __all__ = ["Scenario", "ScenarioError", "load_scenario", "NODES", "COMMON_KEYS",
 NODES = ("trajectory_publisher", "disturbance_injector", "rnn_controller", "plant_sim")
 
 COMMON_KEYS = frozenset({
-    "scenario", "robot", "robot_description_file", "tip_frame", "task", "joints", "duration",
+    "scenario", "robot", "robot_description", "robot_description_file", "tip_frame", "task",
+    "joints", "duration",
     "transient", "control_rate_hz", "task_dim", "omega_placement", "use_sim_time",
 })
 

@@ -28,12 +28,13 @@ from typing import Any
 import numpy as np
 
 import ros2_runtime as rt
-from robot_model import ROBOT_PARAMETERS, model_from_params
+from robot_model import ROBOT_PARAMETERS, model_from_params, robot_given
 from ros2_runtime.convert import float64_multi_array_to_numpy, joint_state_from_numpy
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
-from ros2_runtime.suite import (QOS_CLOCK_PUB, QOS_RELIABLE, READY_TOPIC, ReadyWatch, run_node,
-                                set_stamp, stamp_ns)
+from ros2_runtime.suite import (QOS_CLOCK_PUB, QOS_LATCHED, QOS_RELIABLE, READY_TOPIC,
+                                ROBOT_DESCRIPTION_TOPIC, ReadyWatch, robot_description_from_graph,
+                                run_node, set_stamp, stamp_ns)
 
 from .plant import INTEGRATORS, Plant, PlantError
 from .schedule import ParameterChange, parse_parameter_changes
@@ -97,7 +98,22 @@ class PlantSimNode:
         self.node = node
         self.log = node.get_logger()
         p = SCHEMA.declare(node)
+        xml = str(p["robot_description"])
+        from_graph = not robot_given(p)
+        if from_graph:
+            xml = robot_description_from_graph(node, float(p["match_timeout"]))
+            p = {**p, "robot_description": xml}
         self.model = model_from_params(p, p["base_dir"])
+        # Viewers and controllers take the robot from the graph: latch the URDF it loaded
+        # (not one it took from the graph itself, which someone else already publishes).
+        self.description_pub = None
+        if not from_graph:
+            String = rt.get_message_type("std_msgs/msg/String")
+            self.description_pub = node.create_publisher(String, ROBOT_DESCRIPTION_TOPIC,
+                                                         QOS_LATCHED)
+            msg = String()
+            msg.data = xml or self.model.urdf_path.read_text(encoding="utf-8")
+            self.description_pub.publish(msg)
         n = self.model.n
         q0 = p["initial_position"] or [0.0] * n
         v0 = p["initial_velocity"] or [0.0] * n

@@ -20,11 +20,12 @@ from typing import Any
 import numpy as np
 
 import ros2_runtime as rt
-from robot_model import ROBOT_PARAMETERS, model_from_params
+from robot_model import ROBOT_PARAMETERS, model_from_params, robot_given
 from ros2_runtime.convert import byte_value, float64_multi_array_from_numpy
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
-from ros2_runtime.suite import QOS_LATCHED, QOS_RELIABLE, Ready, run_node, set_stamp, stamp_ns
+from ros2_runtime.suite import (QOS_LATCHED, QOS_RELIABLE, Ready, robot_description_from_graph,
+                                run_node, set_stamp, stamp_ns)
 
 from .config import PARAMETERS as CONTROL_PARAMETERS
 from .config import PER_JOINT, ControllerConfig, run_meta
@@ -92,7 +93,14 @@ class RnnControllerNode:
         self.node = node
         self.log = node.get_logger()
         rp = ROBOT_SCHEMA.declare(node)
-        early = SCHEMA.declare(node, only=("lockstep", "base_dir"))
+        lockstep = SCHEMA.declare(node, only=("lockstep",))["lockstep"]
+        # Everything that does not depend on the robot first (a bad value is reported before
+        # any wait for the robot), the per-joint limits once the robot's are known.
+        early = SCHEMA.declare(node, {"disturbance_required": bool(lockstep)},
+                               only=[s.name for s in SCHEMA if s.name not in PER_JOINT])
+        if not robot_given(rp):  # on a ROS 2 arm: the URDF robot_state_publisher latches
+            rp = {**rp, "robot_description": robot_description_from_graph(
+                node, float(early["match_timeout"]))}
         self.model = model_from_params(rp, early["base_dir"])
         n = self.model.n
         lim = self.model.limits

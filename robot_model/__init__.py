@@ -25,7 +25,7 @@ from robot_model.model import (
     ModelTerms,
     RobotModel,
 )
-from robot_model.params import ROBOT_PARAMETERS, model_from_params
+from robot_model.params import ROBOT_PARAMETERS, model_from_params, model_from_xml, robot_given
 from robot_model.sidecar import Sidecar, load_sidecar, sidecar_path
 
 __all__ = [
@@ -35,6 +35,8 @@ __all__ = [
     "ROBOT_NAMES",
     "ROBOT_PARAMETERS",
     "model_from_params",
+    "model_from_xml",
+    "robot_given",
     "TASKS",
     "JointLimits",
     "ModelInputError",

@@ -8,11 +8,31 @@ from typing import Any, Mapping
 from .errors import RobotFileError
 from .model import RobotModel
 
-__all__ = ["ROBOT_PARAMETERS", "model_from_params"]
+__all__ = ["ROBOT_PARAMETERS", "model_from_params", "model_from_xml", "robot_given"]
+
+
+def robot_given(params: Mapping[str, Any]) -> bool:
+    """Whether the parameters name a robot at all (else a node takes it from the graph)."""
+    return any(params.get(k) for k in ("robot", "robot_description", "robot_description_file"))
+
+
+def model_from_xml(xml: str, **kw: Any) -> RobotModel:
+    """A :class:`RobotModel` from URDF text (robot_state_publisher's ``robot_description``):
+    written to a private temporary file for the loader, removed again once loaded. No sidecar
+    travels with it (rotor inertia, default tip frame: give them as parameters)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="rnn-robot-") as tmp:
+        path = Path(tmp) / "robot_description.urdf"
+        path.write_text(xml, encoding="utf-8")
+        return RobotModel(path, **kw)
 
 #: name → (default, description) of the parameters that choose the robot.
 ROBOT_PARAMETERS: dict[str, tuple[Any, str]] = {
-    "robot": ("puma560", "packaged robot: puma560 | planar4 | panda (ignored if robot_description_file is set)"),
+    "robot": ("", "packaged robot: puma560 | planar4 | panda (nodes: empty and no robot_description"
+                  "[_file] = the URDF from the robot_description topic; in-process: puma560)"),
+    "robot_description": ("", "the robot as URDF XML, as robot_state_publisher takes it (wins over "
+                              "robot_description_file and robot; needs tip_frame)"),
     "robot_description_file": ("", "path of a URDF file (relative to base_dir)"),
     "tip_frame": ("", "frame whose origin tracks the path (default: the robot's)"),
     "task": ("", "position (x, y, z) | xy (planar); default: the robot's"),
@@ -29,6 +49,11 @@ def model_from_params(params: Mapping[str, Any], base_dir: str | Path | None = N
         kw["task"] = str(params["task"])
     if params.get("joints"):
         kw["joint_names"] = [str(j) for j in params["joints"]]
+    xml = params.get("robot_description")
+    if xml:
+        if "tip_frame" not in kw:
+            raise RobotFileError("robot_description (URDF XML) needs the tip_frame parameter")
+        return model_from_xml(str(xml), **kw)
     urdf = params.get("robot_description_file")
     if urdf:
         path = Path(urdf)

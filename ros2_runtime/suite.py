@@ -25,7 +25,7 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 import ros2_runtime as rt
 from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
 
-__all__ = ["run_node", "start_nodes", "wait_until", "flush", "GridPublisher", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
+__all__ = ["run_node", "start_nodes", "robot_description_from_graph", "wait_until", "flush", "GridPublisher", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
            "set_stamp", "QOS_RELIABLE", "QOS_LATCHED", "QOS_CLOCK_PUB"]
 
 READY_TOPIC = "sim/ready"  # relative: a namespace holds its own run
@@ -176,6 +176,30 @@ class GridPublisher:
 
             self.timer = self.node.create_timer(self.period_ns * 1e-9, tick)
         self.ready.announce()
+
+
+ROBOT_DESCRIPTION_TOPIC = "robot_description"  # relative, as robot_state_publisher has it
+
+
+def robot_description_from_graph(node: Any, timeout: float) -> str:
+    """The URDF a robot_state_publisher (or plant_sim) latches on ``robot_description``
+    (std_msgs/String, transient local: Jazzy's convention): waits up to ``timeout`` s, saying
+    once what it waits for; RuntimeError naming the ways to give a robot if none comes."""
+    String = rt.get_message_type("std_msgs/msg/String")
+    got: list[str] = []
+    topic = node.resolve_topic_name(ROBOT_DESCRIPTION_TOPIC)
+    sub = node.create_subscription(String, ROBOT_DESCRIPTION_TOPIC, lambda m: got.append(m.data),
+                                   QOS_LATCHED)
+    node.get_logger().info(f"no robot, robot_description or robot_description_file given: "
+                           f"waiting up to {timeout:g} s for the URDF on {topic}")
+    wait_until(lambda: bool(got), [node], timeout)
+    destroy = getattr(node, "destroy_subscription", None)
+    if destroy is not None:
+        destroy(sub)
+    if not got:
+        raise RuntimeError(f"no robot: set robot, robot_description_file or robot_description, "
+                           f"or publish the URDF on {topic} (nothing came within {timeout:g} s)")
+    return got[-1]
 
 
 def start_nodes(objs: Sequence[Any], nodes: Sequence[Any], timeout: float, settle: float = 0.15) -> float:

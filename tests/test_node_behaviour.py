@@ -449,3 +449,35 @@ def test_the_whole_path_is_published_once_latched_for_viewers() -> None:
     want = make_path("butterfly").sample(np.arange(0.0, 2.0 + 1e-12, 0.01))[0]
     got = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses])
     np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_a_controller_without_a_robot_file_takes_the_urdf_the_plant_latches() -> None:
+    """As on a ROS 2 arm (robot_state_publisher latches robot_description): the plant latches
+    the URDF it loaded; a controller given no robot waits for it and loads the same robot."""
+    with runtime():
+        nodes, objs = make_suite(scenario_args("planar_circle", "-p", "lockstep:=false",
+                                               "-p", "expected_nodes:=[rnn_controller]"),
+                                 which=("plant_sim",))
+        plant = objs["plant_sim"]
+        viewer = rt.create_node("viewer")
+        got = Collector(viewer, "std_msgs/msg/String", "/robot_description",
+                        rt.qos_profile_transient_local)
+        assert wait_until(lambda: len(got.msgs) == 1, nodes + [viewer], 10)
+        assert got.msgs[0].data == plant.model.urdf_path.read_text()
+        from rnn_controller.node import RnnControllerNode
+
+        # A URDF carries no sidecar: tip frame and task are given, as for any URDF.
+        ctrl_node = rt.create_node("rnn_controller", args=["x", "--ros-args", "-p", "tip_frame:=tip",
+                                                           "-p", "task:=xy", "-p", "lockstep:=false"])
+        ctrl = RnnControllerNode(ctrl_node)  # spins itself until the URDF is there
+        assert ctrl.model.n == 4 and ctrl.model.joint_names == plant.model.joint_names
+        assert ctrl.model.task == plant.model.task
+
+
+def test_no_robot_and_nothing_on_the_graph_is_one_clear_line() -> None:
+    p = subprocess.run([str(BIN / "rnn_controller"), "--ros-args", "-p", "match_timeout:=0.5"],
+                       capture_output=True, text=True, timeout=120, env=_env())
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines()[-1] == (
+        "rnn_controller: error: no robot: set robot, robot_description_file or robot_description, "
+        "or publish the URDF on /robot_description (nothing came within 0.5 s)")

@@ -14,12 +14,13 @@ BIN = Path(sys.executable).parent
 
 @pytest.mark.parametrize(("exe", "args", "match"), [
     ("rnn_controller", ["-p", "robot:=ur3"], "unknown robot 'ur3'"),
-    ("rnn_controller", ["-p", "tip_frame:=gripper"], "gripper"),
+    ("rnn_controller", ["-p", "robot:=puma560", "-p", "tip_frame:=gripper"], "gripper"),
     ("plant_sim", ["-p", "robot_description_file:=no/such/arm.urdf", "-p", "tip_frame:=tool"], "arm.urdf"),
-    ("rnn_controller", ["-p", "joints:=[joint1,joint9]"], "joint9"),
-    ("plant_sim", ["-p", "initial_position:=[0.0,0.0]"], "initial_position: expected 6 values"),
-    ("plant_sim", ["-p", "integrator:=midpoint"], "parameter 'integrator' must be one of ['rk4', 'euler'], got 'midpoint'"),
-    ("rnn_controller", ["-p", "alpha:=-1.0"], "parameter 'alpha'"),
+    ("rnn_controller", ["-p", "robot:=puma560", "-p", "joints:=[joint1,joint9]"], "joint9"),
+    ("plant_sim", ["-p", "robot:=puma560", "-p", "initial_position:=[0.0,0.0]"],
+     "initial_position: expected 6 values"),
+    ("plant_sim", ["-p", "robot:=puma560", "-p", "integrator:=midpoint"], "parameter 'integrator' must be one of ['rk4', 'euler'], got 'midpoint'"),
+    ("rnn_controller", ["-p", "robot:=puma560", "-p", "alpha:=-1.0"], "parameter 'alpha'"),
     ("rnn_controller", ["-p", "alpha:=fast"], "alpha"),
     ("trajectory_publisher", ["-p", "path:=spiral"],
      "parameter 'path' must be one of ['butterfly', 'triangle', 'circle', 'sampled'], got 'spiral'"),
