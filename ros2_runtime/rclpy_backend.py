@@ -275,6 +275,8 @@ class RclpyNode:
                 type_ = type_of(value)
             except TypeError as exc:
                 raise ParameterValueError(name, f"parameter '{name}': {exc}") from exc
+        elif value == [] and not type_.name.endswith("_ARRAY"):
+            raise ParameterTypeError(name, type_.name, "empty array", value)
         elif value is not None and value != []:
             try:
                 got = type_of(value)

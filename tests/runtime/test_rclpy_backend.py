@@ -702,6 +702,10 @@ def test_parameter_errors_as_the_dds_backend(fake: dict) -> None:
         node.declare_parameter("q0", [], type_=ParameterType.DOUBLE_ARRAY)
     assert str(info.value) == _dds_error(
         {"q0": [1, 2]}, lambda s: s.declare("q0", [], type_=ParameterType.DOUBLE_ARRAY))
+    with pytest.raises(rt.ParameterTypeError) as info:
+        node.declare_parameter("scalar", [], type_=ParameterType.DOUBLE)
+    assert str(info.value) == _dds_error(
+        {}, lambda s: s.declare("scalar", [], type_=ParameterType.DOUBLE))
     node.declare_parameter("gain", 1.0)
     with pytest.raises(rt.ParameterError, match="already declared"):
         node.declare_parameter("gain", 1.0)
