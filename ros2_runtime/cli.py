@@ -711,7 +711,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ros2-dds", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="group", required=True)
     topic = sub.add_parser("topic").add_subparsers(dest="verb", required=True)
-    spin = {"default": 1.5, "type": float, "help": "discovery time [s] before answering"}
+    spin: dict[str, Any] = {"default": 1.5, "type": float,
+                            "help": "discovery time [s] before answering"}
 
     p = topic.add_parser("list")
     p.add_argument("-t", "--show-types", action="store_true")
@@ -758,9 +759,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=_cmd_node_list)
 
     param = sub.add_parser("param").add_subparsers(dest="verb", required=True)
-    wait = {"type": float, "default": 1.0, "metavar": "N",
+    wait: dict[str, Any] = {"type": float, "default": 1.0, "metavar": "N",
             "help": "wait up to N seconds for the node to be discovered"}  # fmt: skip
-    hidden = {"action": "store_true", "help": "consider hidden nodes as well"}
+    hidden: dict[str, Any] = {"action": "store_true", "help": "consider hidden nodes as well"}
     p = param.add_parser("list")
     p.add_argument("node_name", nargs="?")
     p.add_argument("--filter", nargs=1)
