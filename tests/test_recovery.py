@@ -1,0 +1,198 @@
+"""Recovery from anywhere: far-off starts, starts beyond the angle limits, stalls, restarts.
+
+The controller's recovery command (rnn_controller/controller.py) replaces (10) only while (10)
+is infeasible or a joint is outside [θ⁻, θ⁺]; these tests check that it leaves (10) alone
+elsewhere, that its pieces do what their docstrings say (against an independent LP solver),
+and, in closed loop on the PUMA, that the joints get back inside their limits and the tip onto
+the path with every commanded θ̈ in its hard box and every commanded τ (before the final
+clip) in [τ⁻, τ⁺]. (The planar arm is not recovered from everywhere: README.)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
+from experiments.recovery import ISSUE_START, random_starts, run_from
+from rnn_controller import QP10
+from rnn_controller.config import ControllerConfig
+from rnn_controller.controller import Controller, Reference
+from rnn_controller.exact import solve_scaled_task
+from rnn_controller.joint_bounds import JointBounds, recovery_box
+from rnn_controller.qp import Status
+from robot_model import RobotModel
+
+ROOT = Path(__file__).resolve().parent.parent
+PUMA = ROOT / "scenarios" / "puma_butterfly.yaml"
+PAPER = {"position_lower": -4.0, "position_upper": 4.0, "velocity_lower": -4.0, "velocity_upper": 4.0,
+         "torque_lower": -40.0, "torque_upper": 40.0}
+
+# Documented times (README "Recovery from anywhere") [s]: the reported start is inside its
+# angle limits for good within ISSUE_INSIDE_S and on the path for good within ISSUE_ON_PATH_S
+# (measured 7.9 s and 10.0 s); a random far-off start reaches the path within SWEEP_ON_PATH_S.
+ISSUE_RUN_S, ISSUE_INSIDE_S, ISSUE_ON_PATH_S = 15.0, 10.0, 12.0
+SWEEP_RUN_S, SWEEP_ON_PATH_S = 30.0, 20.0
+TOL = 1e-6  # solver tolerance on the commanded bounds [rad/s²], [Nm]
+
+
+@pytest.fixture(scope="module")
+def puma() -> RobotModel:
+    return RobotModel(ROOT / "robot_model" / "urdf" / "puma560.urdf", tip_frame="tool")
+
+
+def one_joint(rate: float = 2.0) -> JointBounds:
+    f = lambda x: np.array([x])  # noqa: E731
+    return JointBounds(f(-1.0), f(1.0), f(-4.0), f(4.0), f(-4.0), f(4.0), margin=0.1, dt=0.001)
+
+
+@settings(max_examples=200, deadline=None)
+@given(q=st.floats(-3.0, 3.0), v=st.floats(-6.0, 6.0))
+def test_recovery_box_is_inside_the_hard_box(q: float, v: float) -> None:
+    lo, hi, _ = recovery_box(one_joint(), np.array([q]), np.array([v]), 2.0)
+    assert -4.0 <= lo[0] <= hi[0] <= 4.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(q0=st.floats(1.0, 3.0), v0=st.floats(-4.0, 4.0), lazy=st.booleans())
+def test_a_joint_beyond_its_limit_comes_back_damped(q0: float, v0: float, lazy: bool) -> None:
+    # Any θ̈ the box allows: the laziest (its upper bound) or the most eager (its lower bound).
+    b = one_joint()
+    q, v = np.array([q0]), np.array([v0])
+    inside_at = None
+    for k in range(10_000):
+        lo, hi, _ = recovery_box(b, q, v, 2.0)
+        a = hi if lazy else lo
+        v = v + a * b.dt
+        q = q + v * b.dt
+        assert abs(v[0]) <= 4.0 + 1e-9 or k < 1500  # back within θ̇± after braking
+        if inside_at is None and q[0] <= 1.0:
+            inside_at = k * b.dt
+        if inside_at is not None:
+            assert q[0] <= 1.0 + 1e-9  # and it stays inside: no spring throws it out again
+            assert q[0] >= -1.0 - 1e-9
+    assert inside_at is not None
+    # Braking from v0 at 4 rad/s², then at most 1/k_r·ln((q − θ⁺ + 2ϑ)/ϑ) along the profile.
+    stop = max(v0, 0.0) / 4.0
+    overshoot = q0 + max(v0, 0.0) ** 2 / 8.0 - 0.9
+    assert inside_at <= stop + 0.5 * np.log(overshoot / 0.1 + 1.0) + 0.5
+
+
+def _max_share_lp(qp: QP10, b_ff: np.ndarray, u: np.ndarray) -> float | None:
+    """max s s.t. Jθ̈ − s·u = b_ff, box, torque rows, 0 ≤ s ≤ 1, by scipy's HiGHS."""
+    n = qp.n
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
+    A_eq = np.hstack((qp.J, -u[:, None]))
+    A_ub = np.vstack((np.hstack((qp.M, np.zeros((n, 1)))), np.hstack((-qp.M, np.zeros((n, 1))))))
+    b_ub = np.concatenate((qp.b1, qp.b2))
+    bounds = [(lo, hi) for lo, hi in zip(qp.lower, qp.upper)] + [(0.0, 1.0)]
+    r = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_ff, bounds=bounds, method="highs")
+    return float(r.x[-1]) if r.status == 0 else None
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_scaled_task_takes_the_largest_reachable_share_of_the_feedback(puma: RobotModel, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    cfg = ControllerConfig.from_params(puma, PAPER)
+    q = rng.uniform(-3.0, 3.0, 6)
+    v = rng.uniform(-3.0, 3.0, 6)
+    t = puma.terms(q, v)
+    lo, hi, _ = recovery_box(cfg.bounds, q, v, 2.0)
+    b1, b2 = cfg.tau_upper - t.h, -cfg.tau_lower + t.h
+    b_ff = -t.Jdot_v
+    u = rng.normal(size=3) * rng.choice([1.0, 30.0, 300.0])
+    qp = QP10(t.J, b_ff + u, t.M, b1, b2, lo, hi)
+    got = solve_scaled_task(qp, b_ff, u, -2.0 * v)
+    want = _max_share_lp(qp, b_ff, u)
+    assert (got is None) == (want is None)
+    if got is None:
+        return
+    x, s = got
+    assert s == pytest.approx(want, abs=1e-6)
+    np.testing.assert_allclose(t.J @ x, b_ff + s * u, atol=1e-7)
+    assert np.all(x >= lo - 1e-9) and np.all(x <= hi + 1e-9)
+    assert np.all(t.M @ x <= b1 + 1e-7) and np.all(-t.M @ x <= b2 + 1e-7)
+
+
+def _controller(model: RobotModel, **params) -> Controller:
+    return Controller(model, ControllerConfig.from_params(model, {**PAPER, **params}))
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_scheme10_is_untouched_where_it_is_feasible_and_inside_the_limits(puma: RobotModel, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    on, off = _controller(puma), _controller(puma, recovery=False)
+    q = rng.uniform(-1.0, 1.0, 6)
+    v = rng.uniform(-0.5, 0.5, 6)
+    r = puma.forward_kinematics(q)
+    for k in range(5):
+        ref = Reference(r + 0.001 * (k + 1), rng.normal(size=3) * 0.01, np.zeros(3))
+        a = on.step(0.001 * k, q, v, ref)
+        b = off.step(0.001 * k, q, v, ref)
+        if b.status != Status.SOLVED:  # (10) infeasible here (e.g. gravity at the torque limit)
+            assert a.recovering
+            return
+        assert a.status == Status.SOLVED and not a.recovering
+        np.testing.assert_array_equal(a.tau, b.tau)
+        np.testing.assert_array_equal(on.e_int, off.e_int)
+
+
+def test_integral_is_frozen_while_recovering_and_across_a_stall(puma: RobotModel) -> None:
+    c = _controller(puma)
+    q = np.array(ISSUE_START)
+    far = Reference(puma.forward_kinematics(np.zeros(6)), np.zeros(3), np.zeros(3))
+    c.step(0.0, q, np.zeros(6), far)
+    o = c.step(0.001, q, np.zeros(6), far)
+    assert o.recovering and o.status == Status.INFEASIBLE
+    np.testing.assert_array_equal(c.e_int, np.zeros(3))
+    o = c.step(2.001, q, np.zeros(6), far)  # a 2 s stall with a 1 m error: no 2 m·s jump
+    assert o.recovering
+    np.testing.assert_array_equal(c.e_int, np.zeros(3))
+    # A feasible instant integrates again, over the elapsed stamps.
+    near = Reference(puma.forward_kinematics(q) + 1e-4, np.zeros(3), np.zeros(3))
+    o = c.step(2.002, q, np.zeros(6), near)
+    assert not o.recovering
+    np.testing.assert_allclose(c.e_int, 0.001 * o.e, atol=1e-15)
+
+
+def test_a_joint_beyond_its_limit_is_driven_back_not_collapsed(puma: RobotModel) -> None:
+    c = _controller(puma)
+    q = np.array([0.0, 0.0, 0.0, 4.3, 0.0, 0.0])  # joint 4 past θ⁺ = 4 rad, at rest
+    ref = Reference(puma.forward_kinematics(q), np.zeros(3), np.zeros(3))
+    o = c.step(0.0, q, np.zeros(6), ref)
+    assert o.recovering
+    assert o.xi_upper[3] < 0.0 and o.xi_lower[3] == -4.0  # inwards, any rate up to the hard bound
+    assert o.qdd[3] < 0.0
+
+
+def _bounds_held(run) -> None:  # noqa: ANN001
+    where = f"q0 = {run.q0.tolist()}, v0 = {run.v0.tolist()}"
+    assert run.acceleration_excess <= TOL, where
+    assert run.torque_excess <= TOL, where
+
+
+@pytest.mark.parametrize("joint2", [0.0, 5.08])
+def test_the_reported_puma_start_recovers(joint2: float) -> None:
+    v0 = np.zeros(6)
+    v0[1] = joint2
+    run = run_from(PUMA, ISSUE_START, v0, ISSUE_RUN_S)
+    _bounds_held(run)
+    assert run.time_inside <= ISSUE_INSIDE_S
+    assert run.time_on_path_for_good <= ISSUE_ON_PATH_S
+    assert run.final_error < 1e-3
+    # No wind-up carried out of the recovery: the integral stays small once on the path.
+    assert run.e_int_on_path_max < 2e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("k", range(5))
+def test_random_far_off_puma_starts_reach_the_path_within_the_bounds(k: int) -> None:
+    q0, v0 = random_starts(PUMA, 4, 1, outside=1)[k]  # the README sweep's seed
+    run = run_from(PUMA, q0, v0, SWEEP_RUN_S)
+    _bounds_held(run)
+    assert run.time_on_path <= SWEEP_ON_PATH_S
