@@ -481,3 +481,12 @@ def test_no_robot_and_nothing_on_the_graph_is_one_clear_line() -> None:
     assert p.stderr.strip().splitlines()[-1] == (
         "rnn_controller: error: no robot: set robot, robot_description_file or robot_description, "
         "or publish the URDF on /robot_description (nothing came within 0.5 s)")
+
+
+def test_rnn_record_help_prints_usage_and_starts_nothing() -> None:
+    env = _env()
+    env["ROS_DOMAIN_ID"] = "not-a-domain"  # would fail if it started DDS
+    p = subprocess.run([str(BIN / "rnn-record"), "--help"], capture_output=True, text=True,
+                       timeout=60, env=env)
+    assert p.returncode == 0 and p.stderr == ""
+    assert p.stdout.startswith("usage: rnn-record [--ros-args")
