@@ -1,8 +1,9 @@
 """The labelled ``/rnn_controller/state`` record, the config JSON, and reading runs from bags.
 
 The record layout (msgs_conventions.md, "/rnn_controller/state") has exactly one
-implementation, here: the controller node builds each message from :func:`state_record`
-and the bag reader decodes it with :func:`parse_state_record`. A record is a
+implementation, in :mod:`rnn_controller.state_record`: the controller packs each record with
+its ``StatePacker`` (``state_record`` is the checked twin) and this module decodes them with
+``parse_state_record``. A record is a
 ``std_msgs/msg/Float64MultiArray`` whose ``layout.dim`` lists the fields in order, each as
 ``{label, size, stride=size}`` with ``data_offset = 0``, and whose ``data`` is their
 concatenation. Readers look fields up by label, so fields appended later do not break them.

@@ -7,8 +7,9 @@ the same sections, each merged over ``/**`` as the node would see it.
 
 Keys (defaults in brackets):
 
-``/**``: ``scenario`` [file stem], ``robot`` [puma560] (a packaged name) or
-``robot_description_file`` (a URDF path, relative to the scenario file), ``tip_frame`` and
+``/**``: ``scenario`` [file stem], ``robot`` [puma560] (a packaged name),
+``robot_description`` (URDF XML) or ``robot_description_file`` (a URDF path, relative to the
+scenario file), ``tip_frame`` and
 ``task`` [the robot's defaults], ``joints`` [all], ``duration`` [s, 20], ``transient`` [s, 5],
 ``control_rate_hz`` [1000], ``task_dim`` [from the robot], ``omega_placement`` [b0 | plant].
 

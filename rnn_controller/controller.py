@@ -3,7 +3,9 @@
 The step API is deterministic and free of middleware: the in-process simulator, the ROS node
 (timer or lock-step) and the tests call the same method.
 
-Fallback policy (the solvers only report; the controller decides):
+Fallback policy (:func:`rnn_controller.solve.solve` already applies the solver-level ones of
+its table — invalid input, inconsistent box, unreachable task, the exact feasibility check
+with daqp when the network does not settle; the controller adds the rest):
 
 1. State not finite / wrong size → the safe command, status INVALID_INPUT.
 2. Scheme (10)/(22) solved by the configured solver (RNN by default, warm-started).
@@ -245,15 +247,16 @@ class Controller:
             if cfg.recovery:
                 self.e_int = e_int_prev  # no integration while the safe command is sent
         return ControlOutput(tau, qdd, res.status, res, terms.r, e, solve_us, safe=safe,
-                             box_adjusted=box_adj, fallback=res.fallback, xi_lower=xi[0], xi_upper=xi[1],
-                             tau_preclip=None if safe else tau_preclip, recovering=recovering)
+                             box_adjusted=box_adj, fallback=res.fallback, xi_lower=xi[0],
+                             xi_upper=xi[1], tau_preclip=None if safe else tau_preclip,
+                             recovering=recovering)
 
     def _solve10(self, qp: QP10) -> QPResult:
         """(10) (or (22)) by the configured solver, with the exact solver behind the RNN."""
         cfg = self.config
         res = solve(qp, cfg.solver, self._warm, settings=cfg.rnn, exact_backend=cfg.exact_backend)
-        if (res.status == Status.NOT_CONVERGED and cfg.solver == "rnn" and cfg.rnn.mode == "converge"
-                and cfg.fallback_to_exact):
+        if (res.status == Status.NOT_CONVERGED and cfg.solver == "rnn"
+                and cfg.rnn.mode == "converge" and cfg.fallback_to_exact):
             ex = solve(qp, "exact", exact_backend=cfg.exact_backend)
             if ex.status == Status.SOLVED:
                 ex.fallback = "exact"
@@ -264,8 +267,9 @@ class Controller:
             res = ex
         return res
 
-    def _recover(self, t: float, terms, q: FloatArray, v: FloatArray, e: FloatArray, edot: FloatArray,  # noqa: ANN001, PLR0913
-                 rdd_d: FloatArray, w: FloatArray) -> tuple[QPResult, int, tuple[FloatArray, FloatArray]]:
+    def _recover(self, t: float, terms, q: FloatArray, v: FloatArray,  # noqa: ANN001, PLR0913
+                 e: FloatArray, edot: FloatArray, rdd_d: FloatArray,
+                 w: FloatArray) -> tuple[QPResult, int, tuple[FloatArray, FloatArray]]:
         """The recovery command (module docstring): the largest reachable share of the task
         feedback inside the recovery box, the frozen integral included."""
         cfg = self.config
