@@ -22,7 +22,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from experiments.recovery import ISSUE_START, random_starts, run_from  # noqa: E402
+from experiments.recovery import REPORTED_START, random_starts, run_from  # noqa: E402
 
 SCENARIOS = {"puma": ROOT / "scenarios" / "puma_butterfly.yaml",
              "planar": ROOT / "scenarios" / "planar_circle.yaml"}
@@ -60,15 +60,16 @@ def main(argv: list[str] | None = None) -> int:
         if robot == "puma":
             v_fast = np.zeros(6)
             v_fast[1] = 5.08
-            jobs += [(robot, np.array(ISSUE_START), np.zeros(6), a.duration),
-                     (robot, np.array(ISSUE_START), v_fast, a.duration)]
+            jobs += [(robot, np.array(REPORTED_START), np.zeros(6), a.duration),
+                     (robot, np.array(REPORTED_START), v_fast, a.duration)]
         speed = a.planar_speed if robot == "planar" else 1.0
         starts = random_starts(SCENARIOS[robot], a.runs, a.seed, outside=a.outside, speed=speed)
         jobs += [(robot, q, v, a.duration) for q, v in starts]
     with ProcessPoolExecutor(max_workers=max(1, a.jobs)) as pool:
         results = list(pool.map(_one, jobs))
     print("| robot | runs | inside limits p50 / max [s] | on path (< 1 mm) p50 / max [s] "
-          "| on path for good, max [s] | not on path | θ̈ beyond box [rad/s²] | τ beyond limits [Nm] |")
+          "| on path for good, max [s] | not on path at the end "
+          "| θ̈ beyond box [rad/s²] | τ beyond limits [Nm] |")
     print("|---|---|---|---|---|---|---|---|")
     for robot in a.robots.split(","):
         rs = [r for name, r in results if name == robot]
@@ -76,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         tp = [r.time_on_path for r in rs]
         tg = [r.time_on_path_for_good for r in rs]
         miss = sum(not np.isfinite(x) for x in tg)
-        print(f"| {robot} | {len(rs)} | {_p(ti, 50)} / {_p(ti, 100)} | {_p(tp, 50)} / {_p(tp, 100)} "
+        print(f"| {robot} | {len(rs)} | {_p(ti, 50)} / {_p(ti, 100)} "
+              f"| {_p(tp, 50)} / {_p(tp, 100)} "
               f"| {_p(tg, 100)} | {miss} | {max(r.acceleration_excess for r in rs):.1e} "
               f"| {max(r.torque_excess for r in rs):.1e} |")
     for name, r in results:

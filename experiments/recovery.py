@@ -21,12 +21,12 @@ from rnn_controller.controller import Reference
 from .scenario import load_scenario
 from .sim import build_setup, step_ns
 
-__all__ = ["RecoveryRun", "run_from", "random_starts", "ISSUE_START"]
+__all__ = ["RecoveryRun", "run_from", "random_starts", "REPORTED_START"]
 
 FloatArray = NDArray[np.float64]
 
 #: The far-off PUMA start of the recovery report (at rest; also run with θ̇2 = 5.08 rad/s).
-ISSUE_START = (1.584, -1.484, 3.154, 0.744, -2.529, 0.0005)
+REPORTED_START = (1.584, -1.484, 3.154, 0.744, -2.529, 0.0005)
 
 
 @dataclass
@@ -64,8 +64,8 @@ def _last_violation_end(bad: NDArray[np.bool_], t: FloatArray) -> float:
     return float(t[idx[-1] + 1]) if idx[-1] + 1 < t.size else float("inf")
 
 
-def run_from(scenario: str | Path, q0, v0, duration: float, *, on_path: float = 1e-3,  # noqa: ANN001
-             params: dict | None = None) -> RecoveryRun:
+def run_from(scenario: str | Path, q0, v0, duration: float, *,  # noqa: ANN001
+             on_path: float = 1e-3, params: dict | None = None) -> RecoveryRun:
     """Run ``scenario`` for ``duration`` [s] from θ0 = ``q0`` [rad], θ̇0 = ``v0`` [rad/s].
 
     ``params`` overrides controller parameters (names of ``rnn_controller.config.PARAMETERS``).
@@ -120,7 +120,8 @@ def run_from(scenario: str | Path, q0, v0, duration: float, *, on_path: float = 
 
 
 def random_starts(scenario: str | Path, count: int, seed: int, *, outside: int = 0,
-                  overshoot: float = 0.5, speed: float = 1.0) -> list[tuple[FloatArray, FloatArray]]:
+                  overshoot: float = 0.5,
+                  speed: float = 1.0) -> list[tuple[FloatArray, FloatArray]]:
     """``count`` seeded starts: θ0 uniform in [θ⁻, θ⁺], θ̇0 uniform in ``speed``·[θ̇⁻, θ̇⁺];
     then ``outside`` more with one joint up to ``overshoot`` [rad] beyond one of its angle
     limits and the velocity drawn the same way (the state after an overshoot)."""

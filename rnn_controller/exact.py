@@ -122,7 +122,8 @@ def solve_exact(qp: QP10, backend: str = "daqp") -> QPResult:
     return fn(qp)
 
 
-def solve_relaxed(qp: QP10, weight: float = 1e6, a_ref: np.ndarray | None = None) -> np.ndarray | None:
+def solve_relaxed(qp: QP10, weight: float = 1e6,
+                  a_ref: np.ndarray | None = None) -> np.ndarray | None:
     """Fallback when (10) is infeasible: the θ̈ in box ∩ torque rows nearest to J θ̈ = b0.
 
     min ½‖θ̈ − a_ref‖² + ½·weight·‖Jθ̈ − b0‖²  s.t.  M θ̈ ∈ [−b2, b1], θ̈ ∈ [ξ⁻, ξ⁺]   (daqp);

@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from experiments.recovery import ISSUE_START, random_starts, run_from
+from experiments.recovery import REPORTED_START, random_starts, run_from
 from rnn_controller import QP10
 from rnn_controller.config import ControllerConfig
 from rnn_controller.controller import Controller, Reference
@@ -29,13 +29,13 @@ from robot_model import RobotModel
 
 ROOT = Path(__file__).resolve().parent.parent
 PUMA = ROOT / "scenarios" / "puma_butterfly.yaml"
-PAPER = {"position_lower": -4.0, "position_upper": 4.0, "velocity_lower": -4.0, "velocity_upper": 4.0,
-         "torque_lower": -40.0, "torque_upper": 40.0}
+PAPER = {"position_lower": -4.0, "position_upper": 4.0, "velocity_lower": -4.0,
+         "velocity_upper": 4.0, "torque_lower": -40.0, "torque_upper": 40.0}
 
 # Documented times (README "Recovery from anywhere") [s]: the reported start is inside its
-# angle limits for good within ISSUE_INSIDE_S and on the path for good within ISSUE_ON_PATH_S
+# angle limits for good within REPORTED_INSIDE_S and on the path for good within REPORTED_ON_PATH_S
 # (measured 7.9 s and 10.0 s); a random far-off start reaches the path within SWEEP_ON_PATH_S.
-ISSUE_RUN_S, ISSUE_INSIDE_S, ISSUE_ON_PATH_S = 15.0, 10.0, 12.0
+REPORTED_RUN_S, REPORTED_INSIDE_S, REPORTED_ON_PATH_S = 15.0, 10.0, 12.0
 SWEEP_RUN_S, SWEEP_ON_PATH_S = 30.0, 20.0
 TOL = 1e-6  # solver tolerance on the commanded bounds [rad/s²], [Nm]
 
@@ -96,7 +96,8 @@ def _max_share_lp(qp: QP10, b_ff: np.ndarray, u: np.ndarray) -> float | None:
 
 
 @pytest.mark.parametrize("seed", range(30))
-def test_scaled_task_takes_the_largest_reachable_share_of_the_feedback(puma: RobotModel, seed: int) -> None:
+def test_scaled_task_takes_the_largest_reachable_share_of_the_feedback(puma: RobotModel,
+                                                                        seed: int) -> None:
     rng = np.random.default_rng(seed)
     cfg = ControllerConfig.from_params(puma, PAPER)
     q = rng.uniform(-3.0, 3.0, 6)
@@ -124,7 +125,8 @@ def _controller(model: RobotModel, **params) -> Controller:
 
 
 @pytest.mark.parametrize("seed", range(20))
-def test_scheme10_is_untouched_where_it_is_feasible_and_inside_the_limits(puma: RobotModel, seed: int) -> None:
+def test_scheme10_is_untouched_where_it_is_feasible_and_inside_the_limits(puma: RobotModel,
+                                                                          seed: int) -> None:
     rng = np.random.default_rng(seed)
     on, off = _controller(puma), _controller(puma, recovery=False)
     q = rng.uniform(-1.0, 1.0, 6)
@@ -144,7 +146,7 @@ def test_scheme10_is_untouched_where_it_is_feasible_and_inside_the_limits(puma: 
 
 def test_integral_is_frozen_while_recovering_and_across_a_stall(puma: RobotModel) -> None:
     c = _controller(puma)
-    q = np.array(ISSUE_START)
+    q = np.array(REPORTED_START)
     far = Reference(puma.forward_kinematics(np.zeros(6)), np.zeros(3), np.zeros(3))
     c.step(0.0, q, np.zeros(6), far)
     o = c.step(0.001, q, np.zeros(6), far)
@@ -180,10 +182,10 @@ def _bounds_held(run) -> None:  # noqa: ANN001
 def test_the_reported_puma_start_recovers(joint2: float) -> None:
     v0 = np.zeros(6)
     v0[1] = joint2
-    run = run_from(PUMA, ISSUE_START, v0, ISSUE_RUN_S)
+    run = run_from(PUMA, REPORTED_START, v0, REPORTED_RUN_S)
     _bounds_held(run)
-    assert run.time_inside <= ISSUE_INSIDE_S
-    assert run.time_on_path_for_good <= ISSUE_ON_PATH_S
+    assert run.time_inside <= REPORTED_INSIDE_S
+    assert run.time_on_path_for_good <= REPORTED_ON_PATH_S
     assert run.final_error < 1e-3
     # No wind-up carried out of the recovery: the integral stays small once on the path.
     assert run.e_int_on_path_max < 2e-3
