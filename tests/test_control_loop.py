@@ -10,7 +10,7 @@ from plant_sim.plant import Plant, PlantError
 from plant_sim.stepper import PlantStepper, Step
 from rnn_controller.config import ControllerConfig
 from rnn_controller.controller import Controller, Reference
-from rnn_controller.loop import ControlLoop, Health
+from rnn_controller.loop import Command, ControlLoop, Health
 from rnn_controller.state_record import parse_state_record
 from robot_model import RobotModel
 
