@@ -23,6 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ros2_runtime.dds.config import LOOPBACK_XML  # a constant; importing it starts no DDS
+
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 101)))
 os.environ["CYCLONEDDS_URI"] = LOOPBACK_XML
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -71,20 +72,38 @@ def cases() -> list[tuple[str, object]]:
     return [
         ("JointState (7 joints, q/v/tau)", JointState(_stamp(), JOINTS, q, q, q)),
         ("Float64MultiArray (7)", Float64MultiArray(MultiArrayLayout(), q)),
-        ("Float64MultiArray (7, 1 dim)", Float64MultiArray(
-            MultiArrayLayout([MultiArrayDimension("joints", 7, 7)], 0), q)),  # fmt: skip
+        (
+            "Float64MultiArray (7, 1 dim)",
+            Float64MultiArray(MultiArrayLayout([MultiArrayDimension("joints", 7, 7)], 0), q),
+        ),  # fmt: skip
         ("Clock", Clock(Time(12, 345_000_000))),
         ("AccelStamped", AccelStamped(_stamp(), Accel(Vector3(1, 2, 3), Vector3(4, 5, 6)))),
-        ("MultiDOFJointTrajectory (1 pt, 1 tf)", MultiDOFJointTrajectory(
-            _stamp(), ["ee"], [MultiDOFJointTrajectoryPoint([tf()], [tw()], [tw()],
-                                                            Duration(0, 1_000_000))])),  # fmt: skip
-        ("MultiDOFJointTrajectory (10 pts, 2 tf)", MultiDOFJointTrajectory(
-            _stamp(), ["ee", "base"], [MultiDOFJointTrajectoryPoint(
-                [tf(), tf()], [tw(), tw()], [tw(), tw()], Duration(0, k * 1_000_000))
-                for k in range(10)])),  # fmt: skip
+        (
+            "MultiDOFJointTrajectory (1 pt, 1 tf)",
+            MultiDOFJointTrajectory(
+                _stamp(),
+                ["ee"],
+                [MultiDOFJointTrajectoryPoint([tf()], [tw()], [tw()], Duration(0, 1_000_000))],
+            ),
+        ),  # fmt: skip
+        (
+            "MultiDOFJointTrajectory (10 pts, 2 tf)",
+            MultiDOFJointTrajectory(
+                _stamp(),
+                ["ee", "base"],
+                [
+                    MultiDOFJointTrajectoryPoint(
+                        [tf(), tf()], [tw(), tw()], [tw(), tw()], Duration(0, k * 1_000_000)
+                    )
+                    for k in range(10)
+                ],
+            ),
+        ),  # fmt: skip
         ("String (short)", String("step 1234 ok")),
-        ("JointState (1000 joints)", JointState(
-            _stamp(), [f"j{k}" for k in range(1000)], [0.5] * 1000, [0.25] * 1000, [])),  # fmt: skip
+        (
+            "JointState (1000 joints)",
+            JointState(_stamp(), [f"j{k}" for k in range(1000)], [0.5] * 1000, [0.25] * 1000, []),
+        ),  # fmt: skip
         ("Float64MultiArray (1000)", Float64MultiArray(MultiArrayLayout(), [0.5] * 1000)),
     ]
 
@@ -122,8 +141,10 @@ def bench_publish_callback(count: int, repeat: int) -> None:
     # a step like the simulation's: 8 small messages of the hot types (2 JointStates)
     step = [m for label, m in small if "10 pts" not in label] + [small[0][1]]
     print()
-    print(f"publish -> callback, one process, {count} messages per round, best of {repeat};"
-          " us per message")
+    print(
+        f"publish -> callback, one process, {count} messages per round, best of {repeat};"
+        " us per message"
+    )
     print(f"{'message':40s} | {'lock-step: generic':>18s} {'fast':>7s} {'x':>6s}"
           f" | {'8-msg step: generic':>19s} {'fast':>7s} {'x':>6s}")  # fmt: skip
     print("-" * 112)
@@ -190,9 +211,11 @@ def bench_publish_callback(count: int, repeat: int) -> None:
                 while len(got) < 8 * (k + 1):
                     rt.spin_once(node, timeout_sec=1.0)
             best.append((time.perf_counter() - t0) / steps * 1e6)
-        print(f"mixed step (8 small messages: 2 JointState, 2 Float64MultiArray, Clock,"
-              f" AccelStamped, MultiDOF 1 pt, String; publish all, spin until 8 callbacks):"
-              f" {'fast' if fast else 'generic':7s} {min(best):7.1f} us per step")
+        print(
+            f"mixed step (8 small messages: 2 JointState, 2 Float64MultiArray, Clock,"
+            f" AccelStamped, MultiDOF 1 pt, String; publish all, spin until 8 callbacks):"
+            f" {'fast' if fast else 'generic':7s} {min(best):7.1f} us per step"
+        )
         for pub, sub, _ in pairs:
             sub.destroy()
             pub.destroy()

@@ -31,26 +31,63 @@ BIN = Path(sys.executable).parent
 from ros2_runtime.dds.config import LOOPBACK_XML as LOOPBACK
 
 
-def run_suite(scenario: Path, realtime: bool, duration: float, env: dict, diag_out: Path | None,
-              priority: int = 0) -> str:
-    common = ["--ros-args", "--params-file", str(scenario), "-p", f"base_dir:={scenario.parent}",
-              "-p", f"duration:={duration}", "-p", f"lockstep:={'false' if realtime else 'true'}",
-              "-p", f"sched_fifo_priority:={priority}"]
+def run_suite(
+    scenario: Path,
+    realtime: bool,
+    duration: float,
+    env: dict,
+    diag_out: Path | None,
+    priority: int = 0,
+) -> str:
+    common = [
+        "--ros-args",
+        "--params-file",
+        str(scenario),
+        "-p",
+        f"base_dir:={scenario.parent}",
+        "-p",
+        f"duration:={duration}",
+        "-p",
+        f"lockstep:={'false' if realtime else 'true'}",
+        "-p",
+        f"sched_fifo_priority:={priority}",
+    ]
     sim = ["-p", "use_sim_time:=true"] if realtime else []
     procs = []
     for exe in ("rnn_controller", "trajectory_publisher", "disturbance_injector"):
         # The controller runs its own wall-clock timer (as on a real arm); the publishers follow
         # the plant's wall-paced /clock.
         extra = [] if exe == "rnn_controller" else sim
-        procs.append(subprocess.Popen([str(BIN / exe), *common, *extra], env=env, stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [str(BIN / exe), *common, *extra],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
     spy = None
     if diag_out is not None:
-        spy = subprocess.Popen([str(BIN / "ros2-dds"), "topic", "echo", "/diagnostics",
-                                "diagnostic_msgs/msg/DiagnosticArray"], env=env,
-                               stdout=open(diag_out, "w"), stderr=subprocess.DEVNULL)  # noqa: SIM115
-    plant = subprocess.run([str(BIN / "plant_sim"), *common], env=env, capture_output=True, text=True,
-                           timeout=duration * 20 + 120, check=False)
+        spy = subprocess.Popen(
+            [
+                str(BIN / "ros2-dds"),
+                "topic",
+                "echo",
+                "/diagnostics",
+                "diagnostic_msgs/msg/DiagnosticArray",
+            ],
+            env=env,
+            stdout=open(diag_out, "w"),
+            stderr=subprocess.DEVNULL,
+        )  # noqa: SIM115
+    plant = subprocess.run(
+        [str(BIN / "plant_sim"), *common],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=duration * 20 + 120,
+        check=False,
+    )
     for p in procs + ([spy] if spy else []):
         p.send_signal(signal.SIGINT)
     for p in procs + ([spy] if spy else []):
@@ -77,8 +114,12 @@ def main() -> int:
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "puma_butterfly.yaml"))
     ap.add_argument("--duration", type=float, default=60.0, help="real-time run length [s]")
     ap.add_argument("--lockstep-duration", type=float, default=None, help="default: the scenario's")
-    ap.add_argument("--sched-fifo", type=int, default=0,
-                    help="SCHED_FIFO priority for every node (0: normal scheduling; needs root)")
+    ap.add_argument(
+        "--sched-fifo",
+        type=int,
+        default=0,
+        help="SCHED_FIFO priority for every node (0: normal scheduling; needs root)",
+    )
     args = ap.parse_args()
     env = dict(os.environ)
     env.setdefault("CYCLONEDDS_URI", LOOPBACK)
@@ -89,38 +130,58 @@ def main() -> int:
 
     print(f"real-time run: {scenario.name}, {args.duration:g} s at 1 kHz ...", flush=True)
     t0 = time.monotonic()
-    print(f"  scheduling: {'SCHED_FIFO priority %d' % args.sched_fifo if args.sched_fifo else 'normal (CFS)'}")
+    print(
+        f"  scheduling: {'SCHED_FIFO priority %d' % args.sched_fifo if args.sched_fifo else 'normal (CFS)'}"
+    )
     log = run_suite(scenario, True, args.duration, env, diag, args.sched_fifo)
     d = last_controller_diag(diag)
     diag.unlink(missing_ok=True)
-    m = re.search(r"done: .*?\(([0-9.]+)x real time\).*?state→command ([0-9]+) µs median, ([0-9]+) µs p99", log)
+    m = re.search(
+        r"done: .*?\(([0-9.]+)x real time\).*?state→command ([0-9]+) µs median, ([0-9]+) µs p99",
+        log,
+    )
     print(f"  wall {time.monotonic() - t0:.1f} s")
     if d:
         periods = int(d.get("periods", "0"))
         missed = int(d.get("missed_deadlines", "0"))
-        print(f"  controller timer rate      {float(d['timer_rate_hz']):8.1f} Hz over {periods} periods "
-              f"(start-up included)")
-        print(f"  period p50 / p99 / max     {d['period_p50_us']} / {d['period_p99_us']} / {d['period_max_us']} µs")
+        print(
+            f"  controller timer rate      {float(d['timer_rate_hz']):8.1f} Hz over {periods} periods "
+            f"(start-up included)"
+        )
+        print(
+            f"  period p50 / p99 / max     {d['period_p50_us']} / {d['period_p99_us']} / {d['period_max_us']} µs"
+        )
         print(f"  |period − 1 ms| p99        {d['period_jitter_p99_us']} µs")
-        print(f"  periods > 1.5 ms (missed)  {missed} ({100.0 * missed / max(periods, 1):.3f} %); "
-              f"on time {100.0 * (1 - missed / max(periods, 1)):.3f} %")
-        print(f"  state rx → command tx      {d.get('latency_p50_us', '?')} µs median, "
-              f"{d.get('latency_p99_us', '?')} µs p99 (inside the controller)")
+        print(
+            f"  periods > 1.5 ms (missed)  {missed} ({100.0 * missed / max(periods, 1):.3f} %); "
+            f"on time {100.0 * (1 - missed / max(periods, 1)):.3f} %"
+        )
+        print(
+            f"  state rx → command tx      {d.get('latency_p50_us', '?')} µs median, "
+            f"{d.get('latency_p99_us', '?')} µs p99 (inside the controller)"
+        )
     else:
         print("  (no controller diagnostics received)")
     if m:
-        print(f"  plant: sim/wall            {m.group(1)}x; state tx → command rx {m.group(2)} µs median, "
-              f"{m.group(3)} µs p99 (end to end)")
+        print(
+            f"  plant: sim/wall            {m.group(1)}x; state tx → command rx {m.group(2)} µs median, "
+            f"{m.group(3)} µs p99 (end to end)"
+        )
 
     sc_dur = args.lockstep_duration
     if sc_dur is None:
         import yaml
-        sc_dur = float(yaml.safe_load(scenario.read_text())["/**"]["ros__parameters"].get("duration", 20.0))
+
+        sc_dur = float(
+            yaml.safe_load(scenario.read_text())["/**"]["ros__parameters"].get("duration", 20.0)
+        )
     print(f"lock-step run: {scenario.name}, {sc_dur:g} s of sim time ...", flush=True)
     log = run_suite(scenario, False, sc_dur, env, None, args.sched_fifo)
     m = re.search(r"done: .*? in ([0-9.]+) s of wall time \(([0-9.]+)x real time\)", log)
     if m:
-        print(f"  lock-step speed            {m.group(2)}x real time ({sc_dur:g} s in {m.group(1)} s)")
+        print(
+            f"  lock-step speed            {m.group(2)}x real time ({sc_dur:g} s in {m.group(1)} s)"
+        )
     return 0
 
 

@@ -17,6 +17,7 @@ import sys
 import time
 
 from ros2_runtime.dds.config import LOOPBACK_XML  # a constant; importing it starts no DDS
+
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 101)))
 os.environ["CYCLONEDDS_URI"] = LOOPBACK_XML
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -90,7 +91,9 @@ def _pctl(values: list[float], q: float) -> float:
 
 
 def _start_echo(kind: str) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, __file__, "--echo", kind], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, __file__, "--echo", kind], stdout=subprocess.PIPE, text=True
+    )
     assert proc.stdout is not None and proc.stdout.readline().strip() == "READY"
     return proc
 

@@ -44,8 +44,9 @@ def chain_urdf(n: int) -> tuple[str, list[float]]:
     izz = mass * RADIUS**2 / 2.0
     # Gravity torque at joint i with the arm stretched horizontally: links i..n-1 at arm's
     # length (link j's centre (j - i + 0.5) lk from joint i).
-    effort = [1.5 * G * sum(mass * (j - i + 0.5) * lk for j in range(i, n)) + 10.0
-              for i in range(n)]
+    effort = [
+        1.5 * G * sum(mass * (j - i + 0.5) * lk for j in range(i, n)) + 10.0 for i in range(n)
+    ]
     parts = [f'<?xml version="1.0"?>\n<robot name="chain{n}">', '  <link name="base"/>']
     for i in range(n):
         parts.append(
@@ -81,9 +82,9 @@ def chain_scenario(folder: Path, n: int) -> Path:
     (folder / f"chain{n}.urdf").write_text(text, encoding="utf-8")
     base = (ROOT / "scenarios" / "puma_butterfly.yaml").read_text(encoding="utf-8")
     head, _, _ = base.partition("    position_lower:")
-    head = head.replace("robot: puma560", f"robot_description_file: chain{n}.urdf\n"
-                        "    tip_frame: tip").replace("scenario: puma_butterfly",
-                                                     f"scenario: chain{n}_butterfly")
+    head = head.replace(
+        "robot: puma560", f"robot_description_file: chain{n}.urdf\n    tip_frame: tip"
+    ).replace("scenario: puma_butterfly", f"scenario: chain{n}_butterfly")
     body = [
         f"    position_lower: {_list([-2.9] * n)}",
         f"    position_upper: {_list([2.9] * n)}",
@@ -131,8 +132,21 @@ def measure(scenario_file: Path, duration: float, repeat: int, recenter: bool) -
         step_us[k] = (time.perf_counter_ns() - t0) / 1e3
         err[k] = float(np.linalg.norm(o.e))
         terms = model.terms(q, v)
-        qp, _ = build_qp(cfg.scheme, terms, v, q, ps.r, ps.rd, ps.rdd, ctrl.e_int, zero_w,
-                         cfg.gains, cfg.bounds, cfg.tau_lower, cfg.tau_upper)
+        qp, _ = build_qp(
+            cfg.scheme,
+            terms,
+            v,
+            q,
+            ps.r,
+            ps.rd,
+            ps.rdd,
+            ctrl.e_int,
+            zero_w,
+            cfg.gains,
+            cfg.bounds,
+            cfg.tau_lower,
+            cfg.tau_upper,
+        )
         qps.append(qp)
         plant.step(o.tau, setup.dt)
     times: dict[str, np.ndarray] = {}
@@ -154,24 +168,37 @@ def measure(scenario_file: Path, duration: float, repeat: int, recenter: bool) -
         a, b = solve(qp, "rnn"), solve(qp, "exact")
         if a.status == b.status == Status.SOLVED:
             agree = max(agree, float(np.max(np.abs(a.qdd - b.qdd))))
-    return {"n": model.n, "step": step_us, "rnn": times["rnn"], "daqp": times["daqp"],
-            "err_final": err[-1], "agree": agree}
+    return {
+        "n": model.n,
+        "step": step_us,
+        "rnn": times["rnn"],
+        "daqp": times["daqp"],
+        "err_final": err[-1],
+        "agree": agree,
+    }
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=3.0, help="seconds of closed loop per robot")
     ap.add_argument("--repeat", type=int, default=2, help="replays of the QPs (best kept)")
-    ap.add_argument("--sizes", type=int, nargs="+", default=[12, 20, 30],
-                    help="joint counts of the generated chains")
+    ap.add_argument(
+        "--sizes",
+        type=int,
+        nargs="+",
+        default=[12, 20, 30],
+        help="joint counts of the generated chains",
+    )
     args = ap.parse_args()
     if args.duration <= 0 or args.repeat < 1 or any(s < 3 for s in args.sizes):
         ap.error("--duration must be > 0, --repeat >= 1, every --sizes >= 3")
 
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-scaling-") as tmp:
-        robots = [("PUMA 560", ROOT / "scenarios" / "puma_butterfly.yaml", False),
-                  ("Panda", ROOT / "scenarios" / "panda_butterfly.yaml", False)]
+        robots = [
+            ("PUMA 560", ROOT / "scenarios" / "puma_butterfly.yaml", False),
+            ("Panda", ROOT / "scenarios" / "panda_butterfly.yaml", False),
+        ]
         robots += [(f"chain {n}", chain_scenario(Path(tmp), n), True) for n in args.sizes]
         for label, f, recenter in robots:
             print(f"{label}: {args.duration:g} s of closed loop ...", flush=True)
@@ -181,23 +208,31 @@ def main() -> int:
         return f"{np.median(us):8.1f} ({np.percentile(us, 99):7.1f})"
 
     print()
-    print(f"| {'robot':10s} | {'n':>3s} | {'Controller.step µs':>20s} | {'RNN solve µs':>20s} | "
-          f"{'daqp solve µs':>20s} | {'‖e‖ final m':>11s} | {'|RNN − daqp| θ̈':>15s} |")
+    print(
+        f"| {'robot':10s} | {'n':>3s} | {'Controller.step µs':>20s} | {'RNN solve µs':>20s} | "
+        f"{'daqp solve µs':>20s} | {'‖e‖ final m':>11s} | {'|RNN − daqp| θ̈':>15s} |"
+    )
     print("|" + "|".join("-" * w for w in (12, 5, 22, 22, 22, 13, 17)) + "|")
     for label, m in rows:
-        print(f"| {label:10s} | {m['n']:3d} | {cell(m['step']):>20s} | {cell(m['rnn']):>20s} | "
-              f"{cell(m['daqp']):>20s} | {m['err_final']:11.1e} | {m['agree']:15.1e} |")
+        print(
+            f"| {label:10s} | {m['n']:3d} | {cell(m['step']):>20s} | {cell(m['rnn']):>20s} | "
+            f"{cell(m['daqp']):>20s} | {m['err_final']:11.1e} | {m['agree']:15.1e} |"
+        )
     ns = np.array([m["n"] for _, m in rows], dtype=float)
     exps = []
     for key in ("step", "rnn", "daqp"):
         med = np.array([np.median(m[key]) for _, m in rows])
         exps.append(float(np.polyfit(np.log(ns), np.log(med), 1)[0]))
-    print(f"| {'growth p':10s} | {'':3s} | {'n^' + format(exps[0], '.2f'):>20s} | "
-          f"{'n^' + format(exps[1], '.2f'):>20s} | {'n^' + format(exps[2], '.2f'):>20s} | "
-          f"{'':11s} | {'':15s} |")
+    print(
+        f"| {'growth p':10s} | {'':3s} | {'n^' + format(exps[0], '.2f'):>20s} | "
+        f"{'n^' + format(exps[1], '.2f'):>20s} | {'n^' + format(exps[2], '.2f'):>20s} | "
+        f"{'':11s} | {'':15s} |"
+    )
     worst = max(exps)
-    print(f"\nworst growth exponent {worst:.2f} "
-          f"({'within' if worst <= 2.0 else 'beyond'} the quadratic target)")
+    print(
+        f"\nworst growth exponent {worst:.2f} "
+        f"({'within' if worst <= 2.0 else 'beyond'} the quadratic target)"
+    )
     return 0 if math.isfinite(worst) else 1
 
 

@@ -37,7 +37,9 @@ def main() -> int:
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "puma_butterfly.yaml"))
     ap.add_argument("--duration", type=float, default=20.0, help="seconds of the run to record")
     ap.add_argument("--every", type=int, default=1, help="keep every k-th instant")
-    ap.add_argument("--repeat", type=int, default=3, help="passes over the instances (best pass kept)")
+    ap.add_argument(
+        "--repeat", type=int, default=3, help="passes over the instances (best pass kept)"
+    )
     args = ap.parse_args()
 
     import daqp
@@ -49,7 +51,10 @@ def main() -> int:
     from rnn_controller import _kernels as K
     from rnn_controller.controller import Reference
 
-    print(f"recording the QP instances of {Path(args.scenario).name} ({args.duration:g} s) ...", flush=True)
+    print(
+        f"recording the QP instances of {Path(args.scenario).name} ({args.duration:g} s) ...",
+        flush=True,
+    )
     inst = record_instances(args.scenario, duration=args.duration, every=args.every)
     qps = [i.qp for i in inst]
     print(f"{len(qps)} instances (n = {qps[0].n}, m = {qps[0].m})\n")
@@ -91,18 +96,37 @@ def main() -> int:
         best = None
         for _ in range(args.repeat):
             us = np.empty(len(feas))
-            x = np.zeros(feas[0].n); y = np.zeros(feas[0].m); z = np.zeros(feas[0].n); w = np.zeros(feas[0].n)
+            x = np.zeros(feas[0].n)
+            y = np.zeros(feas[0].m)
+            z = np.zeros(feas[0].n)
+            w = np.zeros(feas[0].n)
             for k, qp in enumerate(feas):
                 if label.startswith("bare rnn"):
                     t0 = time.perf_counter_ns()
-                    K.converge(qp.J, qp.b0, qp.M, qp.b1, qp.b2, qp.lower, qp.upper, x, y, z, w, 1e-8, 20000, True, 10)
+                    K.converge(
+                        qp.J,
+                        qp.b0,
+                        qp.M,
+                        qp.b1,
+                        qp.b2,
+                        qp.lower,
+                        qp.upper,
+                        x,
+                        y,
+                        z,
+                        w,
+                        1e-8,
+                        20000,
+                        True,
+                        10,
+                    )
                 else:
                     n, m = qp.n, qp.m
                     A = np.vstack((qp.J, qp.M))
                     bu = np.concatenate((qp.upper, qp.b0, qp.b1))
                     bl = np.concatenate((qp.lower, qp.b0, -qp.b2))
                     sense = np.zeros(2 * n + m, dtype=np.int32)
-                    sense[n:n + m] = 5
+                    sense[n : n + m] = 5
                     H = np.eye(n)
                     f = np.zeros(n)
                     t0 = time.perf_counter_ns()
@@ -126,21 +150,29 @@ def main() -> int:
         plant.step(o.tau, setup.dt)
 
     daqp_med = _stats(rows["exact: daqp"][0])[0]
-    print(f"{'solver (through rnn_controller.solve)':40s} {'median µs':>10s} {'p99 µs':>9s} "
-          f"{'× daqp':>7s} {'iter med':>8s} {'iter max':>8s} {'solved':>7s}")
+    print(
+        f"{'solver (through rnn_controller.solve)':40s} {'median µs':>10s} {'p99 µs':>9s} "
+        f"{'× daqp':>7s} {'iter med':>8s} {'iter max':>8s} {'solved':>7s}"
+    )
     for label, (us, iters, nsolved) in rows.items():
         med, p99 = _stats(us)
-        print(f"{label:40s} {med:10.1f} {p99:9.1f} {med / daqp_med:7.2f} {np.median(iters):8.0f} "
-              f"{iters.max():8.0f} {nsolved:7d}")
+        print(
+            f"{label:40s} {med:10.1f} {p99:9.1f} {med / daqp_med:7.2f} {np.median(iters):8.0f} "
+            f"{iters.max():8.0f} {nsolved:7d}"
+        )
     print()
     bd = _stats(bare["bare daqp.solve"])[0]
     for label, us in bare.items():
         med, p99 = _stats(us)
-        print(f"{label:40s} {med:10.1f} {p99:9.1f} {med / bd:7.2f}   ({len(feas)} feasible instances)")
+        print(
+            f"{label:40s} {med:10.1f} {p99:9.1f} {med / bd:7.2f}   ({len(feas)} feasible instances)"
+        )
     print()
     med, p99 = _stats(step_us)
-    print(f"{'whole control instant (Controller.step)':40s} {med:10.1f} {p99:9.1f}   "
-          f"(terms + QP + solve + τ; {steps} instants)")
+    print(
+        f"{'whole control instant (Controller.step)':40s} {med:10.1f} {p99:9.1f}   "
+        f"(terms + QP + solve + τ; {steps} instants)"
+    )
     return 0
 
 

@@ -47,8 +47,14 @@ from typing import Any
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-CASES = ("puma_butterfly", "puma_triangle", "puma_butterfly_constant", "puma_triangle_constant",
-         "puma_butterfly_linear", "puma_triangle_linear")
+CASES = (
+    "puma_butterfly",
+    "puma_triangle",
+    "puma_butterfly_constant",
+    "puma_triangle_constant",
+    "puma_butterfly_linear",
+    "puma_triangle_linear",
+)
 TSID_VERSION = "1.10.0"
 
 
@@ -58,16 +64,21 @@ def _run(cmd: list[str], env: dict[str, str] | None = None) -> None:
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
     if r.returncode != 0:
         tail = (r.stdout + r.stderr).strip().splitlines()[-15:]
-        raise SystemExit("compare_tsid: error: setting up the TSID environment failed:\n"
-                         + "\n".join(tail))
+        raise SystemExit(
+            "compare_tsid: error: setting up the TSID environment failed:\n" + "\n".join(tail)
+        )
 
 
 def ensure_env(env_dir: Path) -> Path:
     """The TSID environment's Python; built on first use (see requirements-tsid.txt)."""
     py = env_dir / "bin" / "python"
     if py.is_file():
-        probe = subprocess.run([str(py), "-c", "import tsid, pinocchio, yaml, scipy"],
-                               capture_output=True, text=True, check=False)
+        probe = subprocess.run(
+            [str(py), "-c", "import tsid, pinocchio, yaml, scipy"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         if probe.returncode == 0:
             return py
     print(f"creating the TSID environment in {env_dir} (once) ...", flush=True)
@@ -75,11 +86,29 @@ def ensure_env(env_dir: Path) -> Path:
     pip = [str(py), "-m", "pip", "install", "--quiet"]
     _run(pip + ["-r", str(ROOT / "benchmarks" / "requirements-tsid.txt")])
     wheels = env_dir / "wheels"
-    build_env = dict(os.environ, CMEEL_RUN_TESTS="OFF",  # its C++ tests run for CPU-minutes
-                     PATH=f"{env_dir / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
+    build_env = dict(
+        os.environ,
+        CMEEL_RUN_TESTS="OFF",  # its C++ tests run for CPU-minutes
+        PATH=f"{env_dir / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}",
+    )
     build_env.setdefault("CMEEL_JOBS", "2")
-    _run([str(py), "-m", "pip", "wheel", "--quiet", "--no-build-isolation", "--no-deps",
-          "--no-binary", "libtsid", "-w", str(wheels), f"libtsid=={TSID_VERSION}"], env=build_env)
+    _run(
+        [
+            str(py),
+            "-m",
+            "pip",
+            "wheel",
+            "--quiet",
+            "--no-build-isolation",
+            "--no-deps",
+            "--no-binary",
+            "libtsid",
+            "-w",
+            str(wheels),
+            f"libtsid=={TSID_VERSION}",
+        ],
+        env=build_env,
+    )
     _run(pip + ["--no-deps", *map(str, sorted(wheels.glob("libtsid-*.whl")))])
     _run(pip + ["--no-deps", f"tsid=={TSID_VERSION}"])
     return py
@@ -98,12 +127,23 @@ def read_scenario(name: str) -> dict[str, Any]:
     return out
 
 
-def summarise(t: np.ndarray, err: np.ndarray, viol: dict[str, float], us: np.ndarray,
-              transient: float, failures: int) -> dict[str, Any]:
+def summarise(
+    t: np.ndarray,
+    err: np.ndarray,
+    viol: dict[str, float],
+    us: np.ndarray,
+    transient: float,
+    failures: int,
+) -> dict[str, Any]:
     after = t >= transient
-    return {"err_max_after": float(err[after].max()), "err_final": float(err[-1]),
-            "viol": viol, "us_median": float(np.median(us)), "us_p99": float(np.percentile(us, 99)),
-            "failures": failures}
+    return {
+        "err_max_after": float(err[after].max()),
+        "err_final": float(err[-1]),
+        "viol": viol,
+        "us_median": float(np.median(us)),
+        "us_p99": float(np.percentile(us, 99)),
+        "failures": failures,
+    }
 
 
 def _excess(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
@@ -253,8 +293,12 @@ def _fmt_viol(v: dict[str, float]) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=20.0, help="seconds per case")
-    ap.add_argument("--env", type=Path, default=ROOT / "out" / "tsid-venv",
-                    help="TSID's environment (created if missing)")
+    ap.add_argument(
+        "--env",
+        type=Path,
+        default=ROOT / "out" / "tsid-venv",
+        help="TSID's environment (created if missing)",
+    )
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES)
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -270,25 +314,44 @@ def main() -> int:
         print(f"{name}: ours ...", flush=True)
         ours = run_ours(name, args.duration)
         print(f"{name}: TSID ...", flush=True)
-        r = subprocess.run([str(py), str(Path(__file__).resolve()), "--worker", name,
-                            "--duration", str(args.duration)], capture_output=True, text=True,
-                           check=False)
+        r = subprocess.run(
+            [
+                str(py),
+                str(Path(__file__).resolve()),
+                "--worker",
+                name,
+                "--duration",
+                str(args.duration),
+            ],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         if r.returncode != 0:
-            print(f"compare_tsid: error: the TSID run of {name} failed: "
-                  f"{(r.stderr.strip().splitlines() or ['?'])[-1]}", file=sys.stderr)
+            print(
+                f"compare_tsid: error: the TSID run of {name} failed: "
+                f"{(r.stderr.strip().splitlines() or ['?'])[-1]}",
+                file=sys.stderr,
+            )
             return 1
         theirs = json.loads(r.stdout.strip().splitlines()[-1])
         rows.append((name, ours, theirs))
-    print(f"\nTSID {TSID_VERSION} on Pinocchio {rows[0][2]['pinocchio']}; TSID's M vs the "
-          f"project's: {max(x[2]['mass_matrix_vs_project'] for x in rows):.1e} kg m^2\n")
-    print("| case | controller | ‖e‖ max t ≥ 5 s [m] | ‖e‖ final [m] | "
-          "excess θ / θ̇ / θ̈ / τ | µs per instant median (p99) | QP failures |")
+    print(
+        f"\nTSID {TSID_VERSION} on Pinocchio {rows[0][2]['pinocchio']}; TSID's M vs the "
+        f"project's: {max(x[2]['mass_matrix_vs_project'] for x in rows):.1e} kg m^2\n"
+    )
+    print(
+        "| case | controller | ‖e‖ max t ≥ 5 s [m] | ‖e‖ final [m] | "
+        "excess θ / θ̇ / θ̈ / τ | µs per instant median (p99) | QP failures |"
+    )
     print("|---|---|---|---|---|---|---|")
     for name, ours, theirs in rows:
         for label, m in (("(10), RNN", ours), ("TSID", theirs)):
-            print(f"| {name} | {label} | {m['err_max_after']:.2e} | {m['err_final']:.2e} | "
-                  f"{_fmt_viol(m['viol'])} | {m['us_median']:.0f} ({m['us_p99']:.0f}) | "
-                  f"{m['failures']} |")
+            print(
+                f"| {name} | {label} | {m['err_max_after']:.2e} | {m['err_final']:.2e} | "
+                f"{_fmt_viol(m['viol'])} | {m['us_median']:.0f} ({m['us_p99']:.0f}) | "
+                f"{m['failures']} |"
+            )
     return 0
 
 

@@ -24,8 +24,10 @@ sys.path.insert(0, str(ROOT))
 
 from experiments.recovery import REPORTED_START, random_starts, run_from  # noqa: E402
 
-SCENARIOS = {"puma": ROOT / "scenarios" / "puma_butterfly.yaml",
-             "planar": ROOT / "scenarios" / "planar_circle.yaml"}
+SCENARIOS = {
+    "puma": ROOT / "scenarios" / "puma_butterfly.yaml",
+    "planar": ROOT / "scenarios" / "planar_circle.yaml",
+}
 
 
 def _one(job: tuple) -> tuple:
@@ -35,8 +37,11 @@ def _one(job: tuple) -> tuple:
 
 def _p(x: list[float], q: float) -> str:
     a = np.asarray(x)
-    v = float(np.percentile(a, q)) if np.all(np.isfinite(a)) else (
-        float("inf") if q == 100 else float(np.percentile(a, q)))
+    v = (
+        float(np.percentile(a, q))
+        if np.all(np.isfinite(a))
+        else (float("inf") if q == 100 else float(np.percentile(a, q)))
+    )
     return "∞" if not np.isfinite(v) else f"{v:.2f}"
 
 
@@ -48,28 +53,38 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--jobs", type=int, default=1, help="runs in parallel")
     ap.add_argument("--robots", default="puma,planar")
-    ap.add_argument("--planar-speed", type=float, default=0.1,
-                    help="planar starts: velocities uniform in this fraction of θ̇± (see README)")
+    ap.add_argument(
+        "--planar-speed",
+        type=float,
+        default=0.1,
+        help="planar starts: velocities uniform in this fraction of θ̇± (see README)",
+    )
     a = ap.parse_args(argv)
     jobs = []
     for robot in a.robots.split(","):
         if robot not in SCENARIOS:
-            print(f"recovery_sweep: unknown robot {robot!r}; known: {', '.join(SCENARIOS)}",
-                  file=sys.stderr)
+            print(
+                f"recovery_sweep: unknown robot {robot!r}; known: {', '.join(SCENARIOS)}",
+                file=sys.stderr,
+            )
             return 2
         if robot == "puma":
             v_fast = np.zeros(6)
             v_fast[1] = 5.08
-            jobs += [(robot, np.array(REPORTED_START), np.zeros(6), a.duration),
-                     (robot, np.array(REPORTED_START), v_fast, a.duration)]
+            jobs += [
+                (robot, np.array(REPORTED_START), np.zeros(6), a.duration),
+                (robot, np.array(REPORTED_START), v_fast, a.duration),
+            ]
         speed = a.planar_speed if robot == "planar" else 1.0
         starts = random_starts(SCENARIOS[robot], a.runs, a.seed, outside=a.outside, speed=speed)
         jobs += [(robot, q, v, a.duration) for q, v in starts]
     with ProcessPoolExecutor(max_workers=max(1, a.jobs)) as pool:
         results = list(pool.map(_one, jobs))
-    print("| robot | runs | inside limits p50 / max [s] | on path (< 1 mm) p50 / max [s] "
-          "| on path for good, max [s] | not on path at the end "
-          "| θ̈ beyond box [rad/s²] | τ beyond limits [Nm] |")
+    print(
+        "| robot | runs | inside limits p50 / max [s] | on path (< 1 mm) p50 / max [s] "
+        "| on path for good, max [s] | not on path at the end "
+        "| θ̈ beyond box [rad/s²] | τ beyond limits [Nm] |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for robot in a.robots.split(","):
         rs = [r for name, r in results if name == robot]
@@ -77,15 +92,19 @@ def main(argv: list[str] | None = None) -> int:
         tp = [r.time_on_path for r in rs]
         tg = [r.time_on_path_for_good for r in rs]
         miss = sum(not np.isfinite(x) for x in tg)
-        print(f"| {robot} | {len(rs)} | {_p(ti, 50)} / {_p(ti, 100)} "
-              f"| {_p(tp, 50)} / {_p(tp, 100)} "
-              f"| {_p(tg, 100)} | {miss} | {max(r.acceleration_excess for r in rs):.1e} "
-              f"| {max(r.torque_excess for r in rs):.1e} |")
+        print(
+            f"| {robot} | {len(rs)} | {_p(ti, 50)} / {_p(ti, 100)} "
+            f"| {_p(tp, 50)} / {_p(tp, 100)} "
+            f"| {_p(tg, 100)} | {miss} | {max(r.acceleration_excess for r in rs):.1e} "
+            f"| {max(r.torque_excess for r in rs):.1e} |"
+        )
     for name, r in results:
         if not (np.isfinite(r.time_inside) and np.isfinite(r.time_on_path_for_good)):
-            print(f"not recovered ({name}): q0 = {np.round(r.q0, 4).tolist()}, "
-                  f"v0 = {np.round(r.v0, 4).tolist()}, final ‖e‖ = {r.final_error:.2e} m",
-                  file=sys.stderr)
+            print(
+                f"not recovered ({name}): q0 = {np.round(r.q0, 4).tolist()}, "
+                f"v0 = {np.round(r.v0, 4).tolist()}, final ‖e‖ = {r.final_error:.2e} m",
+                file=sys.stderr,
+            )
     return 0
 
 

@@ -443,7 +443,17 @@ def disturbance_from_params(params: dict[str, Any], dim: int) -> Disturbance:
     kind = str(params.get("kind", "none"))
     allowed = _ALLOWED.get(kind.strip().lower(), frozenset())
     kw: dict[str, Any] = {}
-    for key in ("amplitude", "frequency", "rate", "phase", "low", "high", "seed", "period", "start_time"):
+    for key in (
+        "amplitude",
+        "frequency",
+        "rate",
+        "phase",
+        "low",
+        "high",
+        "seed",
+        "period",
+        "start_time",
+    ):
         v = params.get(key)
         if v is None or (isinstance(v, (list, tuple)) and len(v) == 0) or key not in allowed:
             continue

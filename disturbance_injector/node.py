@@ -24,31 +24,68 @@ _POS: dict[str, Any] = {"low": 0.0, "low_open": True}
 _LIST = "per task coordinate (empty: the paper's default)"
 
 #: Every parameter of the node (the robot's ones decide the default task dimension).
-SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "string[]"}) + Schema([
-    Spec("kind", "none", "", "ω(t): the paper's disturbances", choices=DISTURBANCES,
-         read_only=True),
-    Spec("task_dim", 0, "", "task dimension of ω (2: planar xy, 3: position); 0: the robot's",
-         low=0, high=3, read_only=True),
-    Spec("amplitude", [], "m/s²", f"constant/sine/exponential/linear amplitude, {_LIST}",
-         type="double[]", read_only=True),
-    Spec("frequency", [], "rad/s", f"sine frequency, {_LIST}", type="double[]",
-         read_only=True),
-    Spec("rate", [], "1/s", f"exponential rate / linear slope, {_LIST}", type="double[]",
-         read_only=True),
-    Spec("phase", [], "rad", f"sine phase, {_LIST}", type="double[]", read_only=True),
-    Spec("low", [], "m/s²", f"random: lower bound, {_LIST}", type="double[]", read_only=True),
-    Spec("high", [], "m/s²", f"random: upper bound, {_LIST}", type="double[]", read_only=True),
-    Spec("seed", 0, "", "random: seed (runs are reproducible)", read_only=True),
-    Spec("period", 0.001, "s", "random: a new value every period", read_only=True, **_POS),
-    Spec("start_time", 0.0, "s", "ω = 0 before this time", read_only=True, low=0.0),
-    Spec("publish_rate_hz", 1000.0, "Hz", "samples per second", read_only=True, **_POS),
-    Spec("lockstep", True, "", "one sample per /clock value, one period ahead; false: a timer "
-         "on the node's clock", read_only=True),
-    Spec("base_dir", ".", "", "relative robot_description_file paths start here",
-         read_only=True),
-    Spec("match_timeout", 30.0, "s", "give up (exit 2) if no subscriber is matched by then",
-         **_POS),
-])
+SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "string[]"}) + Schema(
+    [
+        Spec(
+            "kind",
+            "none",
+            "",
+            "ω(t): the paper's disturbances",
+            choices=DISTURBANCES,
+            read_only=True,
+        ),
+        Spec(
+            "task_dim",
+            0,
+            "",
+            "task dimension of ω (2: planar xy, 3: position); 0: the robot's",
+            low=0,
+            high=3,
+            read_only=True,
+        ),
+        Spec(
+            "amplitude",
+            [],
+            "m/s²",
+            f"constant/sine/exponential/linear amplitude, {_LIST}",
+            type="double[]",
+            read_only=True,
+        ),
+        Spec("frequency", [], "rad/s", f"sine frequency, {_LIST}", type="double[]", read_only=True),
+        Spec(
+            "rate",
+            [],
+            "1/s",
+            f"exponential rate / linear slope, {_LIST}",
+            type="double[]",
+            read_only=True,
+        ),
+        Spec("phase", [], "rad", f"sine phase, {_LIST}", type="double[]", read_only=True),
+        Spec("low", [], "m/s²", f"random: lower bound, {_LIST}", type="double[]", read_only=True),
+        Spec("high", [], "m/s²", f"random: upper bound, {_LIST}", type="double[]", read_only=True),
+        Spec("seed", 0, "", "random: seed (runs are reproducible)", read_only=True),
+        Spec("period", 0.001, "s", "random: a new value every period", read_only=True, **_POS),
+        Spec("start_time", 0.0, "s", "ω = 0 before this time", read_only=True, low=0.0),
+        Spec("publish_rate_hz", 1000.0, "Hz", "samples per second", read_only=True, **_POS),
+        Spec(
+            "lockstep",
+            True,
+            "",
+            "one sample per /clock value, one period ahead; false: a timer on the node's clock",
+            read_only=True,
+        ),
+        Spec(
+            "base_dir", ".", "", "relative robot_description_file paths start here", read_only=True
+        ),
+        Spec(
+            "match_timeout",
+            30.0,
+            "s",
+            "give up (exit 2) if no subscriber is matched by then",
+            **_POS,
+        ),
+    ]
+)
 
 #: Node parameters (not the robot's) by name → default (the scenario loader's key list).
 PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA if s.name not in ROBOT_PARAMETERS}
@@ -62,21 +99,33 @@ class DisturbanceInjectorNode:
         if dim == 0:  # the robot's task dimension (loads the robot file: its task decides)
             dim = model_from_params(p, p["base_dir"]).m
         elif dim == 1:
-            raise ValueError("parameter 'task_dim' must be 2 (planar xy), 3 (position) or 0 (the "
-                             "robot's), got 1")
+            raise ValueError(
+                "parameter 'task_dim' must be 2 (planar xy), 3 (position) or 0 (the robot's), got 1"
+            )
         self.disturbance: Disturbance = disturbance_from_params(p, dim)
         rate = float(p["publish_rate_hz"])
         self.period_ns = int(round(1e9 / rate))
         self.Accel = rt.get_message_type("geometry_msgs/msg/AccelStamped")
         self.pub = node.create_publisher(self.Accel, "disturbance", QOS_RELIABLE(100))
         self.published = 0
-        node.get_logger().info(f"disturbance {self.disturbance.kind!r} ({self.disturbance.dim}-D) at "
-                               f"{rate:g} Hz on /disturbance")
+        node.get_logger().info(
+            f"disturbance {self.disturbance.kind!r} ({self.disturbance.dim}-D) at "
+            f"{rate:g} Hz on /disturbance"
+        )
         self.match_timeout = float(p["match_timeout"])
-        self.grid = GridPublisher(node, self.pub, node.resolve_topic_name("disturbance"),
-                                  self.period_ns, self.publish_at,
-                                  bool(p["lockstep"]))
-        self.matched, self.unmatched, self.start = self.grid.matched, self.grid.unmatched, self.grid.start
+        self.grid = GridPublisher(
+            node,
+            self.pub,
+            node.resolve_topic_name("disturbance"),
+            self.period_ns,
+            self.publish_at,
+            bool(p["lockstep"]),
+        )
+        self.matched, self.unmatched, self.start = (
+            self.grid.matched,
+            self.grid.unmatched,
+            self.grid.start,
+        )
 
     def publish_at(self, t_ns: int, t: float) -> None:
         w = self.disturbance(t)

@@ -29,7 +29,12 @@ import numpy.typing as npt
 
 from experiments.timeseries import ExperimentError, TimeSeries
 
-from rnn_controller.state_record import STATE_FIELDS, StateRecordError, parse_state_record, state_record
+from rnn_controller.state_record import (
+    STATE_FIELDS,
+    StateRecordError,
+    parse_state_record,
+    state_record,
+)
 
 __all__ = [
     "CONFIG_TOPIC",
@@ -50,6 +55,7 @@ __all__ = [
 ]
 
 FloatArray = npt.NDArray[np.float64]
+
 
 class BagError(ExperimentError):
     """A bag that cannot be written, read or interpreted as a run."""
@@ -280,9 +286,7 @@ def read_bag_run(
         timing_types = {js_topic: "sensor_msgs/msg/JointState",
                         cmd_topic: "std_msgs/msg/Float64MultiArray",
                         _DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"}  # fmt: skip
-        timing_conns = [
-            c for c in reader.connections if timing_types.get(c.topic) == c.msgtype
-        ]
+        timing_conns = [c for c in reader.connections if timing_types.get(c.topic) == c.msgtype]
         recorded = {c.topic for c in timing_conns}
         config_text: str | None = None
         stamps: list[int] = []
@@ -378,7 +382,9 @@ def _stamp_of(msg: Any) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
-def _controller_diagnostics(raws: list[bytes], typestore: Any, msgtype: str) -> dict[str, str] | None:
+def _controller_diagnostics(
+    raws: list[bytes], typestore: Any, msgtype: str
+) -> dict[str, str] | None:
     """The ``values`` of the last recorded controller status (the one with ``timer_rate_hz``
     or ``instants``), as strings; None if there is none."""
     for raw in reversed(raws):

@@ -34,21 +34,31 @@ def format_metrics(m: dict) -> str:
     v = m["max_violation"]
     s = m["solver"]
     rows = [
-        ("scenario", m["scenario"]), ("scheme", m["scheme"]),
+        ("scenario", m["scenario"]),
+        ("scheme", m["scheme"]),
         ("duration / steps", f"{m['duration_s']:.3f} s / {m['steps']}"),
         (f"tracking error max (t ≥ {m['transient_s']:g} s)", f"{m['tracking_error_max']:.3e} m"),
-        ("tracking error rms / final", f"{m['tracking_error_rms']:.3e} / {m['tracking_error_final']:.3e} m"),
+        (
+            "tracking error rms / final",
+            f"{m['tracking_error_rms']:.3e} / {m['tracking_error_final']:.3e} m",
+        ),
         ("peak |θ̇| [rad/s]", " ".join(f"{x:.3g}" for x in m["peak_abs_velocity"])),
         ("peak |θ̈| [rad/s²]", " ".join(f"{x:.3g}" for x in m["peak_abs_acceleration"])),
         ("peak |θ̈| actual [rad/s²]", " ".join(f"{x:.3g}" for x in m["peak_actual_acceleration"])),
         ("peak |τ| [Nm]", " ".join(f"{x:.3g}" for x in m["peak_abs_torque"])),
-        ("max violation θ/θ̇/θ̈/τ", f"{v['position']:.2e} / {v['velocity']:.2e} / "
-                                   f"{v['acceleration']:.2e} / {v['torque']:.2e}"),
+        (
+            "max violation θ/θ̇/θ̈/τ",
+            f"{v['position']:.2e} / {v['velocity']:.2e} / "
+            f"{v['acceleration']:.2e} / {v['torque']:.2e}",
+        ),
         ("max violation θ̈ actual", f"{v['actual_acceleration']:.2e}"),
         ("infeasible steps", str(m["infeasible_steps"])),
-        ("solver", f"{s['name']} ({s['mode']}): iterations median {s['iterations_median']:g}, "
-                   f"max {s['iterations_max']}; residual max {s['residual_max']:.1e}; "
-                   f"solve {s['solve_time_us_median']:.1f} µs median, {s['solve_time_us_p99']:.1f} µs p99"),
+        (
+            "solver",
+            f"{s['name']} ({s['mode']}): iterations median {s['iterations_median']:g}, "
+            f"max {s['iterations_max']}; residual max {s['residual_max']:.1e}; "
+            f"solve {s['solve_time_us_median']:.1f} µs median, {s['solve_time_us_p99']:.1f} µs p99",
+        ),
     ]
     w = max(len(k) for k, _ in rows)
     return "\n".join(f"  {k:<{w}}  {val}" for k, val in rows)
@@ -78,15 +88,19 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.monotonic()
     progress = None if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
     if progress:
-        progress(f"[rnn-sim] {sc.name}: {setup.steps} steps of {setup.dt * 1e3:g} ms "
-                 f"({sc.duration:g} s), robot {setup.model.urdf_path.stem}, scheme {setup.controller.config.scheme}")
+        progress(
+            f"[rnn-sim] {sc.name}: {setup.steps} steps of {setup.dt * 1e3:g} ms "
+            f"({sc.duration:g} s), robot {setup.model.urdf_path.stem}, scheme {setup.controller.config.scheme}"
+        )
     ts = run(setup, progress=progress)
     wall = time.monotonic() - t0
     out = Path(args.out)
     metrics = report(ts, out, figures=not args.no_figures)
     print(format_metrics(metrics))
-    print(f"  run time {wall:.1f} s ({sc.duration / max(wall, 1e-9):.1f}x real time); "
-          f"written to {out}/ (metrics.json, timeseries.npz{', *.png' if not args.no_figures else ''})")
+    print(
+        f"  run time {wall:.1f} s ({sc.duration / max(wall, 1e-9):.1f}x real time); "
+        f"written to {out}/ (metrics.json, timeseries.npz{', *.png' if not args.no_figures else ''})"
+    )
     return 0
 
 

@@ -181,8 +181,10 @@ def _panel_joints(
     if overlay is not None:
         for j in range(ts.n_joints):
             ax.plot(ts.t, overlay[:, j], color=colours[j], lw=1.0, ls=":")
-        handles += [Line2D([], [], color="0.2", lw=1.2),
-                    Line2D([], [], color="0.2", lw=1.0, ls=":")]
+        handles += [
+            Line2D([], [], color="0.2", lw=1.2),
+            Line2D([], [], color="0.2", lw=1.0, ls=":"),
+        ]
         labels += list(styles)
     if limits is not None:
         _draw_bounds(ax, limits, colours)
@@ -237,8 +239,16 @@ def _joint_panel(quantity: str) -> _JointPanel:
 
     def draw(ax: Axes, ts: TimeSeries) -> None:
         if quantity == "joint_acceleration":  # the robot's actual θ̈ dotted beside the command
-            _panel_joints(ax, ts, ts.qdd, ts.limits(limit_name), ylabel, title,
-                          overlay=ts.qdd_actual, styles=("commanded", "actual"))
+            _panel_joints(
+                ax,
+                ts,
+                ts.qdd,
+                ts.limits(limit_name),
+                ylabel,
+                title,
+                overlay=ts.qdd_actual,
+                styles=("commanded", "actual"),
+            )
             return
         _panel_joints(ax, ts, getattr(ts, field_name), ts.limits(limit_name), ylabel, title)
 

@@ -28,7 +28,9 @@ class RecordedInstant:
     qp: QP10
 
 
-def record_instances(scenario_file, *, duration: float | None = None, every: int = 1) -> list[RecordedInstant]:  # noqa: ANN001
+def record_instances(
+    scenario_file, *, duration: float | None = None, every: int = 1
+) -> list[RecordedInstant]:  # noqa: ANN001
     """Run ``scenario_file`` (for ``duration`` s, default the scenario's) and keep every ``every``-th QP."""
     setup = build_setup(load_scenario(scenario_file))
     ctrl, plant, model = setup.controller, setup.plant, setup.model
@@ -44,9 +46,21 @@ def record_instances(scenario_file, *, duration: float | None = None, every: int
         if k % every == 0 and cfg.scheme != "scheme11":
             # Rebuild the instant's QP with the integral the controller used for it.
             terms = model.terms(q, v)
-            qp, _ = build_qp(cfg.scheme, terms, v, q, ps.r, ps.rd, ps.rdd, ctrl.e_int,
-                             w if cfg.omega_placement == "b0" else np.zeros(model.m), cfg.gains,
-                             cfg.bounds, cfg.tau_lower, cfg.tau_upper)
+            qp, _ = build_qp(
+                cfg.scheme,
+                terms,
+                v,
+                q,
+                ps.r,
+                ps.rd,
+                ps.rdd,
+                ctrl.e_int,
+                w if cfg.omega_placement == "b0" else np.zeros(model.m),
+                cfg.gains,
+                cfg.bounds,
+                cfg.tau_lower,
+                cfg.tau_upper,
+            )
             out.append(RecordedInstant(t, q, v, qp))
         plant.step(o.tau, setup.dt, w if setup.omega_on_plant else None)
     return out

@@ -31,10 +31,23 @@ from .timeseries import TimeSeries
 
 __all__ = ["compute_metrics", "write_metrics", "METRIC_KEYS"]
 
-METRIC_KEYS = ("scenario", "scheme", "duration_s", "steps", "transient_s", "tracking_error_max",
-               "tracking_error_rms", "tracking_error_final", "peak_abs_velocity", "peak_abs_acceleration",
-               "peak_actual_acceleration", "peak_abs_torque", "max_violation", "infeasible_steps",
-               "solver")
+METRIC_KEYS = (
+    "scenario",
+    "scheme",
+    "duration_s",
+    "steps",
+    "transient_s",
+    "tracking_error_max",
+    "tracking_error_rms",
+    "tracking_error_final",
+    "peak_abs_velocity",
+    "peak_abs_acceleration",
+    "peak_actual_acceleration",
+    "peak_abs_torque",
+    "max_violation",
+    "infeasible_steps",
+    "solver",
+)
 
 
 def _violation(x: np.ndarray, lo: Any, hi: Any) -> float:
@@ -61,8 +74,11 @@ def compute_metrics(ts: TimeSeries, *, transient: float | None = None) -> dict[s
     dt = float(meta.get("dt", (ts.t[1] - ts.t[0]) if len(ts) > 1 else 0.0))
     actual = ts.qdd_actual[:-1]  # the last step's end state is not in a bag
     finite = np.isfinite(actual)
-    peak_actual = np.max(np.where(finite, np.abs(actual), 0.0), axis=0) if actual.size else \
-        np.zeros(ts.n_joints)
+    peak_actual = (
+        np.max(np.where(finite, np.abs(actual), 0.0), axis=0)
+        if actual.size
+        else np.zeros(ts.n_joints)
+    )
     return {
         "scenario": meta.get("scenario", ""),
         "scheme": meta.get("scheme", ""),
@@ -70,7 +86,7 @@ def compute_metrics(ts: TimeSeries, *, transient: float | None = None) -> dict[s
         "steps": len(ts),
         "transient_s": tr,
         "tracking_error_max": float(np.max(ew)),
-        "tracking_error_rms": float(np.sqrt(np.mean(ew ** 2))),
+        "tracking_error_rms": float(np.sqrt(np.mean(ew**2))),
         "tracking_error_final": float(en[-1]),
         "peak_abs_velocity": np.max(np.abs(ts.qd), axis=0).tolist(),
         "peak_abs_acceleration": np.max(np.abs(ts.qdd), axis=0).tolist(),
@@ -79,9 +95,12 @@ def compute_metrics(ts: TimeSeries, *, transient: float | None = None) -> dict[s
         "max_violation": {
             "position": _violation(ts.q, lim.get("position_lower"), lim.get("position_upper")),
             "velocity": _violation(ts.qd, lim.get("velocity_lower"), lim.get("velocity_upper")),
-            "acceleration": _violation(ts.qdd, lim.get("acceleration_lower"), lim.get("acceleration_upper")),
-            "actual_acceleration": _violation(actual, lim.get("acceleration_lower"),
-                                              lim.get("acceleration_upper")),
+            "acceleration": _violation(
+                ts.qdd, lim.get("acceleration_lower"), lim.get("acceleration_upper")
+            ),
+            "actual_acceleration": _violation(
+                actual, lim.get("acceleration_lower"), lim.get("acceleration_upper")
+            ),
             "torque": _violation(ts.tau, lim.get("torque_lower"), lim.get("torque_upper")),
         },
         "infeasible_steps": int(np.count_nonzero(ts.status == int(Status.INFEASIBLE))),

@@ -927,8 +927,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     import ros2_runtime as rt
 
     args = list(sys.argv if argv is None else [sys.argv[0], *argv])
-    if any(a in ("-h", "--help") for a in args[1:args.index("--ros-args")
-                                              if "--ros-args" in args else None]):
+    if any(
+        a in ("-h", "--help")
+        for a in args[1 : args.index("--ros-args") if "--ros-args" in args else None]
+    ):
         print("usage: " + " ".join(main.__doc__.split("``")[1].split()))  # starts no DDS
         print(__doc__.strip().split("\n\n")[0])
         return 0
@@ -1058,7 +1060,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             if deadline is not None and now >= deadline:
                 break
         stopped = time.monotonic()
-        idle = "" if stats["last"] is None else f", the last {stopped - stats['last']:.2f} s before the stop"
+        idle = (
+            ""
+            if stats["last"] is None
+            else f", the last {stopped - stats['last']:.2f} s before the stop"
+        )
         log.info(f"stopping: {stats['received']} messages received{idle}")
         # Deliver what DDS already holds before finalising (dds backend: Subscription.take).
         for sub, topic in zip(subs, specs):

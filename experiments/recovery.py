@@ -64,8 +64,15 @@ def _last_violation_end(bad: NDArray[np.bool_], t: FloatArray) -> float:
     return float(t[idx[-1] + 1]) if idx[-1] + 1 < t.size else float("inf")
 
 
-def run_from(scenario: str | Path, q0, v0, duration: float, *,  # noqa: ANN001
-             on_path: float = 1e-3, params: dict | None = None) -> RecoveryRun:
+def run_from(
+    scenario: str | Path,
+    q0,
+    v0,
+    duration: float,
+    *,  # noqa: ANN001
+    on_path: float = 1e-3,
+    params: dict | None = None,
+) -> RecoveryRun:
     """Run ``scenario`` for ``duration`` [s] from θ0 = ``q0`` [rad], θ̇0 = ``v0`` [rad/s].
 
     ``params`` overrides controller parameters (names of ``rnn_controller.config.PARAMETERS``).
@@ -97,8 +104,10 @@ def run_from(scenario: str | Path, q0, v0, duration: float, *,  # noqa: ANN001
         outside[k] = bool(np.any(pos > 0.0))
         pos_x = max(pos_x, float(np.max(pos)))
         e_int[k] = np.linalg.norm(ctrl.e_int)
-        acc_x = max(acc_x, float(np.max(np.maximum(o.qdd - b.acceleration_upper,
-                                                   b.acceleration_lower - o.qdd))))
+        acc_x = max(
+            acc_x,
+            float(np.max(np.maximum(o.qdd - b.acceleration_upper, b.acceleration_lower - o.qdd))),
+        )
         pre = o.tau_preclip if o.tau_preclip is not None else o.tau
         tau_x = max(tau_x, float(np.max(np.maximum(pre - cfg.tau_upper, cfg.tau_lower - pre))))
         rec += int(o.recovering)
@@ -110,18 +119,31 @@ def run_from(scenario: str | Path, q0, v0, duration: float, *,  # noqa: ANN001
     t_good = _last_violation_end(~near, t)
     good = t >= t_good
     return RecoveryRun(
-        q0=np.asarray(q0, dtype=np.float64), v0=np.asarray(v0, dtype=np.float64),
-        time_inside=_last_violation_end(outside, t), time_on_path=t_path,
-        time_on_path_for_good=t_good, final_error=float(err[-1]),
-        acceleration_excess=max(acc_x, 0.0), torque_excess=max(tau_x, 0.0),
-        position_excess=max(pos_x, 0.0), e_int_max=float(np.max(e_int)),
+        q0=np.asarray(q0, dtype=np.float64),
+        v0=np.asarray(v0, dtype=np.float64),
+        time_inside=_last_violation_end(outside, t),
+        time_on_path=t_path,
+        time_on_path_for_good=t_good,
+        final_error=float(err[-1]),
+        acceleration_excess=max(acc_x, 0.0),
+        torque_excess=max(tau_x, 0.0),
+        position_excess=max(pos_x, 0.0),
+        e_int_max=float(np.max(e_int)),
         e_int_on_path_max=float(np.max(e_int[good])) if np.any(good) else 0.0,
-        recovery_instants=rec, steps=steps)
+        recovery_instants=rec,
+        steps=steps,
+    )
 
 
-def random_starts(scenario: str | Path, count: int, seed: int, *, outside: int = 0,
-                  overshoot: float = 0.5,
-                  speed: float = 1.0) -> list[tuple[FloatArray, FloatArray]]:
+def random_starts(
+    scenario: str | Path,
+    count: int,
+    seed: int,
+    *,
+    outside: int = 0,
+    overshoot: float = 0.5,
+    speed: float = 1.0,
+) -> list[tuple[FloatArray, FloatArray]]:
     """``count`` seeded starts: θ0 uniform in [θ⁻, θ⁺], θ̇0 uniform in ``speed``·[θ̇⁻, θ̇⁺];
     then ``outside`` more with one joint up to ``overshoot`` [rad] beyond one of its angle
     limits and the velocity drawn the same way (the state after an overshoot)."""

@@ -36,8 +36,10 @@ def _fmt(x: float) -> str:
 
 
 def summary_table(results: list[dict]) -> str:
-    head = ("| scenario | scheme | ‖e‖ max (t ≥ 5 s) [m] | ‖e‖ final [m] | peak \\|θ̈\\| [rad/s²] | "
-            "peak \\|τ\\| [Nm] | violation θ / θ̇ / θ̈ / τ | infeasible steps | RNN iterations median/max |")
+    head = (
+        "| scenario | scheme | ‖e‖ max (t ≥ 5 s) [m] | ‖e‖ final [m] | peak \\|θ̈\\| [rad/s²] | "
+        "peak \\|τ\\| [Nm] | violation θ / θ̇ / θ̈ / τ | infeasible steps | RNN iterations median/max |"
+    )
     sep = "|" + "---|" * 9
     rows = [head, sep]
     for m in sorted(results, key=lambda r: r["scenario"]):
@@ -47,7 +49,8 @@ def summary_table(results: list[dict]) -> str:
             f"{_fmt(m['tracking_error_final'])} | {max(m['peak_abs_acceleration']):.3g} | "
             f"{max(m['peak_abs_torque']):.3g} | {v['position']:.1e} / {v['velocity']:.1e} / "
             f"{v['acceleration']:.1e} / {v['torque']:.1e} | {m['infeasible_steps']} | "
-            f"{m['solver']['iterations_median']:g} / {m['solver']['iterations_max']} |")
+            f"{m['solver']['iterations_median']:g} / {m['solver']['iterations_max']} |"
+        )
     return "\n".join(rows) + "\n"
 
 
@@ -63,8 +66,13 @@ def _compare(out: Path, names: list[str]) -> None:
         if n.endswith("_scheme11") and n[: -len("_scheme11")] in have:
             pairs.append((n[: -len("_scheme11")], n, "scheme (10)", "scheme (11)"))
     for a, b, la, lb in pairs:
-        runs = {la: TimeSeries.load(out / a / "timeseries.npz"), lb: TimeSeries.load(out / b / "timeseries.npz")}
-        plot_compare(runs, out / "compare" / f"{a}_vs_{b.rsplit('_', 1)[1]}.png", title=f"{a}: {la} vs {lb}")
+        runs = {
+            la: TimeSeries.load(out / a / "timeseries.npz"),
+            lb: TimeSeries.load(out / b / "timeseries.npz"),
+        }
+        plot_compare(
+            runs, out / "compare" / f"{a}_vs_{b.rsplit('_', 1)[1]}.png", title=f"{a}: {la} vs {lb}"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,10 +82,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="out/reproduce", help="output folder")
     ap.add_argument("--jobs", type=int, default=2, help="parallel processes")
     args = ap.parse_args(argv)
-    files = sorted(f for f in Path(args.scenarios).glob("*.yaml")
-                   if any(fnmatch.fnmatch(f.stem, p) for p in args.patterns))
+    files = sorted(
+        f
+        for f in Path(args.scenarios).glob("*.yaml")
+        if any(fnmatch.fnmatch(f.stem, p) for p in args.patterns)
+    )
     if not files:
-        print(f"rnn-reproduce: no scenario matches {args.patterns} in {args.scenarios}", file=sys.stderr)
+        print(
+            f"rnn-reproduce: no scenario matches {args.patterns} in {args.scenarios}",
+            file=sys.stderr,
+        )
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -92,8 +106,12 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"[{i}/{len(files)}] {name}: FAILED: {exc}", file=sys.stderr, flush=True)
                 continue
             results.append(m)
-            print(f"[{i}/{len(files)}] {name}: ‖e‖max {m['tracking_error_max']:.2e} m, "
-                  f"{m['wall_s']:.1f} s ({time.monotonic() - t0:.0f} s elapsed)", file=sys.stderr, flush=True)
+            print(
+                f"[{i}/{len(files)}] {name}: ‖e‖max {m['tracking_error_max']:.2e} m, "
+                f"{m['wall_s']:.1f} s ({time.monotonic() - t0:.0f} s elapsed)",
+                file=sys.stderr,
+                flush=True,
+            )
     (out / "summary.json").write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
     (out / "summary.md").write_text(summary_table(results), encoding="utf-8")
     _compare(out, [f.stem for f in files])

@@ -39,11 +39,23 @@ __all__ = ["Scenario", "ScenarioError", "load_scenario", "NODES", "COMMON_KEYS",
 
 NODES = ("trajectory_publisher", "disturbance_injector", "rnn_controller", "plant_sim")
 
-COMMON_KEYS = frozenset({
-    "scenario", "robot", "robot_description", "robot_description_file", "tip_frame", "task",
-    "joints", "duration",
-    "transient", "control_rate_hz", "task_dim", "omega_placement", "use_sim_time",
-})
+COMMON_KEYS = frozenset(
+    {
+        "scenario",
+        "robot",
+        "robot_description",
+        "robot_description_file",
+        "tip_frame",
+        "task",
+        "joints",
+        "duration",
+        "transient",
+        "control_rate_hz",
+        "task_dim",
+        "omega_placement",
+        "use_sim_time",
+    }
+)
 
 # Every key a node's parameter schema declares is a key of that node's section (keys that only
 # matter on the ROS side, e.g. timeouts and topics, have no effect in-process).
@@ -106,7 +118,9 @@ def load_scenario(path: str | Path) -> Scenario:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
         problem = getattr(exc, "problem", None) or type(exc).__name__
-        raise ScenarioError(f"scenario file {str(file)!r} is not valid YAML{where}: {problem}") from None
+        raise ScenarioError(
+            f"scenario file {str(file)!r} is not valid YAML{where}: {problem}"
+        ) from None
     if not isinstance(data, dict):
         raise ScenarioError(f"scenario file {str(file)!r}: expected a mapping of node sections")
     common: dict[str, Any] = {}
@@ -116,21 +130,28 @@ def load_scenario(path: str | Path) -> Scenario:
         if node.startswith("**/"):  # /**/NODE: that node in any namespace (-r __ns:=/left)
             node = node[3:]
         if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
-            raise ScenarioError(f"scenario {file.name}: section {key!r} needs a 'ros__parameters:' mapping")
+            raise ScenarioError(
+                f"scenario {file.name}: section {key!r} needs a 'ros__parameters:' mapping"
+            )
         params = dict(body["ros__parameters"])
         if node in ("**", "*"):
             unknown = sorted(set(params) - COMMON_KEYS)
             if unknown:
-                raise ScenarioError(f"scenario {file.name}: unknown key(s) {unknown} in section '/**'; "
-                                    f"known: {sorted(COMMON_KEYS)}")
+                raise ScenarioError(
+                    f"scenario {file.name}: unknown key(s) {unknown} in section '/**'; "
+                    f"known: {sorted(COMMON_KEYS)}"
+                )
             common.update(params)
         elif node in NODE_KEYS:
             unknown = sorted(set(params) - NODE_KEYS[node] - COMMON_KEYS)
             if unknown:
-                raise ScenarioError(f"scenario {file.name}: unknown key(s) {unknown} in section {node!r}; "
-                                    f"known: {sorted(NODE_KEYS[node] | COMMON_KEYS)}")
+                raise ScenarioError(
+                    f"scenario {file.name}: unknown key(s) {unknown} in section {node!r}; "
+                    f"known: {sorted(NODE_KEYS[node] | COMMON_KEYS)}"
+                )
             sections[node] = params
         else:
-            raise ScenarioError(f"scenario {file.name}: unknown section {key!r}; known: '/**', "
-                                f"{', '.join(NODES)}")
+            raise ScenarioError(
+                f"scenario {file.name}: unknown section {key!r}; known: '/**', {', '.join(NODES)}"
+            )
     return Scenario(file=file.resolve(), common=common, sections=sections)

@@ -66,14 +66,21 @@ def build_setup(scenario: Scenario) -> Setup:
     tparams = scenario.params("trajectory_publisher")
     path = path_from_params(tparams, base)
     if path.dim != model.m:
-        raise ScenarioError(f"scenario {scenario.name}: path {path.name!r} is {path.dim}-D but the "
-                            f"robot's task ({model.task}) is {model.m}-D")
+        raise ScenarioError(
+            f"scenario {scenario.name}: path {path.name!r} is {path.dim}-D but the "
+            f"robot's task ({model.task}) is {model.m}-D"
+        )
     dist = disturbance_from_params(scenario.params("disturbance_injector"), model.m)
     pparams = scenario.params("plant_sim")
     pmodel = model_from_params(pparams, base)
     q0 = pparams.get("initial_position", [0.0] * pmodel.n)
-    plant = Plant(pmodel, q0, pparams.get("initial_velocity"), substeps=int(pparams.get("substeps", 1)),
-                  integrator=str(pparams.get("integrator", "rk4")))
+    plant = Plant(
+        pmodel,
+        q0,
+        pparams.get("initial_velocity"),
+        substeps=int(pparams.get("substeps", 1)),
+        integrator=str(pparams.get("integrator", "rk4")),
+    )
     dt = step_ns(config.dt) / 1e9
     steps = int(round(scenario.duration / dt))
     try:
@@ -82,8 +89,10 @@ def build_setup(scenario: Scenario) -> Setup:
         raise ScenarioError(f"scenario {scenario.name}: {exc}") from None
     other = sorted({c.node for c in changes} - {"rnn_controller"})
     if other:
-        raise ScenarioError(f"scenario {scenario.name}: parameter_changes for {other}: the "
-                            f"in-process run changes rnn_controller's parameters only")
+        raise ScenarioError(
+            f"scenario {scenario.name}: parameter_changes for {other}: the "
+            f"in-process run changes rnn_controller's parameters only"
+        )
     return Setup(scenario, model, path, dist, Controller(model, config), plant, dt, steps, changes)
 
 
@@ -94,10 +103,16 @@ def _retuner(setup: Setup) -> Callable[[ParameterChange], None]:
     cparams = setup.scenario.params("rnn_controller")
     values = {k: cparams.get(k, d) for k, (d, _doc) in CONTROLLER_PARAMETERS.items()}
     cfg, b = ctrl.config, ctrl.config.bounds
-    start = {"position_lower": b.position_lower, "position_upper": b.position_upper,
-             "velocity_lower": b.velocity_lower, "velocity_upper": b.velocity_upper,
-             "acceleration_lower": b.acceleration_lower, "acceleration_upper": b.acceleration_upper,
-             "torque_lower": cfg.tau_lower, "torque_upper": cfg.tau_upper}
+    start = {
+        "position_lower": b.position_lower,
+        "position_upper": b.position_upper,
+        "velocity_lower": b.velocity_lower,
+        "velocity_upper": b.velocity_upper,
+        "acceleration_lower": b.acceleration_lower,
+        "acceleration_upper": b.acceleration_upper,
+        "torque_lower": cfg.tau_lower,
+        "torque_upper": cfg.tau_upper,
+    }
     wide = widest_limits(model, start)
 
     def apply(change: ParameterChange) -> None:
@@ -105,8 +120,10 @@ def _retuner(setup: Setup) -> Callable[[ParameterChange], None]:
         try:
             new, values = retune(model, values, {change.name: change.value}, wide)
         except Exception as exc:  # noqa: BLE001 - ConfigError and friends: one clear line
-            raise ScenarioError(f"scenario {setup.scenario.name}: parameter change "
-                                f"{change.describe()} refused: {exc}") from None
+            raise ScenarioError(
+                f"scenario {setup.scenario.name}: parameter change "
+                f"{change.describe()} refused: {exc}"
+            ) from None
         ctrl.config = new
 
     return apply
@@ -123,11 +140,18 @@ def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeS
     """Run the closed loop for the scenario's duration; one row per control instant."""
     sc, model, ctrl, plant = setup.scenario, setup.model, setup.controller, setup.plant
     cfg = ctrl.config
-    meta = run_meta(cfg, model, scenario=sc.name, transient_s=sc.transient, disturbance=setup.disturbance.kind,
-                    path=setup.path.name)
+    meta = run_meta(
+        cfg,
+        model,
+        scenario=sc.name,
+        transient_s=sc.transient,
+        disturbance=setup.disturbance.kind,
+        path=setup.path.name,
+    )
     if setup.changes:
-        meta["parameter_changes"] = [f"t = {c.k * step_ns(setup.dt) * 1e-9:g} s: "
-                                     f"{c.describe()}" for c in setup.changes]
+        meta["parameter_changes"] = [
+            f"t = {c.k * step_ns(setup.dt) * 1e-9:g} s: {c.describe()}" for c in setup.changes
+        ]
     retune_now = _retuner(setup)
     pending = list(setup.changes)
     out = TimeSeriesBuilder(setup.steps, model.n, model.m, meta)
@@ -144,17 +168,34 @@ def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeS
         w = setup.disturbance(t)
         o = ctrl.step(t, q, v, Reference(ps.r, ps.rd, ps.rdd), w)
         l1, l2, l3 = o.lambdas
-        out.set_row(k, t=t, q=q, qd=v, qdd=o.qdd, tau=o.tau, r=o.r, r_d=ps.r, omega=w, lam1=l1, lam2=l2,
-                    lam3=l3, status=int(o.status), iterations=o.result.iterations if o.result else 0,
-                    residual=o.result.residual if o.result else np.nan, solve_time_us=o.solve_time_us)
+        out.set_row(
+            k,
+            t=t,
+            q=q,
+            qd=v,
+            qdd=o.qdd,
+            tau=o.tau,
+            r=o.r,
+            r_d=ps.r,
+            omega=w,
+            lam1=l1,
+            lam2=l2,
+            lam3=l3,
+            status=int(o.status),
+            iterations=o.result.iterations if o.result else 0,
+            residual=o.result.residual if o.result else np.nan,
+            solve_time_us=o.solve_time_us,
+        )
         plant.step(o.tau, dt, w if setup.omega_on_plant else None)
         out.set_row(k, qdd_actual=plant.mean_acceleration)  # (θ̇_{k+1} − θ̇_k)/Δt
         if progress is not None and time.monotonic() >= next_report:
             now = time.monotonic()
             rate = (k + 1) / max(now - t_wall, 1e-9)
             eta = (setup.steps - k - 1) / max(rate, 1e-9)
-            progress(f"[rnn-sim] {sc.name}: t = {t:6.2f} / {sc.duration:.2f} s  |e| = "
-                     f"{np.linalg.norm(o.e):.2e} m  {rate * dt:5.1f}x real time  ~{eta:4.0f} s left")
+            progress(
+                f"[rnn-sim] {sc.name}: t = {t:6.2f} / {sc.duration:.2f} s  |e| = "
+                f"{np.linalg.norm(o.e):.2e} m  {rate * dt:5.1f}x real time  ~{eta:4.0f} s left"
+            )
             next_report = now + 2.0
     return out.build()
 
@@ -163,6 +204,10 @@ def run_scenario(path_or_scenario, *, progress: bool = False) -> TimeSeries:  # 
     """Load (if a path) and run a scenario in-process."""
     from .scenario import load_scenario  # noqa: PLC0415
 
-    sc = path_or_scenario if isinstance(path_or_scenario, Scenario) else load_scenario(path_or_scenario)
+    sc = (
+        path_or_scenario
+        if isinstance(path_or_scenario, Scenario)
+        else load_scenario(path_or_scenario)
+    )
     report = (lambda s: print(s, file=sys.stderr, flush=True)) if progress else None
     return run(build_setup(sc), progress=report)

@@ -32,9 +32,18 @@ from robot_model import ROBOT_PARAMETERS, model_from_params, robot_given
 from ros2_runtime.convert import float64_multi_array_to_numpy, joint_state_from_numpy
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
-from ros2_runtime.suite import (QOS_CLOCK_PUB, QOS_LATCHED, QOS_RELIABLE, READY_TOPIC,
-                                ROBOT_DESCRIPTION_TOPIC, ReadyWatch, robot_description_from_graph,
-                                run_node, set_stamp, stamp_ns)
+from ros2_runtime.suite import (
+    QOS_CLOCK_PUB,
+    QOS_LATCHED,
+    QOS_RELIABLE,
+    READY_TOPIC,
+    ROBOT_DESCRIPTION_TOPIC,
+    ReadyWatch,
+    robot_description_from_graph,
+    run_node,
+    set_stamp,
+    stamp_ns,
+)
 
 from .plant import INTEGRATORS, Plant, PlantError
 from .schedule import ParameterChange, parse_parameter_changes
@@ -45,47 +54,134 @@ __all__ = ["PlantSimNode", "main", "PARAMETERS", "SCHEMA"]
 _POS: dict[str, Any] = {"low": 0.0, "low_open": True}
 
 #: Every parameter of the node (the robot's first), in declaration order.
-SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "string[]"}) + Schema([
-    Spec("initial_position", [], "rad", "θ(0) in the robot's joint order (default: zeros)",
-         type="double[]", read_only=True),
-    Spec("initial_velocity", [], "rad/s", "θ̇(0) (default: zeros)", type="double[]",
-         read_only=True),
-    Spec("substeps", 1, "", "integrator sub-steps per plant step", low=1, read_only=True),
-    Spec("integrator", "rk4", "", "rk4: classical RK4, torque held over the step; euler: "
-         "semi-implicit Euler", choices=tuple(INTEGRATORS), read_only=True),
-    Spec("control_rate_hz", 1000.0, "Hz", "plant steps per second (one per control period)",
-         read_only=True, **_POS),
-    Spec("publish_rate_hz", 1000.0, "Hz", "real-time: /joint_states rate (≤ control_rate_hz)",
-         read_only=True, **_POS),
-    Spec("lockstep", True, "", "step only when the command for the current state has arrived "
-         "(deterministic); false: a wall-clock timer", read_only=True),
-    Spec("duration", 20.0, "s", "sim time to run, then exit 0", read_only=True, **_POS),
-    Spec("command_timeout", 10.0, "s", "lock-step: wall time to wait for a command, then exit 1 "
-         "naming what did not arrive", **_POS),
-    Spec("stale_command_timeout", 0.05, "s", "real-time: a command older than this is stale",
-         **_POS),
-    Spec("stale_command", "brake", "", "real-time, once the command is stale: brake (hold the "
-         "posture, as a real arm's brakes do), zero (zero torque: the arm falls or coasts), or "
-         "hold (keep applying the last command)", choices=STALE_COMMANDS),
-    Spec("omega_placement", "b0", "", "plant: ω acts on the robot (θ̈ += J⁺ω); b0: the "
-         "controller adds it, the plant ignores /disturbance", choices=("b0", "plant"),
-         read_only=True),
-    Spec("expected_nodes", ["trajectory_publisher", "disturbance_injector", "rnn_controller"], "",
-         "nodes that must announce on /sim/ready before step 0", type="string[]",
-         read_only=True),
-    Spec("command_topic", "effort_controller/commands", "", "the effort command topic "
-         "(relative: in the node's namespace)",
-         read_only=True),
-    Spec("match_timeout", 30.0, "s", "give up (exit 2) if the peers are not matched by then",
-         **_POS),
-    Spec("publish_clock", True, "", "real-time: also publish /clock with the time it stamps "
-         "(lock-step always does)", read_only=True),
-    Spec("parameter_changes", [], "", "lock-step: changes 'T NODE NAME VALUE' the plant sets "
-         "over NODE's ~/set_parameters before it publishes the state of the first instant ≥ T s "
-         "(plant_sim/schedule.py)", type="string[]", read_only=True),
-    Spec("base_dir", ".", "", "relative robot_description_file paths start here",
-         read_only=True),
-])
+SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "string[]"}) + Schema(
+    [
+        Spec(
+            "initial_position",
+            [],
+            "rad",
+            "θ(0) in the robot's joint order (default: zeros)",
+            type="double[]",
+            read_only=True,
+        ),
+        Spec(
+            "initial_velocity",
+            [],
+            "rad/s",
+            "θ̇(0) (default: zeros)",
+            type="double[]",
+            read_only=True,
+        ),
+        Spec("substeps", 1, "", "integrator sub-steps per plant step", low=1, read_only=True),
+        Spec(
+            "integrator",
+            "rk4",
+            "",
+            "rk4: classical RK4, torque held over the step; euler: semi-implicit Euler",
+            choices=tuple(INTEGRATORS),
+            read_only=True,
+        ),
+        Spec(
+            "control_rate_hz",
+            1000.0,
+            "Hz",
+            "plant steps per second (one per control period)",
+            read_only=True,
+            **_POS,
+        ),
+        Spec(
+            "publish_rate_hz",
+            1000.0,
+            "Hz",
+            "real-time: /joint_states rate (≤ control_rate_hz)",
+            read_only=True,
+            **_POS,
+        ),
+        Spec(
+            "lockstep",
+            True,
+            "",
+            "step only when the command for the current state has arrived "
+            "(deterministic); false: a wall-clock timer",
+            read_only=True,
+        ),
+        Spec("duration", 20.0, "s", "sim time to run, then exit 0", read_only=True, **_POS),
+        Spec(
+            "command_timeout",
+            10.0,
+            "s",
+            "lock-step: wall time to wait for a command, then exit 1 naming what did not arrive",
+            **_POS,
+        ),
+        Spec(
+            "stale_command_timeout",
+            0.05,
+            "s",
+            "real-time: a command older than this is stale",
+            **_POS,
+        ),
+        Spec(
+            "stale_command",
+            "brake",
+            "",
+            "real-time, once the command is stale: brake (hold the "
+            "posture, as a real arm's brakes do), zero (zero torque: the arm falls or coasts), or "
+            "hold (keep applying the last command)",
+            choices=STALE_COMMANDS,
+        ),
+        Spec(
+            "omega_placement",
+            "b0",
+            "",
+            "plant: ω acts on the robot (θ̈ += J⁺ω); b0: the "
+            "controller adds it, the plant ignores /disturbance",
+            choices=("b0", "plant"),
+            read_only=True,
+        ),
+        Spec(
+            "expected_nodes",
+            ["trajectory_publisher", "disturbance_injector", "rnn_controller"],
+            "",
+            "nodes that must announce on /sim/ready before step 0",
+            type="string[]",
+            read_only=True,
+        ),
+        Spec(
+            "command_topic",
+            "effort_controller/commands",
+            "",
+            "the effort command topic (relative: in the node's namespace)",
+            read_only=True,
+        ),
+        Spec(
+            "match_timeout",
+            30.0,
+            "s",
+            "give up (exit 2) if the peers are not matched by then",
+            **_POS,
+        ),
+        Spec(
+            "publish_clock",
+            True,
+            "",
+            "real-time: also publish /clock with the time it stamps (lock-step always does)",
+            read_only=True,
+        ),
+        Spec(
+            "parameter_changes",
+            [],
+            "",
+            "lock-step: changes 'T NODE NAME VALUE' the plant sets "
+            "over NODE's ~/set_parameters before it publishes the state of the first instant ≥ T s "
+            "(plant_sim/schedule.py)",
+            type="string[]",
+            read_only=True,
+        ),
+        Spec(
+            "base_dir", ".", "", "relative robot_description_file paths start here", read_only=True
+        ),
+    ]
+)
 
 #: Node parameters (not the robot's) by name → default (the scenario loader's key list).
 PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA if s.name not in ROBOT_PARAMETERS}
@@ -109,40 +205,54 @@ class PlantSimNode:
         self.description_pub = None
         if not from_graph:
             String = rt.get_message_type("std_msgs/msg/String")
-            self.description_pub = node.create_publisher(String, ROBOT_DESCRIPTION_TOPIC,
-                                                         QOS_LATCHED)
+            self.description_pub = node.create_publisher(
+                String, ROBOT_DESCRIPTION_TOPIC, QOS_LATCHED
+            )
             msg = String()
             msg.data = xml or self.model.urdf_path.read_text(encoding="utf-8")
             self.description_pub.publish(msg)
         n = self.model.n
         q0 = p["initial_position"] or [0.0] * n
         v0 = p["initial_velocity"] or [0.0] * n
-        self.plant = Plant(self.model, q0, v0, substeps=int(p["substeps"]),
-                           integrator=str(p["integrator"]))
+        self.plant = Plant(
+            self.model, q0, v0, substeps=int(p["substeps"]), integrator=str(p["integrator"])
+        )
         rate = float(p["control_rate_hz"])
         step_ns = int(round(1e9 / rate))
         self.dt = step_ns / 1e9
         pub_rate = float(p["publish_rate_hz"])
         if not pub_rate <= rate:
-            raise PlantError(f"parameter 'publish_rate_hz' must be in (0, control_rate_hz = "
-                             f"{rate:g}], got {pub_rate:g}")
+            raise PlantError(
+                f"parameter 'publish_rate_hz' must be in (0, control_rate_hz = "
+                f"{rate:g}], got {pub_rate:g}"
+            )
         self.publish_every = max(1, int(round(rate / pub_rate)))
         self.lockstep = bool(p["lockstep"])
         self.command_timeout = float(p["command_timeout"])
         self.omega_on_plant = p["omega_placement"] == "plant"
         self.stepper = PlantStepper(
-            self.plant, step_ns=step_ns, steps=int(round(float(p["duration"]) / self.dt)),
-            lockstep=self.lockstep, stale_ns=int(float(p["stale_command_timeout"]) * 1e9),
-            stale_command=str(p["stale_command"]), omega_on_plant=self.omega_on_plant)
+            self.plant,
+            step_ns=step_ns,
+            steps=int(round(float(p["duration"]) / self.dt)),
+            lockstep=self.lockstep,
+            stale_ns=int(float(p["stale_command_timeout"]) * 1e9),
+            stale_command=str(p["stale_command"]),
+            omega_on_plant=self.omega_on_plant,
+        )
         self.expected = list(p["expected_nodes"])
         self.changes = parse_parameter_changes(list(p["parameter_changes"]), step_ns)
         if self.changes and not self.lockstep:
-            raise PlantError("parameter 'parameter_changes': scheduled changes need lock-step "
-                             "(the plant sets them at exact instants)")
-        self._set_srv = rt.get_service_type("rcl_interfaces/srv/SetParameters") \
-            if self.changes else None
-        self._clients = {c.node: node.create_client(self._set_srv, f"{c.node}/set_parameters")
-                         for c in self.changes}
+            raise PlantError(
+                "parameter 'parameter_changes': scheduled changes need lock-step "
+                "(the plant sets them at exact instants)"
+            )
+        self._set_srv = (
+            rt.get_service_type("rcl_interfaces/srv/SetParameters") if self.changes else None
+        )
+        self._clients = {
+            c.node: node.create_client(self._set_srv, f"{c.node}/set_parameters")
+            for c in self.changes
+        }
         self._changing: ParameterChange | None = None
         self.match_timeout = float(p["match_timeout"])
         self.publish_clock = bool(p["publish_clock"])
@@ -153,13 +263,22 @@ class PlantSimNode:
         self.state_pub = node.create_publisher(self.JointState, "joint_states", QOS_RELIABLE(10))
         self.clock_pub = node.create_publisher(self.Clock, "/clock", QOS_CLOCK_PUB)
         self.command_topic = node.resolve_topic_name(str(p["command_topic"]))
-        self.cmd_sub = node.create_subscription(T("std_msgs/msg/Float64MultiArray"),
-                                                str(p["command_topic"]), self.on_command,
-                                                QOS_RELIABLE(10))
-        self.dist_sub = (node.create_subscription(T("geometry_msgs/msg/AccelStamped"),
-                                                  "disturbance", self.on_disturbance,
-                                                  QOS_RELIABLE(100))
-                         if self.omega_on_plant else None)
+        self.cmd_sub = node.create_subscription(
+            T("std_msgs/msg/Float64MultiArray"),
+            str(p["command_topic"]),
+            self.on_command,
+            QOS_RELIABLE(10),
+        )
+        self.dist_sub = (
+            node.create_subscription(
+                T("geometry_msgs/msg/AccelStamped"),
+                "disturbance",
+                self.on_disturbance,
+                QOS_RELIABLE(100),
+            )
+            if self.omega_on_plant
+            else None
+        )
         self.ready = ReadyWatch(node)
         self.done = False
         self.exit_code = 0
@@ -168,9 +287,11 @@ class PlantSimNode:
         self.latency_us = np.zeros(100_000)  # ring of state publish → command receive [µs]
         self.n_latency = 0
         self._state_tx_ns = 0
-        self.log.info(f"{self.model.urdf_path.stem}: {n} joints, step {self.dt * 1e3:g} ms, "
-                      f"{self.steps} steps, {'lock-step' if self.lockstep else 'real-time'}, "
-                      f"ω {'on the robot' if self.omega_on_plant else 'not applied here'}")
+        self.log.info(
+            f"{self.model.urdf_path.stem}: {n} joints, step {self.dt * 1e3:g} ms, "
+            f"{self.steps} steps, {'lock-step' if self.lockstep else 'real-time'}, "
+            f"ω {'on the robot' if self.omega_on_plant else 'not applied here'}"
+        )
 
     # -- what tests and tools read -----------------------------------------------------------
     @property
@@ -196,8 +317,10 @@ class PlantSimNode:
     # -- start-up ----------------------------------------------------------------------------
     def _needed(self) -> dict[str, bool]:
         res = self.node.resolve_topic_name
-        need = {f"subscriber on {res('joint_states')}": self.state_pub.get_subscription_count() >= 1,
-                f"publisher on {self.command_topic}": self.cmd_sub.get_publisher_count() >= 1}
+        need = {
+            f"subscriber on {res('joint_states')}": self.state_pub.get_subscription_count() >= 1,
+            f"publisher on {self.command_topic}": self.cmd_sub.get_publisher_count() >= 1,
+        }
         if self.dist_sub is not None:
             need[f"publisher on {res('disturbance')}"] = self.dist_sub.get_publisher_count() >= 1
         for target, client in self._clients.items():
@@ -228,8 +351,9 @@ class PlantSimNode:
             self.log.warning(f"ignored command: {exc}", throttle_duration_sec=1.0)
             return
         if self._state_tx_ns:
-            self.latency_us[self.n_latency % self.latency_us.size] = \
-                (time.monotonic_ns() - self._state_tx_ns) / 1e3
+            self.latency_us[self.n_latency % self.latency_us.size] = (
+                time.monotonic_ns() - self._state_tx_ns
+            ) / 1e3
             self.n_latency += 1
         self._after(result)
 
@@ -273,16 +397,24 @@ class PlantSimNode:
             now = time.monotonic()
             if now >= self._next_report:
                 sim = st.k * self.dt
-                self.log.info(f"t = {sim:6.2f} / {st.steps * self.dt:.2f} s "
-                              f"({sim / max(now - self.t_start, 1e-9):.2f}x real time)")
+                self.log.info(
+                    f"t = {sim:6.2f} / {st.steps * self.dt:.2f} s "
+                    f"({sim / max(now - self.t_start, 1e-9):.2f}x real time)"
+                )
                 self._next_report = now + 2.0
         if self.lockstep or self.publish_clock:
             c = self.Clock()
             set_stamp(c.clock, t)
             self.clock_pub.publish(c)
         if st.k % self.publish_every == 0 or self.lockstep:
-            msg = joint_state_from_numpy(self.JointState, self.model.joint_names, self.plant.q,
-                                         self.plant.v, st.applied, stamp_ns=t)
+            msg = joint_state_from_numpy(
+                self.JointState,
+                self.model.joint_names,
+                self.plant.q,
+                self.plant.v,
+                st.applied,
+                stamp_ns=t,
+            )
             self.state_pub.publish(msg)
             self._state_tx_ns = time.monotonic_ns()
         st.published()
@@ -309,8 +441,10 @@ class PlantSimNode:
             result, reason = None, str(exc)
         if result is None or not result.successful:
             reason = reason if result is None else result.reason
-            self.log.error(f"scheduled change {change.describe()} at t = "
-                           f"{self.stepper.t_ns * 1e-9:.3f} s refused: {reason}; stopping")
+            self.log.error(
+                f"scheduled change {change.describe()} at t = "
+                f"{self.stepper.t_ns * 1e-9:.3f} s refused: {reason}; stopping"
+            )
             self.exit_code, self.done = 1, True
             return
         self.log.info(f"t = {self.stepper.t_ns * 1e-9:.3f} s: set {change.describe()}")
@@ -325,21 +459,29 @@ class PlantSimNode:
         if what and time.monotonic() - self.wait_since > self.command_timeout:
             if what == "an effort command":
                 what = f"an effort command on {self.command_topic}"
-            self.log.error(f"no {what} for the state at t = {self.stepper.t_ns * 1e-9:.3f} s "
-                           f"(step {self.k}) within command_timeout = "
-                           f"{self.command_timeout:g} s; stopping")
+            self.log.error(
+                f"no {what} for the state at t = {self.stepper.t_ns * 1e-9:.3f} s "
+                f"(step {self.k}) within command_timeout = "
+                f"{self.command_timeout:g} s; stopping"
+            )
             self.exit_code = 1
             self.done = True
 
     def _finish(self) -> None:
         wall = time.monotonic() - self.t_start
         sim = self.k * self.dt
-        lat = self.latency_us[:min(self.n_latency, self.latency_us.size)]
-        lat_txt = (f"; state→command {np.percentile(lat, 50):.0f} µs median, "
-                   f"{np.percentile(lat, 99):.0f} µs p99" if lat.size else "")
-        self.log.info(f"done: {self.k} steps, {sim:.3f} s of sim time in {wall:.2f} s of wall "
-                      f"time ({sim / max(wall, 1e-9):.2f}x real time); {self.ignored} commands "
-                      f"ignored{lat_txt}")
+        lat = self.latency_us[: min(self.n_latency, self.latency_us.size)]
+        lat_txt = (
+            f"; state→command {np.percentile(lat, 50):.0f} µs median, "
+            f"{np.percentile(lat, 99):.0f} µs p99"
+            if lat.size
+            else ""
+        )
+        self.log.info(
+            f"done: {self.k} steps, {sim:.3f} s of sim time in {wall:.2f} s of wall "
+            f"time ({sim / max(wall, 1e-9):.2f}x real time); {self.ignored} commands "
+            f"ignored{lat_txt}"
+        )
         self.done = True
 
 

@@ -46,8 +46,9 @@ class Plant:
     (θ̇_{k+1} − θ̇_k)/Δt (zeros before the first step).
     """
 
-    def __init__(self, model: Any, q0: Any, v0: Any = None, *, substeps: int = 1,
-                 integrator: str = "rk4") -> None:
+    def __init__(
+        self, model: Any, q0: Any, v0: Any = None, *, substeps: int = 1, integrator: str = "rk4"
+    ) -> None:
         n = model.n
         self.model = model
         self.q = self._vec("initial_position", q0, n)
@@ -56,8 +57,9 @@ class Plant:
             raise PlantError(f"substeps must be an integer ≥ 1, got {substeps}")
         self.substeps = int(substeps)
         if integrator not in INTEGRATORS:
-            raise PlantError(f"integrator: expected one of {', '.join(INTEGRATORS)}, "
-                             f"got {integrator!r}")
+            raise PlantError(
+                f"integrator: expected one of {', '.join(INTEGRATORS)}, got {integrator!r}"
+            )
         self.integrator = str(integrator)
         self.t = 0.0
         self.mean_acceleration: FloatArray = np.zeros(n)
@@ -75,8 +77,9 @@ class Plant:
         """The command as an (n,) array, or :class:`PlantError` saying why it is unusable."""
         return self._vec("effort command", tau, self.model.n)
 
-    def acceleration(self, q: FloatArray, v: FloatArray, tau: FloatArray,
-                     omega: FloatArray | None = None) -> FloatArray:
+    def acceleration(
+        self, q: FloatArray, v: FloatArray, tau: FloatArray, omega: FloatArray | None = None
+    ) -> FloatArray:
         """θ̈ = ABA(θ, θ̇, τ) [+ J⁺(θ) ω] [rad/s²] at ``q`` [rad], ``v`` [rad/s] under ``tau`` [Nm]
         and, if given, the task-space disturbance ``omega`` [m/s²] acting on the robot."""
         a = self.model.forward_dynamics(q, v, tau)
@@ -104,13 +107,15 @@ class Plant:
         self.t += dt
         return self.q.copy(), self.v.copy()
 
-    def _euler(self, q: FloatArray, v: FloatArray, tau: FloatArray, w: FloatArray | None,
-               h: float) -> tuple[FloatArray, FloatArray]:
+    def _euler(
+        self, q: FloatArray, v: FloatArray, tau: FloatArray, w: FloatArray | None, h: float
+    ) -> tuple[FloatArray, FloatArray]:
         v1 = v + self.acceleration(q, v, tau, w) * h
         return self.model.integrate(q, v1, h), v1
 
-    def _rk4(self, q: FloatArray, v: FloatArray, tau: FloatArray, w: FloatArray | None,
-             h: float) -> tuple[FloatArray, FloatArray]:
+    def _rk4(
+        self, q: FloatArray, v: FloatArray, tau: FloatArray, w: FloatArray | None, h: float
+    ) -> tuple[FloatArray, FloatArray]:
         # Stage velocities are tangent vectors at q (the model's joints are 1-DoF, so the
         # configuration space is a vector space and integrate(q, u, s) = q + s·u exactly).
         f, integrate = self.acceleration, self.model.integrate

@@ -46,8 +46,9 @@ def parse_parameter_changes(items: Sequence[str], step_ns: int) -> list[Paramete
         try:
             t = float(t_text)
         except ValueError:
-            raise ValueError(f"parameter_changes: {text!r}: time {t_text!r} is not a number") \
-                from None
+            raise ValueError(
+                f"parameter_changes: {text!r}: time {t_text!r} is not a number"
+            ) from None
         if not (math.isfinite(t) and t >= 0):
             raise ValueError(f"parameter_changes: {text!r}: time must be ≥ 0")
         try:

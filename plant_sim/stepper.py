@@ -35,21 +35,31 @@ FloatArray = NDArray[np.float64]
 class Step(enum.Enum):
     """What an input did: nothing to publish, a new state to publish, or the run's end."""
 
-    NONE = "none"            # stored (or ignored); no step taken
-    STEPPED = "stepped"      # one step integrated: publish the new state
-    BLOCKED = "blocked"      # lock-step: the command is there, ω for this instant is not yet
-    FINISHED = "finished"    # the last step was integrated: the run is over
-    FAILED = "failed"        # the simulation failed (``error`` says why)
+    NONE = "none"  # stored (or ignored); no step taken
+    STEPPED = "stepped"  # one step integrated: publish the new state
+    BLOCKED = "blocked"  # lock-step: the command is there, ω for this instant is not yet
+    FINISHED = "finished"  # the last step was integrated: the run is over
+    FAILED = "failed"  # the simulation failed (``error`` says why)
 
 
 class PlantStepper:
     """See the module doc. ``step_ns``: the plant step [ns]; ``steps``: the run's length."""
 
-    def __init__(self, plant: Plant, *, step_ns: int, steps: int, lockstep: bool, stale_ns: int,
-                 omega_on_plant: bool, stale_command: str = "brake") -> None:
+    def __init__(
+        self,
+        plant: Plant,
+        *,
+        step_ns: int,
+        steps: int,
+        lockstep: bool,
+        stale_ns: int,
+        omega_on_plant: bool,
+        stale_command: str = "brake",
+    ) -> None:
         if stale_command not in STALE_COMMANDS:
-            raise PlantError(f"stale_command: expected one of {', '.join(STALE_COMMANDS)}, got "
-                             f"{stale_command!r}")
+            raise PlantError(
+                f"stale_command: expected one of {', '.join(STALE_COMMANDS)}, got {stale_command!r}"
+            )
         self.plant = plant
         self.n = plant.model.n
         self.m = plant.model.m
@@ -62,10 +72,10 @@ class PlantStepper:
         self.braked = 0  # real-time steps spent on the brakes
         self.omega_on_plant = omega_on_plant
         self.k = 0
-        self.tau = np.zeros(self.n)          # last valid command
-        self.tau_k: int | None = None        # step at which it arrived
-        self.applied = np.zeros(self.n)      # torque applied over the last step
-        self.waiting = False                 # lock-step: a state is out, its command is not in
+        self.tau = np.zeros(self.n)  # last valid command
+        self.tau_k: int | None = None  # step at which it arrived
+        self.applied = np.zeros(self.n)  # torque applied over the last step
+        self.waiting = False  # lock-step: a state is out, its command is not in
         self.blocked_on_omega = False
         self.omegas: dict[int, FloatArray] = {}
         self.omega_latest: FloatArray | None = None

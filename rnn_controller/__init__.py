@@ -10,6 +10,16 @@ from .rnn import RNNSettings
 from .solve import SOLVERS, solve, solve_qp10
 
 __all__ = [
-    "QP10", "QPResult", "Status", "kkt_residual", "RNNSettings", "SOLVERS", "solve", "solve_qp10",
-    "ControllerError", "ConfigError", "QPShapeError", "SolverUnavailableError",
+    "QP10",
+    "QPResult",
+    "Status",
+    "kkt_residual",
+    "RNNSettings",
+    "SOLVERS",
+    "solve",
+    "solve_qp10",
+    "ControllerError",
+    "ConfigError",
+    "QPShapeError",
+    "SolverUnavailableError",
 ]

@@ -372,9 +372,18 @@ def converge(J, b0, M, b1, b2, lo, hi, x, y, z, w, tol, max_iter, polish, polish
     pz = np.empty(n)
     pw = np.empty(n)
 
-    Fx = np.empty(n); Fy = np.empty(m); Fz = np.empty(n); Fw = np.empty(n)
-    Gx = np.empty(n); Gy = np.empty(m); Gz = np.empty(n); Gw = np.empty(n)
-    ex = np.empty(n); ey = np.empty(m); ez = np.empty(n); ew = np.empty(n)
+    Fx = np.empty(n)
+    Fy = np.empty(m)
+    Fz = np.empty(n)
+    Fw = np.empty(n)
+    Gx = np.empty(n)
+    Gy = np.empty(m)
+    Gz = np.empty(n)
+    Gw = np.empty(n)
+    ex = np.empty(n)
+    ey = np.empty(m)
+    ez = np.empty(n)
+    ew = np.empty(n)
     _F(Js, b0s, Ms, b1s, b2s, xs, ys, zs, ws, Fx, Fy, Fz, Fw)
 
     rho = 1.0
@@ -398,10 +407,14 @@ def converge(J, b0, M, b1, b2, lo, hi, x, y, z, w, tol, max_iter, polish, polish
                     for i in range(n):
                         pz[i] = zs[i]
                         pw[i] = ws[i]
-                    res = _refine(J, b0, M, b1, b2, lo, hi, bs.copy(), rs_.copy(),
-                                  px, py, pz, pw, tol, 8)
+                    res = _refine(
+                        J, b0, M, b1, b2, lo, hi, bs.copy(), rs_.copy(), px, py, pz, pw, tol, 8
+                    )
                     if res < tol:
-                        x[:] = px; y[:] = py; z[:] = pz; w[:] = pw
+                        x[:] = px
+                        y[:] = py
+                        z[:] = pz
+                        w[:] = pw
                         return CODE_SOLVED, it, res, True
         # --- convergence test (scaled residual first, then the original one)
         rs = _natural_residual(lo, hi, xs, ys, zs, ws, Fx, Fy, Fz, Fw)
@@ -513,8 +526,14 @@ def realtime(J, b0, M, b1, b2, lo, hi, x, y, z, w, horizon, lam_cap):
     h = horizon / steps
     N = n + m + 2 * n
     k = np.empty((4, N))
-    Fx = np.empty(n); Fy = np.empty(m); Fz = np.empty(n); Fw = np.empty(n)
-    tx = np.empty(n); ty = np.empty(m); tz = np.empty(n); tw = np.empty(n)
+    Fx = np.empty(n)
+    Fy = np.empty(m)
+    Fz = np.empty(n)
+    Fw = np.empty(n)
+    tx = np.empty(n)
+    ty = np.empty(m)
+    tz = np.empty(n)
+    tw = np.empty(n)
     for _ in range(steps):
         for stage in range(4):
             c = 0.0 if stage == 0 else (0.5 * h if stage < 3 else h)
@@ -526,8 +545,27 @@ def realtime(J, b0, M, b1, b2, lo, hi, x, y, z, w, horizon, lam_cap):
                 tz[i] = z[i] + (c * k[stage - 1, n + m + i] if stage > 0 else 0.0)
                 tw[i] = w[i] + (c * k[stage - 1, 2 * n + m + i] if stage > 0 else 0.0)
             kr = k[stage]
-            _rhs(J, b0, M, b1, b2, lo, hi, tx, ty, tz, tw,
-                 kr[:n], kr[n:n + m], kr[n + m:2 * n + m], kr[2 * n + m:], Fx, Fy, Fz, Fw)
+            _rhs(
+                J,
+                b0,
+                M,
+                b1,
+                b2,
+                lo,
+                hi,
+                tx,
+                ty,
+                tz,
+                tw,
+                kr[:n],
+                kr[n : n + m],
+                kr[n + m : 2 * n + m],
+                kr[2 * n + m :],
+                Fx,
+                Fy,
+                Fz,
+                Fw,
+            )
         for j in range(n):
             x[j] += h / 6.0 * (k[0, j] + 2 * k[1, j] + 2 * k[2, j] + k[3, j])
         for i in range(m):

@@ -22,8 +22,14 @@ __all__ = ["velocity_qp_bounds", "solve_scheme11"]
 FloatArray = NDArray[np.float64]
 
 
-def velocity_qp_bounds(q: FloatArray, k2: float, pos_lo: FloatArray, pos_hi: FloatArray,
-                       vel_lo: FloatArray, vel_hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+def velocity_qp_bounds(
+    q: FloatArray,
+    k2: float,
+    pos_lo: FloatArray,
+    pos_hi: FloatArray,
+    vel_lo: FloatArray,
+    vel_hi: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
     """Box of (11c) on θ̇ [rad/s]; an empty box collapses onto its midpoint (as for (10))."""
     lo = np.maximum(k2 * (pos_lo - q), vel_lo)
     hi = np.minimum(vel_hi, k2 * (pos_hi - q))
@@ -34,7 +40,9 @@ def velocity_qp_bounds(q: FloatArray, k2: float, pos_lo: FloatArray, pos_hi: Flo
     return lo, hi
 
 
-def solve_scheme11(J: FloatArray, rhs: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, Status]:
+def solve_scheme11(
+    J: FloatArray, rhs: FloatArray, lo: FloatArray, hi: FloatArray
+) -> tuple[FloatArray, Status]:
     """θ̇ of (11) by daqp; if J θ̇ = rhs is unreachable in the box, the nearest point (weighted LS)."""
     import daqp  # noqa: PLC0415
 
@@ -47,8 +55,14 @@ def solve_scheme11(J: FloatArray, rhs: FloatArray, lo: FloatArray, hi: FloatArra
     if flag >= 1 and x is not None:
         return np.asarray(x, dtype=np.float64), Status.SOLVED
     w = 1e6
-    x, _f, flag, _info = daqp.solve(np.eye(n) + w * J.T @ J, -w * J.T @ rhs, np.zeros((0, n)),
-                                    hi, lo, np.zeros(n, dtype=np.int32))
+    x, _f, flag, _info = daqp.solve(
+        np.eye(n) + w * J.T @ J,
+        -w * J.T @ rhs,
+        np.zeros((0, n)),
+        hi,
+        lo,
+        np.zeros(n, dtype=np.int32),
+    )
     if flag >= 1 and x is not None:
         return np.asarray(x, dtype=np.float64), Status.INFEASIBLE
     return np.clip(np.zeros(n), lo, hi), Status.INFEASIBLE

@@ -18,7 +18,15 @@ from .joint_bounds import JointBounds
 from .rnn import RNN_MODES, RNNSettings
 from .scheme import Gains
 
-__all__ = ["ControllerConfig", "SCHEMES", "PARAMETERS", "PER_JOINT", "per_joint", "controller_params", "run_meta"]
+__all__ = [
+    "ControllerConfig",
+    "SCHEMES",
+    "PARAMETERS",
+    "PER_JOINT",
+    "per_joint",
+    "controller_params",
+    "run_meta",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -27,7 +35,10 @@ OMEGA_PLACEMENTS = ("b0", "plant")
 
 #: Parameter name → (default, description). ``None`` defaults come from the robot model.
 PARAMETERS: dict[str, tuple[Any, str]] = {
-    "scheme": ("scheme10", "scheme10 (paper's (10)), scheme22 (PD only), scheme11 (velocity level)"),
+    "scheme": (
+        "scheme10",
+        "scheme10 (paper's (10)), scheme22 (PD only), scheme11 (velocity level)",
+    ),
     "solver": ("rnn", "rnn (the network (15)) or exact (a QP library)"),
     "exact_backend": ("daqp", "daqp | quadprog | proxsuite"),
     "rnn_mode": ("converge", "converge | realtime"),
@@ -35,35 +46,74 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "rnn_max_iter": (20000, "iteration cap of converge mode"),
     "rnn_polish": (True, "solve the network's active set exactly when it is a KKT point"),
     "epsilon": (0.002, "time constant ε of (15) [s] (realtime mode)"),
-    "control_rate_hz": (1000.0, "control rate [Hz]; the period is the step of the integral and of (11)"),
-    "alpha": (21.0, "α of (10) [1/s²]"), "beta": (7.0, "β of (10) [1/s]"),
+    "control_rate_hz": (
+        1000.0,
+        "control rate [Hz]; the period is the step of the integral and of (11)",
+    ),
+    "alpha": (21.0, "α of (10) [1/s²]"),
+    "beta": (7.0, "β of (10) [1/s]"),
     "gamma": (21.0, "γ of (10) [1/s³]"),
-    "delta1": (21.0, "δ1 of (22) [1/s²]"), "delta2": (7.0, "δ2 of (22) [1/s]"),
-    "k1": (10.0, "k1 of (11) [1/s]"), "k2": (20.0, "k2 of (11) [1/s]"),
-    "kappa1": (20.0, "κ1 of (5) [1/s²]"), "kappa2": (20.0, "κ2 of (5) [1/s]"),
+    "delta1": (21.0, "δ1 of (22) [1/s²]"),
+    "delta2": (7.0, "δ2 of (22) [1/s]"),
+    "k1": (10.0, "k1 of (11) [1/s]"),
+    "k2": (20.0, "k2 of (11) [1/s]"),
+    "kappa1": (20.0, "κ1 of (5) [1/s²]"),
+    "kappa2": (20.0, "κ2 of (5) [1/s]"),
     "margin": (0.1, "ϑ of (5) [rad]"),
-    "position_bound": ("paper", "paper: the κ1/κ2 terms of (5); viability: discrete-time viability bounds"),
-    "position_lower": (None, "θ⁻ [rad] (default: URDF)"), "position_upper": (None, "θ⁺ [rad] (URDF)"),
-    "velocity_lower": (None, "θ̇⁻ [rad/s] (URDF −velocity)"), "velocity_upper": (None, "θ̇⁺ [rad/s] (URDF)"),
+    "position_bound": (
+        "paper",
+        "paper: the κ1/κ2 terms of (5); viability: discrete-time viability bounds",
+    ),
+    "position_lower": (None, "θ⁻ [rad] (default: URDF)"),
+    "position_upper": (None, "θ⁺ [rad] (URDF)"),
+    "velocity_lower": (None, "θ̇⁻ [rad/s] (URDF −velocity)"),
+    "velocity_upper": (None, "θ̇⁺ [rad/s] (URDF)"),
     "acceleration_lower": (-4.0, "θ̈⁻ [rad/s²] (URDF has none; default the paper's)"),
     "acceleration_upper": (4.0, "θ̈⁺ [rad/s²]"),
-    "torque_lower": (None, "τ⁻ [Nm] (URDF −effort)"), "torque_upper": (None, "τ⁺ [Nm] (URDF effort)"),
-    "omega_placement": ("b0", "b0: ω enters (10b) as the paper writes it; plant: ω acts on the robot"),
-    "clip_torque": (True, "clip the command into [τ⁻, τ⁺] (only the velocity baseline turns it off)"),
-    "fallback_to_exact": (True, "if the RNN does not converge, use the exact solver for that instant"),
+    "torque_lower": (None, "τ⁻ [Nm] (URDF −effort)"),
+    "torque_upper": (None, "τ⁺ [Nm] (URDF effort)"),
+    "omega_placement": (
+        "b0",
+        "b0: ω enters (10b) as the paper writes it; plant: ω acts on the robot",
+    ),
+    "clip_torque": (
+        True,
+        "clip the command into [τ⁻, τ⁺] (only the velocity baseline turns it off)",
+    ),
+    "fallback_to_exact": (
+        True,
+        "if the RNN does not converge, use the exact solver for that instant",
+    ),
     "safe_damping": (1.0, "damping of the safe command τ = clip(g(θ) − D θ̇) [Nm·s/rad]"),
-    "recovery": (True, "recovery command while (10) is infeasible or a joint is outside [θ⁻, θ⁺] "
-                       "(off: the solver's fallbacks alone, as the paper leaves it)"),
-    "recovery_rate": (2.0, "k_r of the recovery command [1/s]: return rate of a joint beyond its "
-                           "limit and joint damping while recovering"),
-    "recovery_stall_time": (5.0, "recovery without progress for this long [s] homes the joints to "
-                                 "the middle of their angle range, then resumes the task"),
+    "recovery": (
+        True,
+        "recovery command while (10) is infeasible or a joint is outside [θ⁻, θ⁺] "
+        "(off: the solver's fallbacks alone, as the paper leaves it)",
+    ),
+    "recovery_rate": (
+        2.0,
+        "k_r of the recovery command [1/s]: return rate of a joint beyond its "
+        "limit and joint damping while recovering",
+    ),
+    "recovery_stall_time": (
+        5.0,
+        "recovery without progress for this long [s] homes the joints to "
+        "the middle of their angle range, then resumes the task",
+    ),
 }
 
 
 #: Parameters given per joint (a list of n numbers; the simulator also takes one number for all).
-PER_JOINT = ("position_lower", "position_upper", "velocity_lower", "velocity_upper", "acceleration_lower",
-             "acceleration_upper", "torque_lower", "torque_upper")
+PER_JOINT = (
+    "position_lower",
+    "position_upper",
+    "velocity_lower",
+    "velocity_upper",
+    "acceleration_lower",
+    "acceleration_upper",
+    "torque_lower",
+    "torque_upper",
+)
 
 
 def controller_params(params: Mapping[str, Any]) -> dict[str, Any]:
@@ -76,7 +126,9 @@ def per_joint(name: str, value: Any, n: int) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64) if not isinstance(value, str) else None
     if arr is None or arr.ndim > 1 or (arr.ndim == 1 and arr.size not in (1, n)):
         got = f"{len(value)} values" if isinstance(value, (list, tuple)) else repr(value)
-        raise ConfigError(f"parameter {name!r}: expected a number or a list of {n} numbers, got {got}")
+        raise ConfigError(
+            f"parameter {name!r}: expected a number or a list of {n} numbers, got {got}"
+        )
     arr = np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (n,)).astype(np.float64)
     if not np.all(np.isfinite(arr)):
         raise ConfigError(f"parameter {name!r}: every value must be finite, got {arr.tolist()}")
@@ -138,7 +190,9 @@ class ControllerConfig:
         p = dict(params or {})
         unknown = sorted(set(p) - set(PARAMETERS))
         if unknown:
-            raise ConfigError(f"unknown controller parameter(s) {unknown}; known: {sorted(PARAMETERS)}")
+            raise ConfigError(
+                f"unknown controller parameter(s) {unknown}; known: {sorted(PARAMETERS)}"
+            )
         get = lambda k: p.get(k, PARAMETERS[k][0])  # noqa: E731
         n = model.n
         lim = model.limits
@@ -160,19 +214,26 @@ class ControllerConfig:
             mode=_choice("position_bound", get("position_bound"), ("paper", "viability")),
             dt=1.0 / _positive("control_rate_hz", get("control_rate_hz")),
         )
-        for lo_name, hi_name in (("position_lower", "position_upper"), ("velocity_lower", "velocity_upper"),
-                                 ("acceleration_lower", "acceleration_upper")):
+        for lo_name, hi_name in (
+            ("position_lower", "position_upper"),
+            ("velocity_lower", "velocity_upper"),
+            ("acceleration_lower", "acceleration_upper"),
+        ):
             lo, hi = getattr(bounds, lo_name), getattr(bounds, hi_name)
             if np.any(lo > hi):
                 j = int(np.argmax(lo > hi))
-                raise ConfigError(f"parameters {lo_name}/{hi_name}: joint {model.joint_names[j]!r} has "
-                                  f"lower {lo[j]} > upper {hi[j]}")
+                raise ConfigError(
+                    f"parameters {lo_name}/{hi_name}: joint {model.joint_names[j]!r} has "
+                    f"lower {lo[j]} > upper {hi[j]}"
+                )
         tau_lo = joint("torque_lower", -lim.effort)
         tau_hi = joint("torque_upper", lim.effort)
         if np.any(tau_lo > tau_hi):
             j = int(np.argmax(tau_lo > tau_hi))
-            raise ConfigError(f"parameters torque_lower/torque_upper: joint {model.joint_names[j]!r} has "
-                              f"lower {tau_lo[j]} > upper {tau_hi[j]}")
+            raise ConfigError(
+                f"parameters torque_lower/torque_upper: joint {model.joint_names[j]!r} has "
+                f"lower {tau_lo[j]} > upper {tau_hi[j]}"
+            )
         if bounds.margin < 0:
             raise ConfigError(f"parameter 'margin': expected ≥ 0, got {bounds.margin}")
         rate = _positive("control_rate_hz", get("control_rate_hz"))
@@ -184,13 +245,22 @@ class ControllerConfig:
             epsilon=_positive("epsilon", get("epsilon")),
             dt=1.0 / rate,
         )
-        gains = Gains(**{k: _positive(k, get(k)) for k in ("alpha", "beta", "gamma", "delta1", "delta2")})
+        gains = Gains(
+            **{k: _positive(k, get(k)) for k in ("alpha", "beta", "gamma", "delta1", "delta2")}
+        )
         return cls(
-            bounds=bounds, tau_lower=tau_lo, tau_upper=tau_hi,
+            bounds=bounds,
+            tau_lower=tau_lo,
+            tau_upper=tau_hi,
             scheme=_choice("scheme", get("scheme"), SCHEMES),
             solver=_choice("solver", get("solver"), ("rnn", "exact")),
-            exact_backend=_choice("exact_backend", get("exact_backend"), ("daqp", "quadprog", "proxsuite")),
-            rnn=rnn, gains=gains, k1=_positive("k1", get("k1")), k2=_positive("k2", get("k2")),
+            exact_backend=_choice(
+                "exact_backend", get("exact_backend"), ("daqp", "quadprog", "proxsuite")
+            ),
+            rnn=rnn,
+            gains=gains,
+            k1=_positive("k1", get("k1")),
+            k2=_positive("k2", get("k2")),
             dt=1.0 / rate,
             omega_placement=_choice("omega_placement", get("omega_placement"), OMEGA_PLACEMENTS),
             clip_torque=_bool("clip_torque", get("clip_torque")),
@@ -209,15 +279,27 @@ def run_meta(config: ControllerConfig, model, **extra: Any) -> dict[str, Any]:  
     b = config.bounds
     baseline = config.scheme == "scheme11"
     return {
-        "scheme": config.scheme, "robot": model.urdf_path.stem, "joint_names": list(model.joint_names),
-        "tip_frame": model.tip_frame, "dt": config.dt, "omega_placement": config.omega_placement,
-        "solver": {"name": "daqp (velocity QP)" if baseline else ("rnn" if config.solver == "rnn" else config.exact_backend),
-                   "mode": config.rnn.mode if config.solver == "rnn" and not baseline else "exact"},
+        "scheme": config.scheme,
+        "robot": model.urdf_path.stem,
+        "joint_names": list(model.joint_names),
+        "tip_frame": model.tip_frame,
+        "dt": config.dt,
+        "omega_placement": config.omega_placement,
+        "solver": {
+            "name": "daqp (velocity QP)"
+            if baseline
+            else ("rnn" if config.solver == "rnn" else config.exact_backend),
+            "mode": config.rnn.mode if config.solver == "rnn" and not baseline else "exact",
+        },
         "limits": {
-            "position_lower": b.position_lower.tolist(), "position_upper": b.position_upper.tolist(),
-            "velocity_lower": b.velocity_lower.tolist(), "velocity_upper": b.velocity_upper.tolist(),
-            "acceleration_lower": b.acceleration_lower.tolist(), "acceleration_upper": b.acceleration_upper.tolist(),
-            "torque_lower": config.tau_lower.tolist(), "torque_upper": config.tau_upper.tolist(),
+            "position_lower": b.position_lower.tolist(),
+            "position_upper": b.position_upper.tolist(),
+            "velocity_lower": b.velocity_lower.tolist(),
+            "velocity_upper": b.velocity_upper.tolist(),
+            "acceleration_lower": b.acceleration_lower.tolist(),
+            "acceleration_upper": b.acceleration_upper.tolist(),
+            "torque_lower": config.tau_lower.tolist(),
+            "torque_upper": config.tau_upper.tolist(),
         },
         **extra,
     }

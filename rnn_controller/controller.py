@@ -121,6 +121,7 @@ class Controller:
     def __init__(self, model, config: ControllerConfig) -> None:  # noqa: ANN001
         if config.n != model.n:
             from .errors import ConfigError  # noqa: PLC0415
+
             raise ConfigError(f"controller config has {config.n} joints, the robot model {model.n}")
         self.model = model
         self.config = config
@@ -133,13 +134,17 @@ class Controller:
         self._t_prev: float | None = None
         self._warm: QPResult | None = None
         self._homing = False
-        self._progress: tuple[float, float] | None = None  # (‖e‖ [m], stamp [s]) of the last progress
+        self._progress: tuple[float, float] | None = (
+            None  # (‖e‖ [m], stamp [s]) of the last progress
+        )
 
     def warm_up(self) -> None:
         """Run every solver path once on made-up instants (compiled kernels load or compile on
         first use: ~0.3 s that must not fall into the first control period), then reset."""
         n, m = self.model.n, self.model.m
-        q = np.clip(np.zeros(n), self.config.bounds.position_lower, self.config.bounds.position_upper)
+        q = np.clip(
+            np.zeros(n), self.config.bounds.position_lower, self.config.bounds.position_upper
+        )
         terms = self.model.terms(q, np.zeros(n))
         for offset in (1e-3, 10.0):  # a feasible and an infeasible (relaxed fallback) instant
             ref = Reference(terms.r + offset, np.zeros(m), np.zeros(m))
@@ -167,12 +172,27 @@ class Controller:
 
     def _invalid(self, q, v, why: str) -> ControlOutput:  # noqa: ANN001
         n, m = self.model.n, self.model.m
-        return ControlOutput(self.safe_torque(q, v), np.zeros(n), Status.INVALID_INPUT, None,
-                             np.full(m, np.nan), np.full(m, np.nan), 0.0, safe=True, fallback=why)
+        return ControlOutput(
+            self.safe_torque(q, v),
+            np.zeros(n),
+            Status.INVALID_INPUT,
+            None,
+            np.full(m, np.nan),
+            np.full(m, np.nan),
+            0.0,
+            safe=True,
+            fallback=why,
+        )
 
     # -- the step ----------------------------------------------------------------------------
-    def step(self, t: float, q: FloatArray, v: FloatArray, ref: Reference,
-             omega: FloatArray | None = None) -> ControlOutput:
+    def step(
+        self,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        ref: Reference,
+        omega: FloatArray | None = None,
+    ) -> ControlOutput:
         """Torque for the state (q [rad], v [rad/s]) stamped ``t`` [s] and the reference at ``t``.
 
         ``omega`` [m/s²] is added into b0 when the configuration places it there; otherwise
@@ -182,13 +202,25 @@ class Controller:
         n, m = self.model.n, self.model.m
         q = np.asarray(q, dtype=np.float64)
         v = np.asarray(v, dtype=np.float64)
-        if q.shape != (n,) or v.shape != (n,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if (
+            q.shape != (n,)
+            or v.shape != (n,)
+            or not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
+        ):
             return self._invalid(q, v, "invalid_state")
         r_d = np.asarray(ref.r, dtype=np.float64)
         rd_d = np.asarray(ref.rd, dtype=np.float64)
         rdd_d = np.asarray(ref.rdd, dtype=np.float64)
-        if (r_d.shape != (m,) or rd_d.shape != (m,) or rdd_d.shape != (m,)
-                or not (np.all(np.isfinite(r_d)) and np.all(np.isfinite(rd_d)) and np.all(np.isfinite(rdd_d)))):
+        if (
+            r_d.shape != (m,)
+            or rd_d.shape != (m,)
+            or rdd_d.shape != (m,)
+            or not (
+                np.all(np.isfinite(r_d))
+                and np.all(np.isfinite(rd_d))
+                and np.all(np.isfinite(rdd_d))
+            )
+        ):
             return self._invalid(q, v, "invalid_reference")
         w = np.zeros(m)
         if omega is not None and cfg.omega_placement == "b0":
@@ -211,8 +243,9 @@ class Controller:
         recovering = False
         if cfg.scheme == "scheme11":
             b = cfg.bounds
-            lo, hi = velocity_qp_bounds(q, cfg.k2, b.position_lower, b.position_upper,
-                                        b.velocity_lower, b.velocity_upper)
+            lo, hi = velocity_qp_bounds(
+                q, cfg.k2, b.position_lower, b.position_upper, b.velocity_lower, b.velocity_upper
+            )
             vcmd, status = solve_scheme11(terms.J, rd_d - cfg.k1 * e, lo, hi)
             qdd = (vcmd - v) / cfg.dt
             res = QPResult(qdd, (np.zeros(m), np.zeros(n), np.zeros(n)), status, solver="daqp")
@@ -223,8 +256,21 @@ class Controller:
             outside = bool(np.any(q > b.position_upper) or np.any(q < b.position_lower))
             res = None
             if not (cfg.recovery and outside):
-                qp, inst = build_qp(cfg.scheme, terms, v, q, r_d, rd_d, rdd_d, e_int, w, cfg.gains,
-                                    cfg.bounds, cfg.tau_lower, cfg.tau_upper)
+                qp, inst = build_qp(
+                    cfg.scheme,
+                    terms,
+                    v,
+                    q,
+                    r_d,
+                    rd_d,
+                    rdd_d,
+                    e_int,
+                    w,
+                    cfg.gains,
+                    cfg.bounds,
+                    cfg.tau_lower,
+                    cfg.tau_upper,
+                )
                 box_adj = inst.box_adjusted
                 xi = (qp.lower, qp.upper)
                 res = self._solve10(qp)
@@ -246,17 +292,33 @@ class Controller:
             tau, safe = self.safe_torque(q, v), True
             if cfg.recovery:
                 self.e_int = e_int_prev  # no integration while the safe command is sent
-        return ControlOutput(tau, qdd, res.status, res, terms.r, e, solve_us, safe=safe,
-                             box_adjusted=box_adj, fallback=res.fallback, xi_lower=xi[0],
-                             xi_upper=xi[1], tau_preclip=None if safe else tau_preclip,
-                             recovering=recovering)
+        return ControlOutput(
+            tau,
+            qdd,
+            res.status,
+            res,
+            terms.r,
+            e,
+            solve_us,
+            safe=safe,
+            box_adjusted=box_adj,
+            fallback=res.fallback,
+            xi_lower=xi[0],
+            xi_upper=xi[1],
+            tau_preclip=None if safe else tau_preclip,
+            recovering=recovering,
+        )
 
     def _solve10(self, qp: QP10) -> QPResult:
         """(10) (or (22)) by the configured solver, with the exact solver behind the RNN."""
         cfg = self.config
         res = solve(qp, cfg.solver, self._warm, settings=cfg.rnn, exact_backend=cfg.exact_backend)
-        if (res.status == Status.NOT_CONVERGED and cfg.solver == "rnn"
-                and cfg.rnn.mode == "converge" and cfg.fallback_to_exact):
+        if (
+            res.status == Status.NOT_CONVERGED
+            and cfg.solver == "rnn"
+            and cfg.rnn.mode == "converge"
+            and cfg.fallback_to_exact
+        ):
             ex = solve(qp, "exact", exact_backend=cfg.exact_backend)
             if ex.status == Status.SOLVED:
                 ex.fallback = "exact"
@@ -267,9 +329,17 @@ class Controller:
             res = ex
         return res
 
-    def _recover(self, t: float, terms, q: FloatArray, v: FloatArray,  # noqa: ANN001, PLR0913
-                 e: FloatArray, edot: FloatArray, rdd_d: FloatArray,
-                 w: FloatArray) -> tuple[QPResult, int, tuple[FloatArray, FloatArray]]:
+    def _recover(
+        self,
+        t: float,
+        terms,
+        q: FloatArray,
+        v: FloatArray,  # noqa: ANN001, PLR0913
+        e: FloatArray,
+        edot: FloatArray,
+        rdd_d: FloatArray,
+        w: FloatArray,
+    ) -> tuple[QPResult, int, tuple[FloatArray, FloatArray]]:
         """The recovery command (module docstring): the largest reachable share of the task
         feedback inside the recovery box, the frozen integral included."""
         cfg = self.config
@@ -297,8 +367,9 @@ class Controller:
         _M, grav = self.model.dynamics(q, np.zeros(self.model.n))
         q_hi, q_lo = b.position_upper - b.margin, b.position_lower + b.margin
         # Beyond θ± ∓ ϑ the spring aims a further ϑ inside, where the return box can be met.
-        beyond = (np.where(q > q_hi, q - q_hi + b.margin, 0.0)
-                  + np.where(q < q_lo, q - q_lo - b.margin, 0.0))
+        beyond = np.where(q > q_hi, q - q_hi + b.margin, 0.0) + np.where(
+            q < q_lo, q - q_lo - b.margin, 0.0
+        )
         tau_pd = self._clip_tau(grav - np.diag(terms.M) * (2.0 * k * v + k * k * beyond))
         if self._homing:  # critically damped towards the middle of the angle range, task dropped
             a_ref = -2.0 * k * v - k * k * (q - q_mid)

@@ -15,8 +15,14 @@ import numpy as np
 from .errors import SolverUnavailableError
 from .qp import QP10, QPResult, Status, kkt_residual
 
-__all__ = ["EXACT_BACKENDS", "solve_exact", "solve_relaxed", "solve_scaled_task", "solve_nearest",
-           "solve_nearest_torque"]
+__all__ = [
+    "EXACT_BACKENDS",
+    "solve_exact",
+    "solve_relaxed",
+    "solve_scaled_task",
+    "solve_nearest",
+    "solve_nearest_torque",
+]
 
 EXACT_BACKENDS = ("daqp", "quadprog", "proxsuite")
 
@@ -39,21 +45,32 @@ def _solve_daqp(qp: QP10) -> QPResult:
     bu = np.concatenate((qp.upper, qp.b0, qp.b1))
     bl = np.concatenate((qp.lower, qp.b0, -qp.b2))
     sense = np.zeros(n + m + n, dtype=np.int32)
-    sense[n:n + m] = 5
+    sense[n : n + m] = 5
     x, _f, flag, info = daqp.solve(np.eye(n), np.zeros(n), A, bu, bl, sense)
     if flag == _DAQP_INFEASIBLE or x is None:
-        return QPResult(np.zeros(n), (np.zeros(m), np.zeros(n), np.zeros(n)), Status.INFEASIBLE,
-                        solver="daqp", extra={"exitflag": int(flag)})
+        return QPResult(
+            np.zeros(n),
+            (np.zeros(m), np.zeros(n), np.zeros(n)),
+            Status.INFEASIBLE,
+            solver="daqp",
+            extra={"exitflag": int(flag)},
+        )
     lam = np.asarray(info["lam"], dtype=np.float64)
     # daqp: x + [I; J; M]ᵀ lam = 0  ⇒  λ1 = −lam_J, λ2 − λ3 = lam_M.
-    lam_J = lam[n:n + m]
-    lam_M = lam[n + m:]
+    lam_J = lam[n : n + m]
+    lam_M = lam[n + m :]
     l1, l2, l3 = -lam_J, np.maximum(lam_M, 0.0), np.maximum(-lam_M, 0.0)
     x = np.asarray(x, dtype=np.float64)
     status = Status.SOLVED if flag >= 1 else Status.NOT_CONVERGED
-    return QPResult(x, (l1, l2, l3), status, iterations=int(info.get("iterations", 0)),
-                    residual=kkt_residual(qp, x, l1, l2, l3), solver="daqp",
-                    extra={"exitflag": int(flag)})
+    return QPResult(
+        x,
+        (l1, l2, l3),
+        status,
+        iterations=int(info.get("iterations", 0)),
+        residual=kkt_residual(qp, x, l1, l2, l3),
+        solver="daqp",
+        extra={"exitflag": int(flag)},
+    )
 
 
 def _solve_quadprog(qp: QP10) -> QPResult:
@@ -69,13 +86,23 @@ def _solve_quadprog(qp: QP10) -> QPResult:
     try:
         x, _f, _xu, iters, lagr, _act = quadprog.solve_qp(I, np.zeros(n), C, b, m)
     except ValueError:  # "constraints are inconsistent, no solution"
-        return QPResult(np.zeros(n), (np.zeros(m), np.zeros(n), np.zeros(n)), Status.INFEASIBLE,
-                        solver="quadprog")
+        return QPResult(
+            np.zeros(n),
+            (np.zeros(m), np.zeros(n), np.zeros(n)),
+            Status.INFEASIBLE,
+            solver="quadprog",
+        )
     l1 = lagr[:m].copy()
-    l2 = lagr[m:m + n].copy()
-    l3 = lagr[m + n:m + 2 * n].copy()
-    return QPResult(x, (l1, l2, l3), Status.SOLVED, iterations=int(iters[0]),
-                    residual=kkt_residual(qp, x, l1, l2, l3), solver="quadprog")
+    l2 = lagr[m : m + n].copy()
+    l3 = lagr[m + n : m + 2 * n].copy()
+    return QPResult(
+        x,
+        (l1, l2, l3),
+        Status.SOLVED,
+        iterations=int(iters[0]),
+        residual=kkt_residual(qp, x, l1, l2, l3),
+        solver="quadprog",
+    )
 
 
 def _solve_proxsuite(qp: QP10) -> QPResult:
@@ -97,16 +124,25 @@ def _solve_proxsuite(qp: QP10) -> QPResult:
     st = res.info.status
     name = str(st).rsplit(".", 1)[-1]
     if "INFEASIBLE" in name:
-        return QPResult(np.zeros(n), (np.zeros(m), np.zeros(n), np.zeros(n)), Status.INFEASIBLE,
-                        solver="proxsuite")
+        return QPResult(
+            np.zeros(n),
+            (np.zeros(m), np.zeros(n), np.zeros(n)),
+            Status.INFEASIBLE,
+            solver="proxsuite",
+        )
     # proxsuite: Hx + g + Aᵀy + Cᵀz_C + z_box = 0.
     y = np.asarray(res.y)
     zc = np.asarray(res.z)[:n]
     l1, l2, l3 = -y, np.maximum(zc, 0.0), np.maximum(-zc, 0.0)
     ok = "SOLVED" in name
-    return QPResult(x, (l1, l2, l3), Status.SOLVED if ok else Status.NOT_CONVERGED,
-                    iterations=int(res.info.iter), residual=kkt_residual(qp, x, l1, l2, l3),
-                    solver="proxsuite")
+    return QPResult(
+        x,
+        (l1, l2, l3),
+        Status.SOLVED if ok else Status.NOT_CONVERGED,
+        iterations=int(res.info.iter),
+        residual=kkt_residual(qp, x, l1, l2, l3),
+        solver="proxsuite",
+    )
 
 
 _BACKENDS = {"daqp": _solve_daqp, "quadprog": _solve_quadprog, "proxsuite": _solve_proxsuite}
@@ -122,8 +158,9 @@ def solve_exact(qp: QP10, backend: str = "daqp") -> QPResult:
     return fn(qp)
 
 
-def solve_relaxed(qp: QP10, weight: float = 1e6,
-                  a_ref: np.ndarray | None = None) -> np.ndarray | None:
+def solve_relaxed(
+    qp: QP10, weight: float = 1e6, a_ref: np.ndarray | None = None
+) -> np.ndarray | None:
     """Fallback when (10) is infeasible: the θ̈ in box ∩ torque rows nearest to J θ̈ = b0.
 
     min ½‖θ̈ − a_ref‖² + ½·weight·‖Jθ̈ − b0‖²  s.t.  M θ̈ ∈ [−b2, b1], θ̈ ∈ [ξ⁻, ξ⁺]   (daqp);
@@ -144,8 +181,9 @@ def solve_relaxed(qp: QP10, weight: float = 1e6,
     return np.asarray(x, dtype=np.float64)
 
 
-def solve_scaled_task(qp: QP10, b_ff: np.ndarray, u: np.ndarray, a_ref: np.ndarray,
-                      weight: float = 1e6) -> tuple[np.ndarray, float] | None:
+def solve_scaled_task(
+    qp: QP10, b_ff: np.ndarray, u: np.ndarray, a_ref: np.ndarray, weight: float = 1e6
+) -> tuple[np.ndarray, float] | None:
     """The recovery command: the largest feasible share s ∈ [0, 1] of the feedback ``u``.
 
     max s, then min ½‖θ̈ − a_ref‖²  s.t.  J θ̈ = b_ff + s·u,  M θ̈ ∈ [−b2, b1],  θ̈ ∈ [ξ⁻, ξ⁺]
@@ -164,7 +202,7 @@ def solve_scaled_task(qp: QP10, b_ff: np.ndarray, u: np.ndarray, a_ref: np.ndarr
     bu = np.concatenate((qp.upper, [1.0], b_ff, qp.b1))
     bl = np.concatenate((qp.lower, [0.0], b_ff, -qp.b2))
     sense = np.zeros(n + 1 + m + n, dtype=np.int32)
-    sense[n + 1:n + 1 + m] = 5
+    sense[n + 1 : n + 1 + m] = 5
     x, _f, flag, _info = daqp.solve(H, f, A, bu, bl, sense)
     if flag < 1 or x is None:
         return None
@@ -179,14 +217,17 @@ def solve_nearest(qp: QP10, a_ref: np.ndarray) -> np.ndarray | None:
     n = qp.n
     bu = np.concatenate((qp.upper, qp.b1))
     bl = np.concatenate((qp.lower, -qp.b2))
-    x, _f, flag, _info = daqp.solve(np.eye(n), -np.asarray(a_ref, dtype=np.float64), qp.M, bu, bl,
-                                    np.zeros(2 * n, dtype=np.int32))
+    x, _f, flag, _info = daqp.solve(
+        np.eye(n),
+        -np.asarray(a_ref, dtype=np.float64),
+        qp.M,
+        bu,
+        bl,
+        np.zeros(2 * n, dtype=np.int32),
+    )
     if flag < 1 or x is None:
         return None
     return np.asarray(x, dtype=np.float64)
-
-
-
 
 
 def solve_nearest_torque(qp: QP10, tau_ref: np.ndarray, h: np.ndarray) -> np.ndarray | None:

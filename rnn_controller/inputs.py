@@ -53,14 +53,16 @@ class JointMap:
             self._cache[key] = idx
         return idx
 
-    def extract(self, names: Sequence[str], position: Sequence[float],
-                velocity: Sequence[float]) -> tuple[FloatArray, FloatArray]:
+    def extract(
+        self, names: Sequence[str], position: Sequence[float], velocity: Sequence[float]
+    ) -> tuple[FloatArray, FloatArray]:
         """(θ, θ̇) in the controller's joint order, or :class:`InputError` saying why not."""
         p = np.asarray(position, dtype=np.float64)
         v = np.asarray(velocity, dtype=np.float64)
         if p.shape != (len(names),) or v.shape != (len(names),):
-            raise InputError(f"joint state has {len(names)} names, {p.size} positions and "
-                             f"{v.size} velocities")
+            raise InputError(
+                f"joint state has {len(names)} names, {p.size} positions and {v.size} velocities"
+            )
         idx = self.indices(names)
         q, qd = p[idx], v[idx]
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
@@ -111,7 +113,9 @@ class StampedBuffer:
         return len(self._stamps)
 
 
-def advance_reference(r: FloatArray, rd: FloatArray, rdd: FloatArray, dt: float) -> tuple[FloatArray, ...]:
+def advance_reference(
+    r: FloatArray, rd: FloatArray, rdd: FloatArray, dt: float
+) -> tuple[FloatArray, ...]:
     """Second-order advance of a reference sample by ``dt`` [s] (constant r̈ over dt)."""
     return r + rd * dt + 0.5 * rdd * dt * dt, rd + rdd * dt, rdd
 

@@ -62,7 +62,9 @@ class JointBounds:
     """Control period [s] (``viability`` mode)."""
 
 
-def acceleration_box(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray, int]:
+def acceleration_box(
+    b: JointBounds, q: FloatArray, v: FloatArray
+) -> tuple[FloatArray, FloatArray, int]:
     """ξ⁻, ξ⁺ at joint angles ``q`` [rad] and velocities ``v`` [rad/s]; and how many joints were adjusted.
 
     The result always satisfies θ̈⁻ ≤ ξ⁻ ≤ ξ⁺ ≤ θ̈⁺ (given θ̈⁻ ≤ θ̈⁺).
@@ -71,8 +73,12 @@ def acceleration_box(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[Floa
     if b.mode == "viability":
         up, lo = _viability(b, q, v)
     else:
-        up = np.minimum(b.kappa1 * (b.position_upper - b.margin - q), b.kappa2 * (b.velocity_upper - v))
-        lo = np.maximum(b.kappa1 * (b.position_lower + b.margin - q), b.kappa2 * (b.velocity_lower - v))
+        up = np.minimum(
+            b.kappa1 * (b.position_upper - b.margin - q), b.kappa2 * (b.velocity_upper - v)
+        )
+        lo = np.maximum(
+            b.kappa1 * (b.position_lower + b.margin - q), b.kappa2 * (b.velocity_lower - v)
+        )
     up = np.clip(up, a_lo, a_hi)
     lo = np.clip(lo, a_lo, a_hi)
     bad = lo > up
@@ -84,8 +90,9 @@ def acceleration_box(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[Floa
     return lo, up, adjusted
 
 
-def recovery_box(b: JointBounds, q: FloatArray, v: FloatArray,
-                 rate: float) -> tuple[FloatArray, FloatArray, int]:
+def recovery_box(
+    b: JointBounds, q: FloatArray, v: FloatArray, rate: float
+) -> tuple[FloatArray, FloatArray, int]:
     """Box of the recovery command at angles ``q`` [rad] and velocities ``v`` [rad/s].
 
     ``rate`` is k_r [1/s], the rate of the return of a joint beyond θ± ∓ ϑ (see the module
@@ -125,7 +132,9 @@ def _viability(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[FloatArray
     B = dt * (2.0 * v + a_max * dt)
     C = v * v - 2.0 * a_max * (q_hi - q - dt * v)
     disc = B * B - 4.0 * A * C
-    up_via = np.where(disc >= 0, np.maximum(-v / dt, (-B + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * A)), -v / dt)
+    up_via = np.where(
+        disc >= 0, np.maximum(-v / dt, (-B + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * A)), -v / dt
+    )
     up = np.minimum.reduce([up_pos, up_via, (b.velocity_upper - v) / dt])
     # Lower side, mirrored: stop before q_lo with the hard acceleration θ̈⁺.
     a_max = np.maximum(b.acceleration_upper, 1e-9)
@@ -133,6 +142,8 @@ def _viability(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[FloatArray
     B = dt * (-2.0 * v + a_max * dt)
     C = v * v - 2.0 * a_max * (q - q_lo + dt * v)
     disc = B * B - 4.0 * A * C
-    lo_via = np.where(disc >= 0, np.minimum(-v / dt, -(-B + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * A)), -v / dt)
+    lo_via = np.where(
+        disc >= 0, np.minimum(-v / dt, -(-B + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * A)), -v / dt
+    )
     lo = np.maximum.reduce([lo_pos, lo_via, (b.velocity_lower - v) / dt])
     return up, lo

@@ -126,21 +126,29 @@ class Timing:
             t = np.sort(self.ticks[:n]) if self.nt > self.ticks.size else self.ticks[:n]
             per = np.diff(t) / 1e3
             span = (t[-1] - t[0]) / 1e9
-            out.update({"timer_rate_hz": f"{(n - 1) / span:.2f}",
-                        "period_p50_us": f"{np.percentile(per, 50):.1f}",
-                        "period_p99_us": f"{np.percentile(per, 99):.1f}",
-                        "period_max_us": f"{per.max():.1f}",
-                        "period_jitter_p99_us":
-                            f"{np.percentile(np.abs(per - self.period_ns / 1e3), 99):.1f}",
-                        "missed_deadlines":
-                            str(int(np.count_nonzero(per > 1.5 * self.period_ns / 1e3))),
-                        "periods": str(n - 1)})
+            out.update(
+                {
+                    "timer_rate_hz": f"{(n - 1) / span:.2f}",
+                    "period_p50_us": f"{np.percentile(per, 50):.1f}",
+                    "period_p99_us": f"{np.percentile(per, 99):.1f}",
+                    "period_max_us": f"{per.max():.1f}",
+                    "period_jitter_p99_us": f"{np.percentile(np.abs(per - self.period_ns / 1e3), 99):.1f}",
+                    "missed_deadlines": str(
+                        int(np.count_nonzero(per > 1.5 * self.period_ns / 1e3))
+                    ),
+                    "periods": str(n - 1),
+                }
+            )
         m = min(self.nl, self.lat.size)
         if m:
             lat = self.lat[:m] / 1e3
-            out.update({"latency_p50_us": f"{np.percentile(lat, 50):.1f}",
-                        "latency_p99_us": f"{np.percentile(lat, 99):.1f}",
-                        "latency_max_us": f"{lat.max():.1f}"})
+            out.update(
+                {
+                    "latency_p50_us": f"{np.percentile(lat, 50):.1f}",
+                    "latency_p99_us": f"{np.percentile(lat, 99):.1f}",
+                    "latency_max_us": f"{lat.max():.1f}",
+                }
+            )
         return out
 
 
@@ -167,15 +175,22 @@ class Envelope:
     stamp_tolerance_ns: int = 500_000_000
 
     @classmethod
-    def for_controller(cls, controller: Controller, *, position_margin: float = 1.0,
-                       velocity_factor: float = 3.0, stamp_tolerance_s: float = 0.5
-                       ) -> "Envelope":
+    def for_controller(
+        cls,
+        controller: Controller,
+        *,
+        position_margin: float = 1.0,
+        velocity_factor: float = 3.0,
+        stamp_tolerance_s: float = 0.5,
+    ) -> "Envelope":
         model, b = controller.model, controller.config.bounds
         lim = model.limits
         lo = np.minimum(lim.position_lower, b.position_lower) - position_margin
         hi = np.maximum(lim.position_upper, b.position_upper) + position_margin
-        vmax = np.maximum(np.maximum(np.abs(b.velocity_lower), np.abs(b.velocity_upper)),
-                          lim.velocity) * velocity_factor
+        vmax = (
+            np.maximum(np.maximum(np.abs(b.velocity_lower), np.abs(b.velocity_upper)), lim.velocity)
+            * velocity_factor
+        )
         # Reach: the farthest tip position over a spread of postures inside the limits (+50 %).
         rng = np.random.default_rng(0)
         qs = rng.uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi), (256, model.n))
@@ -187,18 +202,23 @@ class Envelope:
         bad = np.flatnonzero((q < self.q_lower) | (q > self.q_upper))
         if bad.size:
             i = int(bad[0])
-            return (f"joint {i + 1} angle {q[i]:.4g} rad outside the plausible range "
-                    f"[{self.q_lower[i]:.4g}, {self.q_upper[i]:.4g}]")
+            return (
+                f"joint {i + 1} angle {q[i]:.4g} rad outside the plausible range "
+                f"[{self.q_lower[i]:.4g}, {self.q_upper[i]:.4g}]"
+            )
         bad = np.flatnonzero(np.abs(v) > self.v_max)
         if bad.size:
             i = int(bad[0])
-            return (f"joint {i + 1} velocity {v[i]:.4g} rad/s beyond the plausible "
-                    f"±{self.v_max[i]:.4g}")
+            return (
+                f"joint {i + 1} velocity {v[i]:.4g} rad/s beyond the plausible ±{self.v_max[i]:.4g}"
+            )
         return ""
 
     def reference(self, r: FloatArray, rd: FloatArray, rdd: FloatArray) -> str:
         if float(np.max(np.abs(r))) > self.reach or float(np.linalg.norm(r)) > self.reach:
-            return f"r_d {np.round(r, 4).tolist()} m is beyond the robot's reach ({self.reach:.3g} m)"
+            return (
+                f"r_d {np.round(r, 4).tolist()} m is beyond the robot's reach ({self.reach:.3g} m)"
+            )
         if max(float(np.max(np.abs(rd))), float(np.max(np.abs(rdd)))) > self.max_rate:
             return f"ṙ_d or r̈_d beyond ±{self.max_rate:g}"
         return ""
@@ -223,11 +243,21 @@ class ControlLoop:
         log: where to log (rate-limited where it can repeat at the control rate).
     """
 
-    def __init__(self, controller: Controller, *, lockstep: bool, state_timeout_ns: int,
-                 reference_timeout_ns: int, await_omega: bool, diagnostics_window_ns: int,
-                 log: Log | None = None, monotonic_ns: Callable[[], int] = time.monotonic_ns,
-                 envelope: Envelope | None = None, blend_s: float = 0.05,
-                 resume_ticks: int = 10) -> None:
+    def __init__(
+        self,
+        controller: Controller,
+        *,
+        lockstep: bool,
+        state_timeout_ns: int,
+        reference_timeout_ns: int,
+        await_omega: bool,
+        diagnostics_window_ns: int,
+        log: Log | None = None,
+        monotonic_ns: Callable[[], int] = time.monotonic_ns,
+        envelope: Envelope | None = None,
+        blend_s: float = 0.05,
+        resume_ticks: int = 10,
+    ) -> None:
         self.controller = controller
         self.model = controller.model
         self.lockstep = lockstep
@@ -244,9 +274,18 @@ class ControlLoop:
         self.latest: tuple[int, FloatArray, FloatArray] | None = None
         self.last_good: tuple[FloatArray, FloatArray] | None = None
         self.pending: list[tuple[int, FloatArray, FloatArray]] = []
-        self.counts = {"instants": 0, "infeasible": 0, "not_converged": 0, "stale": 0,
-                       "dropped_states": 0, "dropped_samples": 0, "safe": 0,
-                       "callback_errors": 0, "implausible": 0, "safe_episodes": 0}
+        self.counts = {
+            "instants": 0,
+            "infeasible": 0,
+            "not_converged": 0,
+            "stale": 0,
+            "dropped_states": 0,
+            "dropped_samples": 0,
+            "safe": 0,
+            "callback_errors": 0,
+            "implausible": 0,
+            "safe_episodes": 0,
+        }
         self.health = Health(int(diagnostics_window_ns), monotonic_ns)
         self.timing = Timing(self.config.dt)
         self.packer = StatePacker(self.model.n, self.model.m)
@@ -261,8 +300,14 @@ class ControlLoop:
         self.on_level_rise: Callable[[], None] = lambda: None
 
     # -- inputs ------------------------------------------------------------------------------
-    def on_state(self, stamp_ns: int, names: Sequence[str], position: Sequence[float],
-                 velocity: Sequence[float], now_ns: int) -> list[Command]:
+    def on_state(
+        self,
+        stamp_ns: int,
+        names: Sequence[str],
+        position: Sequence[float],
+        velocity: Sequence[float],
+        now_ns: int,
+    ) -> list[Command]:
         """A joint state stamped ``stamp_ns``, received at ``now_ns`` on the node's clock.
         Returns the commands to publish now (lock-step: for this and any queued state)."""
         try:
@@ -289,8 +334,9 @@ class ControlLoop:
         except Exception as exc:  # noqa: BLE001 - nothing from a topic may stop control
             return self._failed("joint state", exc, self.lockstep)
 
-    def on_reference(self, stamp_ns: int, r: FloatArray, rd: FloatArray,
-                     rdd: FloatArray) -> list[Command]:
+    def on_reference(
+        self, stamp_ns: int, r: FloatArray, rd: FloatArray, rdd: FloatArray
+    ) -> list[Command]:
         """A reference sample (r_d, ṙ_d, r̈_d at ``stamp_ns``)."""
         try:
             why = self.envelope.reference(r, rd, rdd) if np.all(np.isfinite(r)) else ""
@@ -309,8 +355,11 @@ class ControlLoop:
         """A disturbance sample ω(stamp) [m/s²]."""
         try:
             w = np.asarray(omega, dtype=np.float64)
-            why = f"ω beyond ±{self.envelope.max_rate:g} m/s²" \
-                if np.any(np.abs(w) > self.envelope.max_rate) else ""
+            why = (
+                f"ω beyond ±{self.envelope.max_rate:g} m/s²"
+                if np.any(np.abs(w) > self.envelope.max_rate)
+                else ""
+            )
             if not why and not self.lockstep:
                 why = self._ahead(int(stamp_ns))
             if why:
@@ -338,8 +387,10 @@ class ControlLoop:
         if stamp_ns - now_ns > self.envelope.stamp_tolerance_ns:
             return f"stamp {(stamp_ns - now_ns) * 1e-9:.3g} s ahead of the node's clock"
         if now_ns - stamp_ns > self.stale.timeout_ns:
-            return (f"stamp {(now_ns - stamp_ns) * 1e-9:.3g} s old on arrival (state_timeout "
-                    f"{self.stale.timeout_ns * 1e-9:g} s)")
+            return (
+                f"stamp {(now_ns - stamp_ns) * 1e-9:.3g} s old on arrival (state_timeout "
+                f"{self.stale.timeout_ns * 1e-9:g} s)"
+            )
         if self.latest is not None and stamp_ns < self.latest[0]:
             return "stamp older than the last accepted joint state"
         return ""
@@ -405,12 +456,14 @@ class ControlLoop:
         self.timing.tick(self._mono())
         if self.latest is None or self.stale.stale(now_ns):
             self.counts["stale"] += 1
-            self._problem(WARN, "no fresh joint state: safe command (gravity compensation + "
-                                "damping)")
+            self._problem(
+                WARN, "no fresh joint state: safe command (gravity compensation + damping)"
+            )
             if not self.stale.reported:
                 self.stale.reported = True
-                self.log.warning("no joint state newer than state_timeout: sending the safe "
-                                 "command")
+                self.log.warning(
+                    "no joint state newer than state_timeout: sending the safe command"
+                )
             return self.safe_command()
         if self.stale.reported:
             self.stale.reported = False
@@ -420,8 +473,10 @@ class ControlLoop:
         ref = self._reference_at(stamp)
         if ref is None:
             self._problem(WARN, "no reference for the state's stamp: safe command")
-            self.log.warning("no /reference sample within reference_timeout of the state",
-                             throttle_duration_sec=1.0)
+            self.log.warning(
+                "no /reference sample within reference_timeout of the state",
+                throttle_duration_sec=1.0,
+            )
             return self.safe_command()
         return self.act(stamp, q, v, ref, self._latest_omega(stamp))
 
@@ -435,8 +490,15 @@ class ControlLoop:
                 break
             self.pending.pop(0)
             try:
-                out.append(self.act(stamp, q, v, Reference(*ref),
-                                    w[0] if w is not None else self._latest_omega(stamp)))
+                out.append(
+                    self.act(
+                        stamp,
+                        q,
+                        v,
+                        Reference(*ref),
+                        w[0] if w is not None else self._latest_omega(stamp),
+                    )
+                )
             except Exception as exc:  # noqa: BLE001 - one command per state: the safe one
                 out.extend(self._failed("control instant", exc, True))
         return out
@@ -457,8 +519,9 @@ class ControlLoop:
         r, rd, rdd = hit[1]
         return Reference(*advance_reference(r, rd, rdd, (stamp - hit[0]) * 1e-9))
 
-    def act(self, stamp: int, q: FloatArray, v: FloatArray, ref: Reference,
-            omega: FloatArray | None) -> Command:
+    def act(
+        self, stamp: int, q: FloatArray, v: FloatArray, ref: Reference, omega: FloatArray | None
+    ) -> Command:
         """One control instant at the state's stamp [ns]."""
         out = self.controller.step(stamp * 1e-9, q, v, ref, omega)
         self.counts["instants"] += 1
@@ -486,8 +549,9 @@ class ControlLoop:
     def _failed(self, what: str, exc: Exception, safe: bool) -> list[Command]:
         self.counts["callback_errors"] += 1
         self._problem(ERROR, f"{what} failed: safe command")
-        self.log.error(f"{what} failed ({type(exc).__name__}: {exc}): safe command",
-                       throttle_duration_sec=1.0)
+        self.log.error(
+            f"{what} failed ({type(exc).__name__}: {exc}): safe command", throttle_duration_sec=1.0
+        )
         if not safe:
             return []
         try:
@@ -500,8 +564,16 @@ class ControlLoop:
         if self.health.problem(level, message):
             self.on_level_rise()
 
-    def _record(self, stamp: int, q: FloatArray, v: FloatArray, ref: Reference,
-                omega: FloatArray | None, out: ControlOutput, tau: FloatArray) -> FloatArray:
+    def _record(
+        self,
+        stamp: int,
+        q: FloatArray,
+        v: FloatArray,
+        ref: Reference,
+        omega: FloatArray | None,
+        out: ControlOutput,
+        tau: FloatArray,
+    ) -> FloatArray:
         """The per-instant record (``state_record`` layout), active-bound flags included:
         −1/+1 where θ̈ sits on ξ⁻/ξ⁺ or τ on τ⁻/τ⁺ (to 1e-9), 0 elsewhere."""
         cfg = self.config
@@ -509,28 +581,51 @@ class ControlLoop:
         l1, l2, l3 = out.lambdas
         res = out.result
         if out.xi_lower is not None and out.xi_upper is not None:
-            box = np.where(out.qdd <= out.xi_lower + 1e-9, -1.0,
-                           np.where(out.qdd >= out.xi_upper - 1e-9, 1.0, 0.0))
+            box = np.where(
+                out.qdd <= out.xi_lower + 1e-9,
+                -1.0,
+                np.where(out.qdd >= out.xi_upper - 1e-9, 1.0, 0.0),
+            )
         else:
             box = np.zeros(n)
-        tq = np.where(tau <= cfg.tau_lower + 1e-9, -1.0,
-                      np.where(tau >= cfg.tau_upper - 1e-9, 1.0, 0.0))
-        return self.packer.pack({
-            "stamp_ns": float(stamp), "q": q, "qd": v, "qdd": out.qdd, "tau": tau, "r": out.r,
-            "r_d": ref.r, "e": out.e, "omega": omega if omega is not None else np.zeros(m),
-            "lam1": l1, "lam2": l2, "lam3": l3,
-            "residual": res.residual if res is not None else np.nan,
-            "iterations": res.iterations if res is not None else 0,
-            "solve_time_us": out.solve_time_us, "status": int(out.status),
-            "box_adjusted": out.box_adjusted, "active_box": box, "active_torque": tq,
-        })
+        tq = np.where(
+            tau <= cfg.tau_lower + 1e-9, -1.0, np.where(tau >= cfg.tau_upper - 1e-9, 1.0, 0.0)
+        )
+        return self.packer.pack(
+            {
+                "stamp_ns": float(stamp),
+                "q": q,
+                "qd": v,
+                "qdd": out.qdd,
+                "tau": tau,
+                "r": out.r,
+                "r_d": ref.r,
+                "e": out.e,
+                "omega": omega if omega is not None else np.zeros(m),
+                "lam1": l1,
+                "lam2": l2,
+                "lam3": l3,
+                "residual": res.residual if res is not None else np.nan,
+                "iterations": res.iterations if res is not None else 0,
+                "solve_time_us": out.solve_time_us,
+                "status": int(out.status),
+                "box_adjusted": out.box_adjusted,
+                "active_box": box,
+                "active_torque": tq,
+            }
+        )
 
     @property
     def config(self) -> ControllerConfig:
         return self.controller.config
 
-    def reconfigure(self, config: ControllerConfig, *, state_timeout_ns: int | None = None,
-                    reference_timeout_ns: int | None = None) -> None:
+    def reconfigure(
+        self,
+        config: ControllerConfig,
+        *,
+        state_timeout_ns: int | None = None,
+        reference_timeout_ns: int | None = None,
+    ) -> None:
         """Apply a new configuration (validated by the caller) from the next instant on; the
         integral, the warm start and the buffers are kept, so control goes on smoothly."""
         self.controller.config = config

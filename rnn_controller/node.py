@@ -24,8 +24,15 @@ from robot_model import ROBOT_PARAMETERS, model_from_params, robot_given
 from ros2_runtime.convert import byte_value, float64_multi_array_from_numpy
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
-from ros2_runtime.suite import (QOS_LATCHED, QOS_RELIABLE, Ready, robot_description_from_graph,
-                                run_node, set_stamp, stamp_ns)
+from ros2_runtime.suite import (
+    QOS_LATCHED,
+    QOS_RELIABLE,
+    Ready,
+    robot_description_from_graph,
+    run_node,
+    set_stamp,
+    stamp_ns,
+)
 
 from .config import PARAMETERS as CONTROL_PARAMETERS
 from .config import PER_JOINT, ControllerConfig, run_meta
@@ -39,36 +46,105 @@ __all__ = ["RnnControllerNode", "main", "SCHEMA", "ROBOT_SCHEMA", "NODE_PARAMETE
 ROBOT_SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "string[]"})
 
 _NODE_SPECS = [
-    Spec("lockstep", True, "", "act once per joint state at its exact stamp (simulation); false: "
-         "a timer at control_rate_hz on the wall clock (a real arm)", read_only=True),
-    Spec("state_timeout", 0.1, "s", "real-time: no joint state newer than this → the safe "
-         "command", low=0.0, low_open=True),
-    Spec("reference_timeout", 0.05, "s", "real-time: how far a /reference sample may be "
-         "advanced to the state's stamp", low=0.0, low_open=True),
-    Spec("disturbance_required", False, "", "wait for /disturbance (at start-up and, in "
-         "lock-step, for each instant); default: the value of lockstep"),
-    Spec("diagnostics_window", 1.0, "s", "a problem keeps the /diagnostics level up this long",
-         low=0.0, low_open=True),
-    Spec("match_timeout", 30.0, "s", "give up (exit 2) if the peers are not matched by then",
-         low=0.0, low_open=True),
-    Spec("safe_blend_time", 0.05, "s", "real-time: entering and leaving the safe command blends "
-         "the torque over this time (0: switch at once)", low=0.0),
-    Spec("safe_resume_periods", 10, "", "real-time: control periods in a row before blending "
-         "back out of the safe command (hysteresis)", low=1),
-    Spec("plausible_position_margin", 1.0, "rad", "joint states beyond the angle limits (the "
-         "wider of the robot file's and θ±) by more than this are dropped", low=0.0,
-         read_only=True),
-    Spec("plausible_velocity_factor", 3.0, "", "joint states faster than this × the velocity "
-         "limits are dropped", low=1.0, read_only=True),
-    Spec("stamp_tolerance", 0.5, "s", "real-time: samples stamped further ahead of the node's "
-         "clock are dropped", low=0.0, low_open=True, read_only=True),
-    Spec("command_topic", "effort_controller/commands", "", "the effort command topic "
-         "(relative: in the node's namespace)",
-         read_only=True),
+    Spec(
+        "lockstep",
+        True,
+        "",
+        "act once per joint state at its exact stamp (simulation); false: "
+        "a timer at control_rate_hz on the wall clock (a real arm)",
+        read_only=True,
+    ),
+    Spec(
+        "state_timeout",
+        0.1,
+        "s",
+        "real-time: no joint state newer than this → the safe command",
+        low=0.0,
+        low_open=True,
+    ),
+    Spec(
+        "reference_timeout",
+        0.05,
+        "s",
+        "real-time: how far a /reference sample may be advanced to the state's stamp",
+        low=0.0,
+        low_open=True,
+    ),
+    Spec(
+        "disturbance_required",
+        False,
+        "",
+        "wait for /disturbance (at start-up and, in "
+        "lock-step, for each instant); default: the value of lockstep",
+    ),
+    Spec(
+        "diagnostics_window",
+        1.0,
+        "s",
+        "a problem keeps the /diagnostics level up this long",
+        low=0.0,
+        low_open=True,
+    ),
+    Spec(
+        "match_timeout",
+        30.0,
+        "s",
+        "give up (exit 2) if the peers are not matched by then",
+        low=0.0,
+        low_open=True,
+    ),
+    Spec(
+        "safe_blend_time",
+        0.05,
+        "s",
+        "real-time: entering and leaving the safe command blends "
+        "the torque over this time (0: switch at once)",
+        low=0.0,
+    ),
+    Spec(
+        "safe_resume_periods",
+        10,
+        "",
+        "real-time: control periods in a row before blending "
+        "back out of the safe command (hysteresis)",
+        low=1,
+    ),
+    Spec(
+        "plausible_position_margin",
+        1.0,
+        "rad",
+        "joint states beyond the angle limits (the "
+        "wider of the robot file's and θ±) by more than this are dropped",
+        low=0.0,
+        read_only=True,
+    ),
+    Spec(
+        "plausible_velocity_factor",
+        3.0,
+        "",
+        "joint states faster than this × the velocity limits are dropped",
+        low=1.0,
+        read_only=True,
+    ),
+    Spec(
+        "stamp_tolerance",
+        0.5,
+        "s",
+        "real-time: samples stamped further ahead of the node's clock are dropped",
+        low=0.0,
+        low_open=True,
+        read_only=True,
+    ),
+    Spec(
+        "command_topic",
+        "effort_controller/commands",
+        "",
+        "the effort command topic (relative: in the node's namespace)",
+        read_only=True,
+    ),
     Spec("scenario", "", "", "scenario name, copied into /rnn_controller/config"),
     Spec("transient", 5.0, "s", "analysis: tracking is judged after this time", low=0.0),
-    Spec("base_dir", ".", "", "relative robot_description_file paths start here",
-         read_only=True),
+    Spec("base_dir", ".", "", "relative robot_description_file paths start here", read_only=True),
 ]
 
 #: Node-only parameters (not the controller's configuration), by name → default.
@@ -82,8 +158,11 @@ def _control_spec(name: str, default: Any, doc: str) -> Spec:
 
 
 #: Every parameter of the node, in declaration order (robot, controller, node).
-SCHEMA = ROBOT_SCHEMA + Schema(_control_spec(n, d, doc) for n, (d, doc) in
-                               CONTROL_PARAMETERS.items()) + Schema(_NODE_SPECS)
+SCHEMA = (
+    ROBOT_SCHEMA
+    + Schema(_control_spec(n, d, doc) for n, (d, doc) in CONTROL_PARAMETERS.items())
+    + Schema(_NODE_SPECS)
+)
 
 
 class RnnControllerNode:
@@ -96,39 +175,60 @@ class RnnControllerNode:
         lockstep = SCHEMA.declare(node, only=("lockstep",))["lockstep"]
         # Everything that does not depend on the robot first (a bad value is reported before
         # any wait for the robot), the per-joint limits once the robot's are known.
-        early = SCHEMA.declare(node, {"disturbance_required": bool(lockstep)},
-                               only=[s.name for s in SCHEMA if s.name not in PER_JOINT])
+        early = SCHEMA.declare(
+            node,
+            {"disturbance_required": bool(lockstep)},
+            only=[s.name for s in SCHEMA if s.name not in PER_JOINT],
+        )
         if not robot_given(rp):  # on a ROS 2 arm: the URDF robot_state_publisher latches
-            rp = {**rp, "robot_description": robot_description_from_graph(
-                node, float(early["match_timeout"]))}
+            rp = {
+                **rp,
+                "robot_description": robot_description_from_graph(
+                    node, float(early["match_timeout"])
+                ),
+            }
         self.model = model_from_params(rp, early["base_dir"])
         n = self.model.n
         lim = self.model.limits
-        urdf = {"position_lower": lim.position_lower, "position_upper": lim.position_upper,
-                "velocity_lower": -lim.velocity, "velocity_upper": lim.velocity,
-                "torque_lower": -lim.effort, "torque_upper": lim.effort}
+        urdf = {
+            "position_lower": lim.position_lower,
+            "position_upper": lim.position_upper,
+            "velocity_lower": -lim.velocity,
+            "velocity_upper": lim.velocity,
+            "torque_lower": -lim.effort,
+            "torque_upper": lim.effort,
+        }
         defaults: dict[str, Any] = {}
         for name in PER_JOINT:  # per-joint lists, n long, defaults from the URDF
             d = urdf.get(name, CONTROL_PARAMETERS[name][0])
             defaults[name] = [float(x) for x in np.broadcast_to(np.asarray(d, float), (n,))]
         defaults["disturbance_required"] = bool(early["lockstep"])
         p = SCHEMA.declare(node, defaults)
-        self.config = ControllerConfig.from_params(self.model, {k: p[k] for k in CONTROL_PARAMETERS})
+        self.config = ControllerConfig.from_params(
+            self.model, {k: p[k] for k in CONTROL_PARAMETERS}
+        )
         controller = Controller(self.model, self.config)
         controller.warm_up()
         self.lockstep = bool(p["lockstep"])
         self.match_timeout = float(p["match_timeout"])
         envelope = Envelope.for_controller(
-            controller, position_margin=float(p["plausible_position_margin"]),
+            controller,
+            position_margin=float(p["plausible_position_margin"]),
             velocity_factor=float(p["plausible_velocity_factor"]),
-            stamp_tolerance_s=float(p["stamp_tolerance"]))
+            stamp_tolerance_s=float(p["stamp_tolerance"]),
+        )
         self.loop = ControlLoop(
-            controller, lockstep=self.lockstep, envelope=envelope,
-            blend_s=float(p["safe_blend_time"]), resume_ticks=int(p["safe_resume_periods"]),
+            controller,
+            lockstep=self.lockstep,
+            envelope=envelope,
+            blend_s=float(p["safe_blend_time"]),
+            resume_ticks=int(p["safe_resume_periods"]),
             state_timeout_ns=int(float(p["state_timeout"]) * 1e9),
             reference_timeout_ns=int(float(p["reference_timeout"]) * 1e9),
             await_omega=bool(p["disturbance_required"]),
-            diagnostics_window_ns=int(float(p["diagnostics_window"]) * 1e9), log=self.log)
+            diagnostics_window_ns=int(float(p["diagnostics_window"]) * 1e9),
+            log=self.log,
+        )
         self.loop.on_level_rise = self._on_level_rise
         self.use_omega = self.loop.use_omega
         self.need_omega = self.loop.await_omega
@@ -155,15 +255,22 @@ class RnnControllerNode:
         self.diag_pub = node.create_publisher(self.DiagArray, "/diagnostics", QOS_RELIABLE(10))
         self.subs = {
             "joint_states": node.create_subscription(
-                T("sensor_msgs/msg/JointState"), "joint_states", self.on_state, QOS_RELIABLE(10)),
+                T("sensor_msgs/msg/JointState"), "joint_states", self.on_state, QOS_RELIABLE(10)
+            ),
             "reference": node.create_subscription(
-                T("trajectory_msgs/msg/MultiDOFJointTrajectory"), "reference", self.on_reference,
-                QOS_RELIABLE(100)),
+                T("trajectory_msgs/msg/MultiDOFJointTrajectory"),
+                "reference",
+                self.on_reference,
+                QOS_RELIABLE(100),
+            ),
         }
         if self.use_omega:
             self.subs["disturbance"] = node.create_subscription(
-                T("geometry_msgs/msg/AccelStamped"), "disturbance", self.on_disturbance,
-                QOS_RELIABLE(100))
+                T("geometry_msgs/msg/AccelStamped"),
+                "disturbance",
+                self.on_disturbance,
+                QOS_RELIABLE(100),
+            )
         self.ready = Ready(node)
         self.meta = self._run_meta(p)
         self.cmd_layout = _layout([("joints", n)])
@@ -171,10 +278,12 @@ class RnnControllerNode:
         self.started = False
         cfg = self.config
         mode = f" ({cfg.rnn.mode})" if cfg.solver == "rnn" else ""
-        self.log.info(f"{self.model.urdf_path.stem}: joints {list(self.model.joint_names)}, tip "
-                      f"{self.model.tip_frame!r}, scheme {cfg.scheme}, solver {cfg.solver}{mode}, "
-                      f"{'lock-step' if self.lockstep else f'{1 / cfg.dt:g} Hz'}, ω "
-                      f"{'into b0' if self.use_omega else 'on the robot (not read)'}")
+        self.log.info(
+            f"{self.model.urdf_path.stem}: joints {list(self.model.joint_names)}, tip "
+            f"{self.model.tip_frame!r}, scheme {cfg.scheme}, solver {cfg.solver}{mode}, "
+            f"{'lock-step' if self.lockstep else f'{1 / cfg.dt:g} Hz'}, ω "
+            f"{'into b0' if self.use_omega else 'on the robot (not read)'}"
+        )
 
     # -- live tuning -------------------------------------------------------------------------
     def _vet(self, params: list[Any]) -> "_Verdict":
@@ -196,8 +305,11 @@ class RnnControllerNode:
         self._staged = None
         self.values = merged
         self.config = cfg
-        self.loop.reconfigure(cfg, state_timeout_ns=int(float(merged["state_timeout"]) * 1e9),
-                              reference_timeout_ns=int(float(merged["reference_timeout"]) * 1e9))
+        self.loop.reconfigure(
+            cfg,
+            state_timeout_ns=int(float(merged["state_timeout"]) * 1e9),
+            reference_timeout_ns=int(float(merged["reference_timeout"]) * 1e9),
+        )
         self.loop.health.window_ns = int(float(merged["diagnostics_window"]) * 1e9)
         self.meta = self._run_meta(merged)
         if self.started:
@@ -208,8 +320,13 @@ class RnnControllerNode:
 
     def _run_meta(self, values: dict[str, Any]) -> dict[str, Any]:
         """/rnn_controller/config: the run's metadata and every controller parameter in force."""
-        meta = run_meta(self.config, self.model, scenario=str(values["scenario"]),
-                        transient_s=float(values["transient"]), lockstep=self.lockstep)
+        meta = run_meta(
+            self.config,
+            self.model,
+            scenario=str(values["scenario"]),
+            transient_s=float(values["transient"]),
+            lockstep=self.lockstep,
+        )
         meta["parameters"] = {k: values[k] for k in CONTROL_PARAMETERS}
         return meta
 
@@ -231,8 +348,9 @@ class RnnControllerNode:
         need = {f"subscriber on {self.command_topic}": self.cmd_pub.get_subscription_count() >= 1}
         for key, sub in self.subs.items():
             if key != "disturbance" or self.need_omega:
-                need[f"publisher on {self.node.resolve_topic_name(key)}"] = \
+                need[f"publisher on {self.node.resolve_topic_name(key)}"] = (
                     sub.get_publisher_count() >= 1
+                )
         return need
 
     def matched(self) -> bool:
@@ -262,8 +380,12 @@ class RnnControllerNode:
 
     def on_state(self, msg: Any) -> None:
         try:
-            stamp, names, pos, vel = (stamp_ns(msg.header.stamp), msg.name, msg.position,
-                                      msg.velocity)
+            stamp, names, pos, vel = (
+                stamp_ns(msg.header.stamp),
+                msg.name,
+                msg.position,
+                msg.velocity,
+            )
         except Exception as exc:  # noqa: BLE001 - not a JointState at all
             self.loop.counts["dropped_states"] += 1
             self.log.error(f"dropped joint state: {exc}", throttle_duration_sec=1.0)

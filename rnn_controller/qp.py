@@ -50,8 +50,15 @@ class QP10:
 
     def __post_init__(self) -> None:
         m, n = np.shape(self.J) if np.ndim(self.J) == 2 else (-1, -1)
-        want = {"J": (m, n), "b0": (m,), "M": (n, n), "b1": (n,), "b2": (n,),
-                "lower": (n,), "upper": (n,)}
+        want = {
+            "J": (m, n),
+            "b0": (m,),
+            "M": (n, n),
+            "b1": (n,),
+            "b2": (n,),
+            "lower": (n,),
+            "upper": (n,),
+        }
         for name, shape in want.items():
             got = np.shape(getattr(self, name))
             if m < 0 or got != shape:
@@ -70,10 +77,14 @@ class QP10:
         """0 usable, 1 some entry not finite, 2 some ξ⁻ > ξ⁺ (``_kernels.CHECK_*``)."""
         from ._kernels import check_instance  # noqa: PLC0415
 
-        return int(check_instance(self.J, self.b0, self.M, self.b1, self.b2, self.lower, self.upper))
+        return int(
+            check_instance(self.J, self.b0, self.M, self.b1, self.b2, self.lower, self.upper)
+        )
 
     def as_dict(self) -> dict[str, FloatArray]:
-        return {k: np.asarray(getattr(self, k)) for k in ("J", "b0", "M", "b1", "b2", "lower", "upper")}
+        return {
+            k: np.asarray(getattr(self, k)) for k in ("J", "b0", "M", "b1", "b2", "lower", "upper")
+        }
 
     @classmethod
     def from_arrays(cls, J, b0, M, b1, b2, lower, upper) -> "QP10":  # noqa: ANN001
@@ -104,7 +115,9 @@ class QPResult:
         return self.status == Status.SOLVED
 
 
-def kkt_residual(qp: QP10, qdd: FloatArray, l1: FloatArray, l2: FloatArray, l3: FloatArray) -> float:
+def kkt_residual(
+    qp: QP10, qdd: FloatArray, l1: FloatArray, l2: FloatArray, l3: FloatArray
+) -> float:
     """Natural residual ‖η − P_Ω(η − F(η))‖∞ of the projection equation (17); zero at the KKT point.
 
     Its four blocks are: θ̈ − P_box(Jᵀλ1 − Mᵀλ2 + Mᵀλ3), Jθ̈ − b0, λ2 − max(λ2 + Mθ̈ − b1, 0)
@@ -113,5 +126,8 @@ def kkt_residual(qp: QP10, qdd: FloatArray, l1: FloatArray, l2: FloatArray, l3: 
     from ._kernels import residual_original  # noqa: PLC0415
 
     f = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
-    return float(residual_original(qp.J, qp.b0, qp.M, qp.b1, qp.b2, qp.lower, qp.upper,
-                                   f(qdd), f(l1), f(l2), f(l3)))
+    return float(
+        residual_original(
+            qp.J, qp.b0, qp.M, qp.b1, qp.b2, qp.lower, qp.upper, f(qdd), f(l1), f(l2), f(l3)
+        )
+    )

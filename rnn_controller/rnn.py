@@ -87,13 +87,49 @@ def solve_rnn(qp: QP10, settings: RNNSettings, warm_start: QPResult | None = Non
     x, l1, l2, l3 = _warm(qp, warm_start)
     if settings.mode == "converge":
         code, iters, res, polished = K.converge(
-            qp.J, qp.b0, qp.M, qp.b1, qp.b2, qp.lower, qp.upper, x, l1, l2, l3,
-            settings.tol, settings.max_iter, settings.polish, settings.polish_every)
+            qp.J,
+            qp.b0,
+            qp.M,
+            qp.b1,
+            qp.b2,
+            qp.lower,
+            qp.upper,
+            x,
+            l1,
+            l2,
+            l3,
+            settings.tol,
+            settings.max_iter,
+            settings.polish,
+            settings.polish_every,
+        )
         status = Status.SOLVED if code == K.CODE_SOLVED else Status.NOT_CONVERGED
-        return QPResult(x, (l1, l2, l3), status, iterations=int(iters), residual=float(res),
-                        solver="rnn", extra={"polished": bool(polished)})
-    steps, res = K.realtime(qp.J, qp.b0, qp.M, qp.b1, qp.b2, qp.lower, qp.upper, x, l1, l2, l3,
-                            settings.dt / settings.epsilon, settings.lam_cap)
+        return QPResult(
+            x,
+            (l1, l2, l3),
+            status,
+            iterations=int(iters),
+            residual=float(res),
+            solver="rnn",
+            extra={"polished": bool(polished)},
+        )
+    steps, res = K.realtime(
+        qp.J,
+        qp.b0,
+        qp.M,
+        qp.b1,
+        qp.b2,
+        qp.lower,
+        qp.upper,
+        x,
+        l1,
+        l2,
+        l3,
+        settings.dt / settings.epsilon,
+        settings.lam_cap,
+    )
     np.clip(x, qp.lower, qp.upper, out=x)
     status = Status.SOLVED if res < settings.tol else Status.NOT_CONVERGED
-    return QPResult(x, (l1, l2, l3), status, iterations=int(steps), residual=float(res), solver="rnn")
+    return QPResult(
+        x, (l1, l2, l3), status, iterations=int(steps), residual=float(res), solver="rnn"
+    )

@@ -44,9 +44,21 @@ class Instant:
     box_adjusted: int  # joints whose ξ⁻ > ξ⁺ were collapsed (see joint_bounds)
 
 
-def build_qp(scheme: str, terms, v: FloatArray, q: FloatArray, r_d: FloatArray, rd_d: FloatArray,  # noqa: ANN001, PLR0913
-             rdd_d: FloatArray, e_int: FloatArray, omega: FloatArray, gains: Gains,
-             bounds: JointBounds, tau_lower: FloatArray, tau_upper: FloatArray) -> tuple[QP10, Instant]:
+def build_qp(
+    scheme: str,
+    terms,
+    v: FloatArray,
+    q: FloatArray,
+    r_d: FloatArray,
+    rd_d: FloatArray,  # noqa: ANN001, PLR0913
+    rdd_d: FloatArray,
+    e_int: FloatArray,
+    omega: FloatArray,
+    gains: Gains,
+    bounds: JointBounds,
+    tau_lower: FloatArray,
+    tau_upper: FloatArray,
+) -> tuple[QP10, Instant]:
     """QP of scheme ``"scheme10"`` (integral feedback) or ``"scheme22"`` (PD only).
 
     ``terms`` is a :class:`robot_model.ModelTerms` at (q, v); ``e_int`` is ∫₀ᵗ e dt [m·s]
@@ -55,7 +67,9 @@ def build_qp(scheme: str, terms, v: FloatArray, q: FloatArray, r_d: FloatArray, 
     """
     e, edot = task_errors(terms.r, terms.J, v, r_d, rd_d)
     if scheme == "scheme10":
-        b0 = b0_integral(rdd_d, terms.Jdot_v, e, edot, e_int, omega, gains.alpha, gains.beta, gains.gamma)
+        b0 = b0_integral(
+            rdd_d, terms.Jdot_v, e, edot, e_int, omega, gains.alpha, gains.beta, gains.gamma
+        )
     elif scheme == "scheme22":
         b0 = b0_pd(rdd_d, terms.Jdot_v, e, edot, omega, gains.delta1, gains.delta2)
     else:  # pragma: no cover - validated by the config

@@ -30,8 +30,13 @@ import numpy as np
 
 from . import _kernels as K
 from .errors import ConfigError
-from .exact import (solve_exact, solve_nearest, solve_nearest_torque, solve_relaxed,
-                    solve_scaled_task)
+from .exact import (
+    solve_exact,
+    solve_nearest,
+    solve_nearest_torque,
+    solve_relaxed,
+    solve_scaled_task,
+)
 from .qp import QP10, QPResult, Status
 from .rnn import RNNSettings, solve_rnn
 
@@ -73,8 +78,14 @@ def fallback_solution(qp: QP10, solver: str = "", reason: str = "") -> QPResult:
     return _infeasible(qp, solver, reason)
 
 
-def solve(qp: QP10, solver: str = "rnn", warm_start: QPResult | None = None, *,
-          settings: RNNSettings | None = None, exact_backend: str = "daqp") -> QPResult:
+def solve(
+    qp: QP10,
+    solver: str = "rnn",
+    warm_start: QPResult | None = None,
+    *,
+    settings: RNNSettings | None = None,
+    exact_backend: str = "daqp",
+) -> QPResult:
     """Solve one instance with the policy of this module's table. See :func:`solve_qp10`."""
     if solver not in SOLVERS:
         raise ConfigError(f"solver must be one of {SOLVERS}, got {solver!r}")
@@ -85,13 +96,21 @@ def solve(qp: QP10, solver: str = "rnn", warm_start: QPResult | None = None, *,
         lo = np.where(np.isfinite(qp.lower), qp.lower, 0.0)
         hi = np.where(np.isfinite(qp.upper), qp.upper, 0.0)
         x = np.clip(np.zeros(qp.n), np.minimum(lo, hi), np.maximum(lo, hi))
-        return QPResult(x, _zero_lambdas(qp), Status.INVALID_INPUT, solver=name,
-                        fallback="invalid_input")
+        return QPResult(
+            x, _zero_lambdas(qp), Status.INVALID_INPUT, solver=name, fallback="invalid_input"
+        )
     if check == K.CHECK_BOX_CROSSED:
         bad = qp.lower > qp.upper
         mid = 0.5 * (qp.lower + qp.upper)
-        qp = QP10(qp.J, qp.b0, qp.M, qp.b1, qp.b2,
-                  np.where(bad, mid, qp.lower), np.where(bad, mid, qp.upper))
+        qp = QP10(
+            qp.J,
+            qp.b0,
+            qp.M,
+            qp.b1,
+            qp.b2,
+            np.where(bad, mid, qp.lower),
+            np.where(bad, mid, qp.upper),
+        )
         res = solve(qp, solver, warm_start, settings=settings, exact_backend=exact_backend)
         if res.status == Status.SOLVED:
             res.status = Status.INFEASIBLE
@@ -132,8 +151,17 @@ def solve(qp: QP10, solver: str = "rnn", warm_start: QPResult | None = None, *,
     return res
 
 
-def solve_recovery(qp: QP10, b_ff: np.ndarray, u: np.ndarray, a_ref: np.ndarray,  # noqa: PLR0913
-                   hard: QP10, tau_pd: np.ndarray, h: np.ndarray, *, task: bool = True) -> QPResult:
+def solve_recovery(
+    qp: QP10,
+    b_ff: np.ndarray,
+    u: np.ndarray,
+    a_ref: np.ndarray,  # noqa: PLR0913
+    hard: QP10,
+    tau_pd: np.ndarray,
+    h: np.ndarray,
+    *,
+    task: bool = True,
+) -> QPResult:
     """The controller's recovery command (see :mod:`.controller`), in order of preference:
 
     ``recovery``       J θ̈ = b_ff + s·u with the largest reachable s ∈ [0, 1] (``extra["s"]``),
@@ -151,10 +179,12 @@ def solve_recovery(qp: QP10, b_ff: np.ndarray, u: np.ndarray, a_ref: np.ndarray,
     INFEASIBLE; the multipliers are zero. Units as in
     :func:`solve_qp10`.
     """
+
     def out(x: np.ndarray, fallback: str, s: float = 0.0) -> QPResult:
         status = Status.SOLVED if s >= 1.0 - 1e-9 else Status.INFEASIBLE
-        return QPResult(x, _zero_lambdas(qp), status, solver="daqp", fallback=fallback,
-                        extra={"s": s})
+        return QPResult(
+            x, _zero_lambdas(qp), status, solver="daqp", fallback=fallback, extra={"s": s}
+        )
 
     if task:
         scaled = solve_scaled_task(qp, b_ff, u, a_ref)
@@ -177,8 +207,18 @@ def solve_recovery(qp: QP10, b_ff: np.ndarray, u: np.ndarray, a_ref: np.ndarray,
     return out(x, "pd")
 
 
-def solve_qp10(J, b0, M, b1, b2, lower, upper, solver: str = "rnn",  # noqa: ANN001, PLR0913
-               warm_start: QPResult | None = None, **options) -> QPResult:
+def solve_qp10(
+    J,
+    b0,
+    M,
+    b1,
+    b2,
+    lower,
+    upper,
+    solver: str = "rnn",  # noqa: ANN001, PLR0913
+    warm_start: QPResult | None = None,
+    **options,
+) -> QPResult:
     """Solve the QP (10) of one instant.
 
     Parameters: ``J`` (m, n) task Jacobian; ``b0`` (m,) [m/s²]; ``M`` (n, n) inertia;

@@ -163,15 +163,15 @@ def parse_state_record(
     return out
 
 
-
-
 class StatePacker:
     """The hot-path twin of :func:`state_record` for a fixed (n, m): the layout is computed once
     and each record is written into preallocated slices (a wrong-size field still raises)."""
 
     def __init__(self, n: int, m: int) -> None:
         sizes = {"1": 1, "n": int(n), "m": int(m)}
-        self.layout: list[tuple[str, int]] = [(label, sizes[_STATE_KIND[label]]) for label in STATE_FIELDS]
+        self.layout: list[tuple[str, int]] = [
+            (label, sizes[_STATE_KIND[label]]) for label in STATE_FIELDS
+        ]
         self.slices: dict[str, slice] = {}
         i = 0
         for label, size in self.layout:
@@ -185,7 +185,9 @@ class StatePacker:
         for label, sl in self.slices.items():
             value = np.asarray(fields[label], dtype=np.float64).reshape(-1)
             if value.size != sl.stop - sl.start:  # no silent broadcast of a scalar
-                raise StateRecordError(f"state record field {label!r}: expected "
-                                       f"{sl.stop - sl.start} value(s), got {value.size}")
+                raise StateRecordError(
+                    f"state record field {label!r}: expected "
+                    f"{sl.stop - sl.start} value(s), got {value.size}"
+                )
             out[sl] = value
         return out

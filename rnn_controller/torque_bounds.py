@@ -10,7 +10,9 @@ __all__ = ["torque_rows"]
 FloatArray = NDArray[np.float64]
 
 
-def torque_rows(h: FloatArray, tau_lower: FloatArray, tau_upper: FloatArray) -> tuple[FloatArray, FloatArray]:
+def torque_rows(
+    h: FloatArray, tau_lower: FloatArray, tau_upper: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """b1 = τ⁺ − (c + g) and b2 = −τ⁻ + (c + g), so that M θ̈ ≤ b1 and −M θ̈ ≤ b2 [Nm].
 
     ``h`` is c(θ, θ̇) + g(θ) [Nm].

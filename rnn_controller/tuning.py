@@ -23,9 +23,14 @@ def widest_limits(model: Any, start: Mapping[str, Any]) -> dict[str, tuple[str, 
     """Per limit parameter: ("lower"|"upper", the widest value a change may give), from the
     robot file's limits and the start-up values ``start`` (per-joint lists)."""
     lim = model.limits
-    urdf = {"position_lower": lim.position_lower, "position_upper": lim.position_upper,
-            "velocity_lower": -lim.velocity, "velocity_upper": lim.velocity,
-            "torque_lower": -lim.effort, "torque_upper": lim.effort}
+    urdf = {
+        "position_lower": lim.position_lower,
+        "position_upper": lim.position_upper,
+        "velocity_lower": -lim.velocity,
+        "velocity_upper": lim.velocity,
+        "torque_lower": -lim.effort,
+        "torque_upper": lim.effort,
+    }
     out: dict[str, tuple[str, np.ndarray]] = {}
     for name in PER_JOINT:
         side = "lower" if name.endswith("_lower") else "upper"
@@ -35,8 +40,12 @@ def widest_limits(model: Any, start: Mapping[str, Any]) -> dict[str, tuple[str, 
     return out
 
 
-def retune(model: Any, values: Mapping[str, Any], changes: Mapping[str, Any],
-           widest: Mapping[str, tuple[str, np.ndarray]]) -> tuple[ControllerConfig, dict]:
+def retune(
+    model: Any,
+    values: Mapping[str, Any],
+    changes: Mapping[str, Any],
+    widest: Mapping[str, tuple[str, np.ndarray]],
+) -> tuple[ControllerConfig, dict]:
     """The configuration after ``changes`` (name → value) on top of ``values`` (every
     controller parameter in force), and the new values; :class:`ConfigError` says why not."""
     unknown = sorted(set(changes) - set(PARAMETERS))
@@ -50,7 +59,8 @@ def retune(model: Any, values: Mapping[str, Any], changes: Mapping[str, Any],
             v = np.asarray(value, dtype=float)
             wider = v < bound - 1e-12 if side == "lower" else v > bound + 1e-12
             if np.any(wider):
-                raise ConfigError(f"{name} may not be wider than the robot file's limits "
-                                  f"{bound.tolist()}")
+                raise ConfigError(
+                    f"{name} may not be wider than the robot file's limits {bound.tolist()}"
+                )
     cfg = ControllerConfig.from_params(model, {k: merged[k] for k in PARAMETERS if k in merged})
     return cfg, merged

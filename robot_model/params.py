@@ -27,12 +27,19 @@ def model_from_xml(xml: str, **kw: Any) -> RobotModel:
         path.write_text(xml, encoding="utf-8")
         return RobotModel(path, **kw)
 
+
 #: name → (default, description) of the parameters that choose the robot.
 ROBOT_PARAMETERS: dict[str, tuple[Any, str]] = {
-    "robot": ("", "packaged robot: puma560 | planar4 | panda (nodes: empty and no robot_description"
-                  "[_file] = the URDF from the robot_description topic; in-process: puma560)"),
-    "robot_description": ("", "the robot as URDF XML, as robot_state_publisher takes it (wins over "
-                              "robot_description_file and robot; needs tip_frame)"),
+    "robot": (
+        "",
+        "packaged robot: puma560 | planar4 | panda (nodes: empty and no robot_description"
+        "[_file] = the URDF from the robot_description topic; in-process: puma560)",
+    ),
+    "robot_description": (
+        "",
+        "the robot as URDF XML, as robot_state_publisher takes it (wins over "
+        "robot_description_file and robot; needs tip_frame)",
+    ),
     "robot_description_file": ("", "path of a URDF file (relative to base_dir)"),
     "tip_frame": ("", "frame whose origin tracks the path (default: the robot's)"),
     "task": ("", "position (x, y, z) | xy (planar); default: the robot's"),
@@ -60,11 +67,17 @@ def model_from_params(params: Mapping[str, Any], base_dir: str | Path | None = N
         if not path.is_absolute() and base_dir is not None:
             path = Path(base_dir) / path
         if not path.is_file():
-            raise RobotFileError(f"robot_description_file {str(path)!r}: no such file"
-                                 + (f" (relative paths are resolved against base_dir = "
-                                    f"{str(base_dir)!r})" if not Path(urdf).is_absolute()
-                                    and base_dir is not None else ""))
+            raise RobotFileError(
+                f"robot_description_file {str(path)!r}: no such file"
+                + (
+                    f" (relative paths are resolved against base_dir = {str(base_dir)!r})"
+                    if not Path(urdf).is_absolute() and base_dir is not None
+                    else ""
+                )
+            )
         if "tip_frame" not in kw:
-            raise RobotFileError(f"robot_description_file {str(path)!r} needs the tip_frame parameter")
+            raise RobotFileError(
+                f"robot_description_file {str(path)!r} needs the tip_frame parameter"
+            )
         return RobotModel(path, **kw)
     return RobotModel.from_name(str(params.get("robot") or "puma560"), **kw)

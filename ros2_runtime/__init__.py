@@ -191,7 +191,9 @@ def spin_once(nodes: Any = None, timeout_sec: float | None = None) -> None:
     _rt().spin_once(_nodes(nodes), timeout_sec)
 
 
-def spin_until(condition: Callable[[], bool], nodes: Any = None, timeout_sec: float | None = None) -> bool:
+def spin_until(
+    condition: Callable[[], bool], nodes: Any = None, timeout_sec: float | None = None
+) -> bool:
     """Spin until ``condition()`` holds; False on timeout [s] or shutdown."""
     rt = _rt()
     return bool(rt.spin_until(_nodes(nodes), condition, timeout_sec))

@@ -86,8 +86,8 @@ def _split_assignment(text: str, flag: str) -> tuple[str | None, str, str]:
 def _log_switch(arg: str) -> tuple[str, bool] | None:
     """``--enable-rosout-logs`` -> ("rosout-logs", False); ``--disable-...`` -> (..., True)."""
     for prefix, disabled in (("--enable-", False), ("--disable-", True)):
-        if arg.startswith(prefix) and arg[len(prefix):] in _LOG_SWITCHES:
-            return arg[len(prefix):], disabled
+        if arg.startswith(prefix) and arg[len(prefix) :] in _LOG_SWITCHES:
+            return arg[len(prefix) :], disabled
     return None
 
 

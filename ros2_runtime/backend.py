@@ -10,7 +10,11 @@ from collections.abc import Callable, Mapping
 from .errors import BackendError
 
 __all__ = [
-    "BACKENDS", "ENV_VAR", "rclpy_importable", "select_backend", "select_backend_with_reason",
+    "BACKENDS",
+    "ENV_VAR",
+    "rclpy_importable",
+    "select_backend",
+    "select_backend_with_reason",
 ]
 
 ENV_VAR = "RNN_ROS_BACKEND"

@@ -217,15 +217,23 @@ def _cmd_topic_info(opts: argparse.Namespace) -> int:
         if opts.verbose:
             print()
             for e in items:
-                ns, node = nodes.get(e.key.bytes, ("_NODE_NAMESPACE_UNKNOWN_", "_NODE_NAME_UNKNOWN_"))
+                ns, node = nodes.get(
+                    e.key.bytes, ("_NODE_NAMESPACE_UNKNOWN_", "_NODE_NAME_UNKNOWN_")
+                )
                 q = profile_from_dds(e.qos)
                 gid = ".".join(f"{b:02x}" for b in e.key.bytes)
                 print(f"Node name: {node}\nNode namespace: {ns}")
                 print(f"Topic type: {ros_type_name(e.type_name) or e.type_name}")
                 print(f"Endpoint type: {kind.upper()}\nGID: {gid}\nQoS profile:")
-                print(f"  Reliability: {q.reliability.name}\n  History (Depth): {q.history.name} ({q.depth})")
-                print(f"  Durability: {q.durability.name}\n  Lifespan: {'Infinite' if not q.lifespan_ns else f'{q.lifespan_ns} nanoseconds'}")
-                print(f"  Deadline: {'Infinite' if not q.deadline_ns else f'{q.deadline_ns} nanoseconds'}")
+                print(
+                    f"  Reliability: {q.reliability.name}\n  History (Depth): {q.history.name} ({q.depth})"
+                )
+                print(
+                    f"  Durability: {q.durability.name}\n  Lifespan: {'Infinite' if not q.lifespan_ns else f'{q.lifespan_ns} nanoseconds'}"
+                )
+                print(
+                    f"  Deadline: {'Infinite' if not q.deadline_ns else f'{q.deadline_ns} nanoseconds'}"
+                )
                 print(f"  Liveliness: {q.liveliness.name}\n")
     ctx.close()
     return 0
@@ -262,7 +270,9 @@ def _cmd_topic_echo(opts: argparse.Namespace) -> int:
         pubs = [p for p in pubs if p.topic_name == dds_topic_name(opts.topic)]
         type_name = opts.type or (ros_type_name(pubs[0].type_name) if pubs else None)
         if not type_name:
-            print(f"Could not determine the type for the passed topic '{opts.topic}'", file=sys.stderr)
+            print(
+                f"Could not determine the type for the passed topic '{opts.topic}'", file=sys.stderr
+            )
             return 1
         msg_type = _resolve_type(type_name)
         count = [0]
@@ -336,7 +346,9 @@ def _cmd_topic_hz(opts: argparse.Namespace) -> int:
             del stamps[: max(0, len(stamps) - opts.window - 1)]
 
         if type_name:
-            node.create_subscription(_resolve_type(type_name), opts.topic, on_msg, _profile(None, pubs))
+            node.create_subscription(
+                _resolve_type(type_name), opts.topic, on_msg, _profile(None, pubs)
+            )
 
         def report() -> None:
             if len(stamps) < 2:
@@ -423,8 +435,7 @@ class _ParameterClient:
             self._clients[service] = client
         if not client.wait_for_service(_SERVICE_WAIT_S):
             raise CliError(
-                "Wait for service timed out waiting for parameter services for node "
-                f"{self._fqn}"
+                f"Wait for service timed out waiting for parameter services for node {self._fqn}"
             )
         response = client.call(srv.Request(**fields_), timeout_sec=10.0)
         if response is None:
@@ -711,8 +722,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ros2-dds", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="group", required=True)
     topic = sub.add_parser("topic").add_subparsers(dest="verb", required=True)
-    spin: dict[str, Any] = {"default": 1.5, "type": float,
-                            "help": "discovery time [s] before answering"}
+    spin: dict[str, Any] = {
+        "default": 1.5,
+        "type": float,
+        "help": "discovery time [s] before answering",
+    }
 
     p = topic.add_parser("list")
     p.add_argument("-t", "--show-types", action="store_true")

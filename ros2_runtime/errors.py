@@ -54,9 +54,7 @@ class ParameterTypeError(ParameterError):
     """A value of the wrong type; ``expected`` and ``got`` are ParameterType names."""
 
     def __init__(self, name: str, expected: str, got: str, value: object) -> None:
-        message = (
-            f"parameter '{name}' expects type {expected}, got {got} ({value!r})"
-        )
+        message = f"parameter '{name}' expects type {expected}, got {got} ({value!r})"
         super().__init__(name, message)
         self.expected = expected
         self.got = got

@@ -47,7 +47,7 @@ def validate_node_name(name: str) -> str:
 
 
 def normalize_namespace(namespace: str) -> str:
-    """"" -> "/", "ns" -> "/ns" (rclpy and rclcpp add the leading slash)."""
+    """ "" -> "/", "ns" -> "/ns" (rclpy and rclcpp add the leading slash)."""
     if namespace in ("", "/"):
         return "/"
     if not namespace.startswith("/"):

@@ -201,7 +201,9 @@ def parse_yaml_value(text: str, name: str = "?") -> Any:
     try:
         node = _compose(text)
     except yaml.YAMLError as exc:
-        raise ParametersFileError(f"parameter '{name}': invalid YAML value {text!r}: {exc}") from exc
+        raise ParametersFileError(
+            f"parameter '{name}': invalid YAML value {text!r}: {exc}"
+        ) from exc
     if node is None:
         raise ParametersFileError(f"parameter '{name}': no value")
     return _value(node, f"parameter '{name}'")
@@ -218,7 +220,9 @@ def _flatten(node: yaml.Node, prefix: str, out: dict[str, Any], where: str) -> N
             out[name] = _value(child, f"{where}: parameter '{name}'")
 
 
-def _sections(node: yaml.Node, path: str, out: list[tuple[str, dict[str, Any]]], where: str) -> None:
+def _sections(
+    node: yaml.Node, path: str, out: list[tuple[str, dict[str, Any]]], where: str
+) -> None:
     if not isinstance(node, yaml.MappingNode):
         raise ParametersFileError(f"{where}: expected a map under {path or 'the top level'}")
     for key, child in node.value:
@@ -304,7 +308,8 @@ def own_override_names(rules: list[ParamRule], node_fqn: str) -> set[str]:
                 if last == base and _pattern(key).match(node_fqn):  # NODE, /ns/NODE, /**/NODE
                     names.update(params)
         elif rule.node is not None and "/" + rule.node.lstrip("/") in (
-            node_fqn, "/" + node_fqn.rsplit("/", 1)[-1]
+            node_fqn,
+            "/" + node_fqn.rsplit("/", 1)[-1],
         ):
             names.add(rule.name)
     return names
@@ -431,6 +436,7 @@ OnSetCallback = Callable[[list[Parameter]], Any]
 """Vets a set before it is applied: gets the new values, returns an object with
 ``.successful`` and ``.reason`` (a SetParametersResult) or a bool; a falsy result or an
 exception rejects the whole set."""
+
 
 @dataclass
 class _Declared:

@@ -24,9 +24,13 @@ from .params import ParameterType, Validator, one_of
 __all__ = ["Spec", "Schema"]
 
 _TYPES = {
-    "bool": ParameterType.BOOL, "int": ParameterType.INTEGER, "double": ParameterType.DOUBLE,
-    "string": ParameterType.STRING, "double[]": ParameterType.DOUBLE_ARRAY,
-    "string[]": ParameterType.STRING_ARRAY, "int[]": ParameterType.INTEGER_ARRAY,
+    "bool": ParameterType.BOOL,
+    "int": ParameterType.INTEGER,
+    "double": ParameterType.DOUBLE,
+    "string": ParameterType.STRING,
+    "double[]": ParameterType.DOUBLE_ARRAY,
+    "string[]": ParameterType.STRING_ARRAY,
+    "int[]": ParameterType.INTEGER_ARRAY,
     "bool[]": ParameterType.BOOL_ARRAY,
 }
 
@@ -76,20 +80,26 @@ class Spec:
             return ""
         lo = "−∞" if self.low is None else f"{self.low:g}"
         hi = "∞" if self.high is None else f"{self.high:g}"
-        return f"{'(' if self.low_open or self.low is None else '['}{lo}, {hi}" \
-               f"{')' if self.high_open or self.high is None else ']'}"
+        return (
+            f"{'(' if self.low_open or self.low is None else '['}{lo}, {hi}"
+            f"{')' if self.high_open or self.high is None else ']'}"
+        )
 
     def validators(self) -> tuple[Validator, ...]:
         out: list[Validator] = []
         if self.choices:
             out.append(one_of(*self.choices))
         if self.low is not None or self.high is not None:
+
             def check(value: Any) -> str | None:
                 return self._range_check(value)
 
             # what the parameter store reports as the descriptor's range (see params.in_range)
-            check.bounds = (-math.inf if self.low is None else self.low,  # type: ignore[attr-defined]
-                            math.inf if self.high is None else self.high, self.low_open)
+            check.bounds = (
+                -math.inf if self.low is None else self.low,  # type: ignore[attr-defined]
+                math.inf if self.high is None else self.high,
+                self.low_open,
+            )
             check.constraint = f"within {self.range_text()}"  # type: ignore[attr-defined]
             out.append(check)
         return tuple(out)
@@ -133,12 +143,19 @@ class Schema:
         self._by_name = {s.name: s for s in self.specs}
 
     @classmethod
-    def from_table(cls, table: Mapping[str, tuple[Any, str]], *, read_only: bool = False,
-                   types: Mapping[str, str] | None = None) -> "Schema":
+    def from_table(
+        cls,
+        table: Mapping[str, tuple[Any, str]],
+        *,
+        read_only: bool = False,
+        types: Mapping[str, str] | None = None,
+    ) -> "Schema":
         """A schema from a domain package's ``{name: (default, description)}`` table."""
         types = types or {}
-        return cls(Spec(name, default, description=doc, type=types.get(name, ""),
-                        read_only=read_only) for name, (default, doc) in table.items())
+        return cls(
+            Spec(name, default, description=doc, type=types.get(name, ""), read_only=read_only)
+            for name, (default, doc) in table.items()
+        )
 
     def __iter__(self) -> Iterator[Spec]:
         return iter(self.specs)
@@ -155,8 +172,12 @@ class Schema:
     def names(self) -> frozenset[str]:
         return frozenset(self._by_name)
 
-    def declare(self, node: Any, defaults: Mapping[str, Any] | None = None,
-                only: Iterable[str] | None = None) -> dict[str, Any]:
+    def declare(
+        self,
+        node: Any,
+        defaults: Mapping[str, Any] | None = None,
+        only: Iterable[str] | None = None,
+    ) -> dict[str, Any]:
         """Declare every parameter (or those named in ``only``) on ``node`` (``defaults``
         replace the schema's, e.g. limits read from the URDF) and return ``{name: value}``
         after the command line's overrides; already declared ones are read, not declared
@@ -169,20 +190,29 @@ class Schema:
                 out[spec.name] = node.get_parameter(spec.name).value
                 continue
             p = node.declare_parameter(
-                spec.name, defaults.get(spec.name, spec.default), type_=spec.parameter_type,
-                read_only=spec.read_only, validators=spec.validators(),
-                description=spec.describe())
+                spec.name,
+                defaults.get(spec.name, spec.default),
+                type_=spec.parameter_type,
+                read_only=spec.read_only,
+                validators=spec.validators(),
+                description=spec.describe(),
+            )
             out[spec.name] = p.value
         return out
 
     def help(self, node_name: str, usage: str = "") -> str:
         """``NODE --help``: usage and every parameter with type, default, unit and meaning."""
-        lines = [f"usage: {node_name} [--help] [--ros-args [-p NAME:=VALUE]... "
-                 f"[--params-file FILE] [-r FROM:=TO]...]", ""]
+        lines = [
+            f"usage: {node_name} [--help] [--ros-args [-p NAME:=VALUE]... "
+            f"[--params-file FILE] [-r FROM:=TO]...]",
+            "",
+        ]
         if usage:
             lines += [usage.rstrip(), ""]
-        lines.append("parameters (ROS 2: -p NAME:=VALUE, or a params file's "
-                     f"'{node_name}: ros__parameters:' section):")
+        lines.append(
+            "parameters (ROS 2: -p NAME:=VALUE, or a params file's "
+            f"'{node_name}: ros__parameters:' section):"
+        )
         width = max(len(s.name) for s in self.specs)
         for s in self.specs:
             extra = [f"default {s.default!r}"]
@@ -192,14 +222,15 @@ class Schema:
                 extra.append(s.range_text())
             if s.read_only:
                 extra.append("read-only")
-            lines.append(f"  {s.name:<{width}}  {s.kind:<9} {s.description} "
-                         f"({'; '.join(extra)})")
+            lines.append(f"  {s.name:<{width}}  {s.kind:<9} {s.description} ({'; '.join(extra)})")
         return "\n".join(lines) + "\n"
 
     def markdown(self) -> str:
         """The documentation table (msgs_conventions.md holds one per node)."""
-        rows = ["| parameter | type | default | unit | range | meaning |",
-                "|---|---|---|---|---|---|"]
+        rows = [
+            "| parameter | type | default | unit | range | meaning |",
+            "|---|---|---|---|---|---|",
+        ]
         for s in self.specs:
             ro = " (read-only)" if s.read_only else ""
             d = "`" + repr(s.default).replace("|", "\\|") + "`"

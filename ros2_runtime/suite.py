@@ -25,10 +25,27 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 import ros2_runtime as rt
 from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
 
-__all__ = ["run_node", "start_nodes", "robot_description_from_graph", "wait_until", "flush", "GridPublisher", "declare", "Ready", "ReadyWatch", "ClockTicks", "READY_TOPIC", "stamp_ns",
-           "set_stamp", "QOS_RELIABLE", "QOS_LATCHED", "QOS_CLOCK_PUB"]
+__all__ = [
+    "run_node",
+    "start_nodes",
+    "robot_description_from_graph",
+    "wait_until",
+    "flush",
+    "GridPublisher",
+    "declare",
+    "Ready",
+    "ReadyWatch",
+    "ClockTicks",
+    "READY_TOPIC",
+    "stamp_ns",
+    "set_stamp",
+    "QOS_RELIABLE",
+    "QOS_LATCHED",
+    "QOS_CLOCK_PUB",
+]
 
 READY_TOPIC = "sim/ready"  # relative: a namespace holds its own run
+
 
 #: Reliable, volatile, keep last ``depth`` (the suite's data topics).
 def QOS_RELIABLE(depth: int = 10) -> rt.QoSProfile:  # noqa: N802
@@ -48,7 +65,9 @@ def set_stamp(header_stamp: Any, ns: int) -> None:
     stamp_from_ns(header_stamp, int(ns))
 
 
-def declare(node: Any, table: Mapping[str, Any], types: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def declare(
+    node: Any, table: Mapping[str, Any], types: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
     """Declare every ``name: default`` of ``table`` (``types[name]`` where the default is None or
     an empty list) and return ``{name: value}`` after overrides."""
     out: dict[str, Any] = {}
@@ -89,7 +108,9 @@ class ReadyWatch:
     def __init__(self, node: Any) -> None:
         String = rt.get_message_type("std_msgs/msg/String")
         self.names: set[str] = set()
-        node.create_subscription(String, READY_TOPIC, lambda m: self.names.add(str(m.data)), QOS_LATCHED.with_(depth=32))
+        node.create_subscription(
+            String, READY_TOPIC, lambda m: self.names.add(str(m.data)), QOS_LATCHED.with_(depth=32)
+        )
 
     def missing(self, expected: Sequence[str]) -> list[str]:
         have = {n.rsplit("/", 1)[-1] for n in self.names} | self.names
@@ -103,7 +124,9 @@ class ClockTicks:
     it is already at its subscribers when their state for that instant arrives (the path and
     the disturbance are known in advance; only the stamps matter)."""
 
-    def __init__(self, node: Any, period_ns: int, callback: Callable[[int], None], ahead: int = 1) -> None:
+    def __init__(
+        self, node: Any, period_ns: int, callback: Callable[[int], None], ahead: int = 1
+    ) -> None:
         Clock = rt.get_message_type("rosgraph_msgs/msg/Clock")
         self.period_ns = int(period_ns)
         self.ahead = int(ahead)
@@ -119,7 +142,11 @@ class ClockTicks:
         upto = (t // self.period_ns + self.ahead) * self.period_ns
         k = 0 if self.last is None else self.last + self.period_ns
         if self.last is None:
-            k = (t // self.period_ns) * self.period_ns if t % self.period_ns == 0 else (t // self.period_ns + 1) * self.period_ns
+            k = (
+                (t // self.period_ns) * self.period_ns
+                if t % self.period_ns == 0
+                else (t // self.period_ns + 1) * self.period_ns
+            )
         while k <= upto:
             self._cb(k)
             self.last = k
@@ -138,8 +165,15 @@ class GridPublisher:
     clock (wall clock, or /clock with ``use_sim_time``), so that a path started on a real arm
     begins at t = 0 whatever the clock's epoch."""
 
-    def __init__(self, node: Any, publisher: Any, topic: str, period_ns: int,
-                 publish_at: Callable[[int, float], None], lockstep: bool) -> None:
+    def __init__(
+        self,
+        node: Any,
+        publisher: Any,
+        topic: str,
+        period_ns: int,
+        publish_at: Callable[[int, float], None],
+        lockstep: bool,
+    ) -> None:
         self.node = node
         self.pub = publisher
         self.topic = topic
@@ -188,21 +222,28 @@ def robot_description_from_graph(node: Any, timeout: float) -> str:
     String = rt.get_message_type("std_msgs/msg/String")
     got: list[str] = []
     topic = node.resolve_topic_name(ROBOT_DESCRIPTION_TOPIC)
-    sub = node.create_subscription(String, ROBOT_DESCRIPTION_TOPIC, lambda m: got.append(m.data),
-                                   QOS_LATCHED)
-    node.get_logger().info(f"no robot, robot_description or robot_description_file given: "
-                           f"waiting up to {timeout:g} s for the URDF on {topic}")
+    sub = node.create_subscription(
+        String, ROBOT_DESCRIPTION_TOPIC, lambda m: got.append(m.data), QOS_LATCHED
+    )
+    node.get_logger().info(
+        f"no robot, robot_description or robot_description_file given: "
+        f"waiting up to {timeout:g} s for the URDF on {topic}"
+    )
     wait_until(lambda: bool(got), [node], timeout)
     destroy = getattr(node, "destroy_subscription", None)
     if destroy is not None:
         destroy(sub)
     if not got:
-        raise RuntimeError(f"no robot: set robot, robot_description_file or robot_description, "
-                           f"or publish the URDF on {topic} (nothing came within {timeout:g} s)")
+        raise RuntimeError(
+            f"no robot: set robot, robot_description_file or robot_description, "
+            f"or publish the URDF on {topic} (nothing came within {timeout:g} s)"
+        )
     return got[-1]
 
 
-def start_nodes(objs: Sequence[Any], nodes: Sequence[Any], timeout: float, settle: float = 0.15) -> float:
+def start_nodes(
+    objs: Sequence[Any], nodes: Sequence[Any], timeout: float, settle: float = 0.15
+) -> float:
     """Spin ``nodes`` and ``start()`` each object once its ``matched()`` has held for ``settle``
     s (a volatile reader drops samples of a writer it has not matched yet; the settle covers the
     other side's match). Objects start independently, so several nodes of one process can wait
@@ -227,8 +268,12 @@ def start_nodes(objs: Sequence[Any], nodes: Sequence[Any], timeout: float, settl
         return len(started) == len(objs)
 
     if not wait_until(cond, nodes, timeout):
-        waiting = "; ".join(w for i, o in enumerate(objs) if i not in started
-                            for w in getattr(o, "unmatched", lambda: [])())
+        waiting = "; ".join(
+            w
+            for i, o in enumerate(objs)
+            if i not in started
+            for w in getattr(o, "unmatched", lambda: [])()
+        )
         raise TimeoutError(f"not matched within {timeout:g} s: {waiting or 'unknown'}")
     return time.monotonic() - t0
 
@@ -274,8 +319,9 @@ def warn_undeclared(node: Any, name: str) -> None:
     for key in unknown:
         close = difflib.get_close_matches(key, known, n=3, cutoff=0.6)
         hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-        node.get_logger().warning(f"{name}: unknown parameter {key!r} ignored (not declared by "
-                                  f"this node){hint}")
+        node.get_logger().warning(
+            f"{name}: unknown parameter {key!r} ignored (not declared by this node){hint}"
+        )
 
 
 def _wants_help(args: Sequence[str]) -> bool:
@@ -288,8 +334,13 @@ def _wants_help(args: Sequence[str]) -> bool:
     return False
 
 
-def run_node(name: str, factory: Callable[[Any], Any], argv: Sequence[str] | None = None,
-             schema: Any = None, usage: str = "") -> int:
+def run_node(
+    name: str,
+    factory: Callable[[Any], Any],
+    argv: Sequence[str] | None = None,
+    schema: Any = None,
+    usage: str = "",
+) -> int:
     """Run one node: ``factory(node)`` builds the node's object, which provides ``matched()``,
     ``unmatched()``, ``start()``, ``match_timeout``, and may set ``done``/``exit_code`` and
     provide ``close()``. Spins until ``done``, SIGINT or SIGTERM; exit code 0 on a clean end
@@ -315,8 +366,9 @@ def run_node(name: str, factory: Callable[[Any], Any], argv: Sequence[str] | Non
             try:
                 node = rt.create_node(name, args=args)
                 obj = factory(node)
-                prio = node.declare_parameter("sched_fifo_priority", 0,
-                                              validators=[rt.in_range(0, 99)]).value
+                prio = node.declare_parameter(
+                    "sched_fifo_priority", 0, validators=[rt.in_range(0, 99)]
+                ).value
                 warn_undeclared(node, name)
                 took = start_nodes([obj], [node], float(getattr(obj, "match_timeout", 30.0)))
             except StartupInterrupted:
@@ -352,8 +404,11 @@ def run_node(name: str, factory: Callable[[Any], Any], argv: Sequence[str] | Non
             close()
         flush(node)
     except KeyboardInterrupt:
-        print(f"{name}: second signal while stopping: exiting without flushing", file=sys.stderr,
-              flush=True)
+        print(
+            f"{name}: second signal while stopping: exiting without flushing",
+            file=sys.stderr,
+            flush=True,
+        )
         os._exit(130)
     finally:
         rt.shutdown()

@@ -17,8 +17,12 @@ from rnn_controller.node import SCHEMA as CONTROLLER
 from trajectory_publisher.node import SCHEMA as TRAJECTORY
 
 DOC = Path(__file__).resolve().parent.parent / "msgs_conventions.md"
-SCHEMAS = {"trajectory_publisher": TRAJECTORY, "disturbance_injector": DISTURBANCE,
-           "rnn_controller": CONTROLLER, "plant_sim": PLANT}
+SCHEMAS = {
+    "trajectory_publisher": TRAJECTORY,
+    "disturbance_injector": DISTURBANCE,
+    "rnn_controller": CONTROLLER,
+    "plant_sim": PLANT,
+}
 
 
 def render(text: str) -> str:
@@ -35,8 +39,11 @@ def main(argv: list[str]) -> int:
     new = render(old)
     if "--check" in argv:
         if new != old:
-            print(f"gen_param_docs: {DOC.name}'s parameter tables are out of date; run "
-                  f"scripts/gen_param_docs.py", file=sys.stderr)
+            print(
+                f"gen_param_docs: {DOC.name}'s parameter tables are out of date; run "
+                f"scripts/gen_param_docs.py",
+                file=sys.stderr,
+            )
             return 1
         return 0
     DOC.write_text(new, encoding="utf-8")

@@ -78,11 +78,13 @@ def ros_qos(depth: int | None = 10) -> Qos:
     """rmw's default profile (reliable, volatile, keep last ``depth``) as rmw_cyclonedds maps
     it; ``depth=None``: keep all (a reader that must lose no sample; depth does not affect
     matching)."""
-    return Qos(Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)),
-               Policy.Durability.Volatile,
-               Policy.History.KeepLast(depth) if depth is not None else Policy.History.KeepAll,
-               Policy.DataRepresentation(use_cdrv0_representation=True),
-               Policy.WriterDataLifecycle(autodispose=False))
+    return Qos(
+        Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)),
+        Policy.Durability.Volatile,
+        Policy.History.KeepLast(depth) if depth is not None else Policy.History.KeepAll,
+        Policy.DataRepresentation(use_cdrv0_representation=True),
+        Policy.WriterDataLifecycle(autodispose=False),
+    )
 
 
 def dds_topic(ros_name: str) -> str:
@@ -99,8 +101,13 @@ class ArmStandin:
     with the monotonic time of arrival [s], to the given callbacks (on DDS threads).
     """
 
-    def __init__(self, domain_id: int, positions: dict[str, float], rate_hz: float = 1000.0,
-                 position_only: Sequence[str] = ()) -> None:
+    def __init__(
+        self,
+        domain_id: int,
+        positions: dict[str, float],
+        rate_hz: float = 1000.0,
+        position_only: Sequence[str] = (),
+    ) -> None:
         self.dp = DomainParticipant(domain_id)
         self.names = list(positions)
         self.positions = [float(positions[n]) for n in self.names]
@@ -108,8 +115,9 @@ class ArmStandin:
         self.velocities = [nan if n in position_only else 0.0 for n in self.names]
         self.efforts = list(self.velocities)
         self.period_s = 1.0 / rate_hz
-        self.writer = DataWriter(self.dp, Topic(self.dp, dds_topic("/joint_states"), JointState),
-                                 qos=ros_qos(10))
+        self.writer = DataWriter(
+            self.dp, Topic(self.dp, dds_topic("/joint_states"), JointState), qos=ros_qos(10)
+        )
         self.readers: list[DataReader] = []
         self.published = 0
         self.stamps: list[int] = []  # header.stamp of every published state [ns]
@@ -118,24 +126,34 @@ class ArmStandin:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
-    def listen(self, ros_topic: str,
-               on_sample: Callable[[Float64MultiArray, float], None]) -> DataReader:
+    def listen(
+        self, ros_topic: str, on_sample: Callable[[Float64MultiArray, float], None]
+    ) -> DataReader:
         """Subscribe to a Float64MultiArray topic (reliable, volatile, keep all: none lost)."""
+
         def available(reader: DataReader) -> None:
             for s in reader.take(N=256):
                 if isinstance(s, Float64MultiArray):  # skip invalid samples (writer gone)
                     on_sample(s, time.monotonic())
 
-        reader = DataReader(self.dp, Topic(self.dp, dds_topic(ros_topic), Float64MultiArray),
-                            qos=ros_qos(None), listener=Listener(on_data_available=available))
+        reader = DataReader(
+            self.dp,
+            Topic(self.dp, dds_topic(ros_topic), Float64MultiArray),
+            qos=ros_qos(None),
+            listener=Listener(on_data_available=available),
+        )
         self.readers.append(reader)
         return reader
 
     def state(self, stamp_ns: int) -> JointState:
         stamp = Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
-        return JointState(header=Header(stamp=stamp),
-                          name=list(self.names), position=list(self.positions),
-                          velocity=list(self.velocities), effort=list(self.efforts))
+        return JointState(
+            header=Header(stamp=stamp),
+            name=list(self.names),
+            position=list(self.positions),
+            velocity=list(self.velocities),
+            effort=list(self.efforts),
+        )
 
     def _run(self) -> None:
         next_t = last = start = time.monotonic()
@@ -163,4 +181,3 @@ class ArmStandin:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
-

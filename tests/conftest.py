@@ -13,7 +13,9 @@ from ros2_runtime.dds.config import LOOPBACK_XML  # a constant; importing it sta
 # Domain 0 may carry other participants on a shared machine; 1..101 are the safe ids
 # (docs.ros.org/en/jazzy/Concepts/Intermediate/About-Domain-ID.html).
 # RNN_TEST_DOMAIN_ID pins it (several test runs side by side on one machine must not share one).
-os.environ["ROS_DOMAIN_ID"] = os.environ.get("RNN_TEST_DOMAIN_ID") or str(random.SystemRandom().randint(1, 101))
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("RNN_TEST_DOMAIN_ID") or str(
+    random.SystemRandom().randint(1, 101)
+)
 os.environ["CYCLONEDDS_URI"] = LOOPBACK_XML
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_STATIC_PEERS", None)

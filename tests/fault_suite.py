@@ -40,19 +40,39 @@ class Suite:
     """plant_sim, rnn_controller, trajectory_publisher, disturbance_injector in real time
     (``lockstep:=false``; the publishers follow the plant's /clock), logs in ``out``."""
 
-    def __init__(self, out: Path, scenario: str = "puma_butterfly", duration: float = 60.0,
-                 extra: Sequence[str] = (), env: dict[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        out: Path,
+        scenario: str = "puma_butterfly",
+        duration: float = 60.0,
+        extra: Sequence[str] = (),
+        env: dict[str, str] | None = None,
+    ) -> None:
         f = ROOT / "scenarios" / f"{scenario}.yaml"
-        common = ["--ros-args", "--params-file", str(f), "-p", f"base_dir:={f.parent}",
-                  "-p", f"duration:={duration}", "-p", "lockstep:=false", *extra]
+        common = [
+            "--ros-args",
+            "--params-file",
+            str(f),
+            "-p",
+            f"base_dir:={f.parent}",
+            "-p",
+            f"duration:={duration}",
+            "-p",
+            "lockstep:=false",
+            *extra,
+        ]
         self.logs = {n: out / f"{n}.log" for n in NODES}
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         for name in NODES:
             sim = [] if name in ("rnn_controller", "plant_sim") else ["-p", "use_sim_time:=true"]
             with open(self.logs[name], "wb") as log:
                 self.procs[name] = subprocess.Popen(
-                    [str(BIN / name), *common, *sim], env=env or dict(os.environ),
-                    stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                    [str(BIN / name), *common, *sim],
+                    env=env or dict(os.environ),
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                )
 
     def alive(self) -> dict[str, int | None]:
         """Exit code per node (None: still running)."""
@@ -128,10 +148,19 @@ def capture_raw(node: Any, topics: Sequence[str], timeout: float = 30.0) -> dict
     got: dict[str, bytes] = {}
     subs = []
     for topic in topics:
+
         def keep(s: Any, topic: str = topic) -> None:
             got.setdefault(topic, bytes(s.data))
-        subs.append(node.create_subscription(rt.get_message_type(TOPICS[topic][0]), topic, keep,
-                                             QOS_RELIABLE(TOPICS[topic][1]), raw=True))
+
+        subs.append(
+            node.create_subscription(
+                rt.get_message_type(TOPICS[topic][0]),
+                topic,
+                keep,
+                QOS_RELIABLE(TOPICS[topic][1]),
+                raw=True,
+            )
+        )
     wait_until(lambda: len(got) == len(topics), [node], timeout)
     for s in subs:
         s.destroy()
@@ -139,5 +168,7 @@ def capture_raw(node: Any, topics: Sequence[str], timeout: float = 30.0) -> dict
 
 
 def forgers(node: Any, topics: Sequence[str], domain_id: int) -> dict[str, Forger]:
-    return {t: Forger(node, rt.get_message_type(TOPICS[t][0]), t, domain_id,
-                      QOS_RELIABLE(TOPICS[t][1])) for t in topics}
+    return {
+        t: Forger(node, rt.get_message_type(TOPICS[t][0]), t, domain_id, QOS_RELIABLE(TOPICS[t][1]))
+        for t in topics
+    }

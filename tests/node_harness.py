@@ -31,14 +31,21 @@ def scenario_args(name_or_file: str | Path, *extra: str) -> list[str]:
     return ["test", "--ros-args", "--params-file", str(f), "-p", f"base_dir:={f.parent}", *extra]
 
 
-def make_suite(args: list[str], which=("trajectory_publisher", "disturbance_injector", "rnn_controller", "plant_sim")):
+def make_suite(
+    args: list[str],
+    which=("trajectory_publisher", "disturbance_injector", "rnn_controller", "plant_sim"),
+):
     from disturbance_injector.node import DisturbanceInjectorNode
     from plant_sim.node import PlantSimNode
     from rnn_controller.node import RnnControllerNode
     from trajectory_publisher.node import TrajectoryPublisherNode
 
-    classes = {"trajectory_publisher": TrajectoryPublisherNode, "disturbance_injector": DisturbanceInjectorNode,
-               "rnn_controller": RnnControllerNode, "plant_sim": PlantSimNode}
+    classes = {
+        "trajectory_publisher": TrajectoryPublisherNode,
+        "disturbance_injector": DisturbanceInjectorNode,
+        "rnn_controller": RnnControllerNode,
+        "plant_sim": PlantSimNode,
+    }
     nodes, objs = [], {}
     for name in which:
         n = rt.create_node(name, args=args)
@@ -52,14 +59,26 @@ class Collector:
 
     def __init__(self, node: Any, type_name: str, topic: str, qos=None) -> None:  # noqa: ANN001
         self.msgs: list[Any] = []
-        self.sub = node.create_subscription(rt.get_message_type(type_name), topic, self.msgs.append,
-                                            qos or QOS_RELIABLE(1000))
+        self.sub = node.create_subscription(
+            rt.get_message_type(type_name), topic, self.msgs.append, qos or QOS_RELIABLE(1000)
+        )
 
 
 def records(msgs: list[Any]) -> list[dict[str, np.ndarray]]:
     from rnn_controller.state_record import parse_state_record
 
-    return [parse_state_record([(d.label, d.size) for d in m.layout.dim], np.asarray(m.data)) for m in msgs]
+    return [
+        parse_state_record([(d.label, d.size) for d in m.layout.dim], np.asarray(m.data))
+        for m in msgs
+    ]
 
 
-__all__ = ["runtime", "scenario_args", "make_suite", "Collector", "records", "start_nodes", "wait_until"]
+__all__ = [
+    "runtime",
+    "scenario_args",
+    "make_suite",
+    "Collector",
+    "records",
+    "start_nodes",
+    "wait_until",
+]

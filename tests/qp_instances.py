@@ -7,7 +7,9 @@ import numpy as np
 from rnn_controller import QP10
 
 
-def random_feasible(rng: np.random.Generator, n: int = 6, m: int = 3, *, tight: bool = True) -> QP10:
+def random_feasible(
+    rng: np.random.Generator, n: int = 6, m: int = 3, *, tight: bool = True
+) -> QP10:
     """A feasible instance built around a point x0 that satisfies every constraint.
 
     ``tight``: some constraints hold with equality at x0 (degenerate optima, non-unique
@@ -25,7 +27,10 @@ def random_feasible(rng: np.random.Generator, n: int = 6, m: int = 3, *, tight: 
     # there; see test_solvers.py::test_vertex_instances_are_handled_by_the_documented_policy.
     n_tight = int(rng.integers(0, n - m)) if tight else 0
     kinds = rng.choice(4 * n, size=n_tight, replace=False)  # torque up/low, box up/low
-    t_hi = np.zeros(n, bool); t_lo = np.zeros(n, bool); x_hi = np.zeros(n, bool); x_lo = np.zeros(n, bool)
+    t_hi = np.zeros(n, bool)
+    t_lo = np.zeros(n, bool)
+    x_hi = np.zeros(n, bool)
+    x_lo = np.zeros(n, bool)
     for k in kinds:
         (t_hi, t_lo, x_hi, x_lo)[k // n][k % n] = True
     t_lo &= ~t_hi

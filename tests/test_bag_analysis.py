@@ -281,8 +281,12 @@ def _realtime_bag(path: Path, lockstep: bool | None = False) -> tuple[Path, Time
     status = TS.types["diagnostic_msgs/msg/DiagnosticStatus"]
     kv = TS.types["diagnostic_msgs/msg/KeyValue"]
     layout = TS.types["std_msgs/msg/MultiArrayLayout"]
-    command = bytes(TS.serialize_cdr(f64(layout=layout(dim=[], data_offset=0),
-                                         data=np.zeros(3)), "std_msgs/msg/Float64MultiArray"))
+    command = bytes(
+        TS.serialize_cdr(
+            f64(layout=layout(dim=[], data_offset=0), data=np.zeros(3)),
+            "std_msgs/msg/Float64MultiArray",
+        )
+    )
     t_ns = 7_000_000_000
     with BagRecorder(path, topics, split_duration=None) as rec:
         rec.write("/rnn_controller/config",
@@ -421,4 +425,6 @@ def test_realtime_facts_match_wall_clock_stamps_as_the_record_carries_them() -> 
     facts = realtime_facts(as_recorded, 1e-3, joint_state_stamps_ns=js)
     assert facts["states_acted_on"] == 6 and facts["ticks_without_fresh_state"] == 3
     assert facts["dropped_samples"] == 2  # rows 3 and 4 (within the records' span)
-    assert facts["late_state_gaps"] == 1 and facts["state_gap_max_s"] == pytest.approx(3e-3, abs=1e-6)
+    assert facts["late_state_gaps"] == 1 and facts["state_gap_max_s"] == pytest.approx(
+        3e-3, abs=1e-6
+    )

@@ -24,9 +24,14 @@ def puma() -> RobotModel:
 
 def _loop(model: RobotModel, lockstep: bool, await_omega: bool = False, **cfg) -> ControlLoop:  # noqa: ANN003
     config = ControllerConfig.from_params(model, cfg)
-    return ControlLoop(Controller(model, config), lockstep=lockstep, state_timeout_ns=50_000_000,
-                       reference_timeout_ns=50_000_000, await_omega=await_omega,
-                       diagnostics_window_ns=1_000_000_000)
+    return ControlLoop(
+        Controller(model, config),
+        lockstep=lockstep,
+        state_timeout_ns=50_000_000,
+        reference_timeout_ns=50_000_000,
+        await_omega=await_omega,
+        diagnostics_window_ns=1_000_000_000,
+    )
 
 
 def test_lockstep_acts_once_per_state_when_its_reference_and_omega_are_in(puma: RobotModel) -> None:
@@ -53,7 +58,8 @@ def test_lockstep_acts_once_per_state_when_its_reference_and_omega_are_in(puma: 
 
 
 def test_a_state_that_cannot_be_used_gets_the_safe_command_and_an_error_level(
-        puma: RobotModel) -> None:
+    puma: RobotModel,
+) -> None:
     loop = _loop(puma, lockstep=True)
     q = np.full(6, 0.3)
     assert loop.on_state(0, NAMES, q, np.zeros(6), now_ns=0) == []  # queued: no reference yet
@@ -104,8 +110,11 @@ def test_the_controller_torque_is_inside_the_limits_before_the_final_clip(puma: 
     checked = 0
     for k in range(300):
         q, v = rng.uniform(-2, 2, 6), rng.uniform(-1, 1, 6)
-        ref = Reference(puma.forward_kinematics(q) + rng.uniform(-0.01, 0.01, 3),
-                        rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.5, 0.5, 3))
+        ref = Reference(
+            puma.forward_kinematics(q) + rng.uniform(-0.01, 0.01, 3),
+            rng.uniform(-0.1, 0.1, 3),
+            rng.uniform(-0.5, 0.5, 3),
+        )
         out = ctrl.step(k * 1e-3, q, v, ref, None)
         pre = getattr(out, "tau_preclip", None)
         if pre is None:
@@ -129,11 +138,18 @@ def test_health_level_says_what_is_true_now() -> None:
 
 # -- plant ----------------------------------------------------------------------------------
 
+
 def _stepper(lockstep: bool, **kw) -> PlantStepper:  # noqa: ANN003
     model = RobotModel.from_name("planar4")
     plant = Plant(model, np.zeros(4))
-    args = dict(step_ns=1_000_000, steps=5, lockstep=lockstep, stale_ns=2_000_000,
-                stale_command="zero", omega_on_plant=False)
+    args = dict(
+        step_ns=1_000_000,
+        steps=5,
+        lockstep=lockstep,
+        stale_ns=2_000_000,
+        stale_command="zero",
+        omega_on_plant=False,
+    )
     args.update(kw)
     return PlantStepper(plant, **args)
 
@@ -183,6 +199,7 @@ def test_realtime_stepper_applies_zero_or_holds_once_the_command_is_stale() -> N
 
 # -- inputs ---------------------------------------------------------------------------------
 
+
 def test_joint_map_picks_by_name_in_the_controllers_order() -> None:
     from rnn_controller.inputs import JointMap
 
@@ -192,13 +209,16 @@ def test_joint_map_picks_by_name_in_the_controllers_order() -> None:
     np.testing.assert_array_equal(v, [10.0, 20.0, 30.0])
 
 
-@pytest.mark.parametrize("names,pos,vel,match", [
-    (["a", "b"], [0.0, 0.0], [0.0, 0.0], r"lacks joint\(s\) \['c'\]"),
-    (["a", "b", "c"], [0.0, np.nan, 0.0], [0.0, 0.0, 0.0], r"non-finite values for \['b'\]"),
-    (["a", "b", "c"], [0.0, 0.0, 0.0], [0.0, 0.0, np.inf], r"non-finite values for \['c'\]"),
-    (["a", "b", "c"], [0.0, 0.0], [0.0, 0.0, 0.0], "3 names, 2 positions and 3 velocities"),
-    (["a", "b", "c", "b"], [0.0, 1.0, 0.0, 2.0], [0.0] * 4, r"\['b'\] more than once"),
-])
+@pytest.mark.parametrize(
+    "names,pos,vel,match",
+    [
+        (["a", "b"], [0.0, 0.0], [0.0, 0.0], r"lacks joint\(s\) \['c'\]"),
+        (["a", "b", "c"], [0.0, np.nan, 0.0], [0.0, 0.0, 0.0], r"non-finite values for \['b'\]"),
+        (["a", "b", "c"], [0.0, 0.0, 0.0], [0.0, 0.0, np.inf], r"non-finite values for \['c'\]"),
+        (["a", "b", "c"], [0.0, 0.0], [0.0, 0.0, 0.0], "3 names, 2 positions and 3 velocities"),
+        (["a", "b", "c", "b"], [0.0, 1.0, 0.0, 2.0], [0.0] * 4, r"\['b'\] more than once"),
+    ],
+)
 def test_joint_map_refuses_what_it_cannot_use(names, pos, vel, match) -> None:  # noqa: ANN001
     from rnn_controller.inputs import InputError, JointMap
 
@@ -219,6 +239,7 @@ def test_state_packer_refuses_a_field_of_the_wrong_size() -> None:
 
 # -- plausibility ---------------------------------------------------------------------------
 
+
 def _tracking_loop(puma: RobotModel, lockstep: bool = False) -> tuple[ControlLoop, np.ndarray]:
     loop = _loop(puma, lockstep=lockstep)
     q = np.full(6, 0.2)
@@ -227,7 +248,9 @@ def _tracking_loop(puma: RobotModel, lockstep: bool = False) -> tuple[ControlLoo
 
 
 @pytest.mark.parametrize("bad", ["velocity", "angle"])
-def test_finite_but_absurd_joint_states_are_dropped_not_acted_on(puma: RobotModel, bad: str) -> None:
+def test_finite_but_absurd_joint_states_are_dropped_not_acted_on(
+    puma: RobotModel, bad: str
+) -> None:
     loop, q = _tracking_loop(puma)
     loop.on_state(1_000_000, NAMES, q, np.zeros(6), now_ns=1_000_000)
     good = loop.on_tick(now_ns=1_500_000)
@@ -254,11 +277,13 @@ def test_a_safe_command_never_comes_from_an_absurd_velocity(puma: RobotModel) ->
     assert np.all(np.abs(out[0].tau) <= 40.0)
 
 
-@pytest.mark.parametrize("stamp_offset_ns,why", [(-1_000_000_000, "old on arrival"),
-                                                 (10**18, "ahead of the node's clock")])
-def test_realtime_joint_states_with_implausible_stamps_are_dropped(puma: RobotModel,
-                                                                  stamp_offset_ns: int,
-                                                                  why: str) -> None:
+@pytest.mark.parametrize(
+    "stamp_offset_ns,why",
+    [(-1_000_000_000, "old on arrival"), (10**18, "ahead of the node's clock")],
+)
+def test_realtime_joint_states_with_implausible_stamps_are_dropped(
+    puma: RobotModel, stamp_offset_ns: int, why: str
+) -> None:
     loop, q = _tracking_loop(puma)
     now = 5_000_000_000
     loop.on_state(now + stamp_offset_ns, NAMES, q, np.zeros(6), now_ns=now)
@@ -300,9 +325,16 @@ def test_entering_and_leaving_the_safe_command_is_blended_with_hysteresis(puma: 
     """Real-time: a lost state stream ramps the torque to the safe command over blend_s (no
     step), one fresh state does not switch back, resume_ticks in a row ramp it back out."""
     config = ControllerConfig.from_params(puma, {})
-    loop = ControlLoop(Controller(puma, config), lockstep=False, state_timeout_ns=5_000_000,
-                       reference_timeout_ns=50_000_000, await_omega=False,
-                       diagnostics_window_ns=10**9, blend_s=0.02, resume_ticks=5)
+    loop = ControlLoop(
+        Controller(puma, config),
+        lockstep=False,
+        state_timeout_ns=5_000_000,
+        reference_timeout_ns=50_000_000,
+        await_omega=False,
+        diagnostics_window_ns=10**9,
+        blend_s=0.02,
+        resume_ticks=5,
+    )
     q = np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
     r = puma.forward_kinematics(q)
     t = 0

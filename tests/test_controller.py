@@ -14,8 +14,14 @@ from rnn_controller.controller import Controller, Reference
 from rnn_controller.joint_bounds import JointBounds, acceleration_box
 from rnn_controller.scheme import Gains, build_qp
 
-PAPER = {"position_lower": -4.0, "position_upper": 4.0, "velocity_lower": -4.0, "velocity_upper": 4.0,
-         "torque_lower": -40.0, "torque_upper": 40.0}
+PAPER = {
+    "position_lower": -4.0,
+    "position_upper": 4.0,
+    "velocity_lower": -4.0,
+    "velocity_upper": 4.0,
+    "torque_lower": -40.0,
+    "torque_upper": 40.0,
+}
 
 
 @pytest.fixture(scope="module")
@@ -31,9 +37,14 @@ REF = Reference(np.array([0.45, -0.3, 0.63]), np.zeros(3), np.zeros(3))
 
 
 @settings(max_examples=150, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), solver=st.sampled_from(["rnn", "exact"]),
-       scheme=st.sampled_from(["scheme10", "scheme22"]))
-def test_torque_is_always_inside_the_limits(puma: RobotModel, seed: int, solver: str, scheme: str) -> None:
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    solver=st.sampled_from(["rnn", "exact"]),
+    scheme=st.sampled_from(["scheme10", "scheme22"]),
+)
+def test_torque_is_always_inside_the_limits(
+    puma: RobotModel, seed: int, solver: str, scheme: str
+) -> None:
     rng = np.random.default_rng(seed)
     c = make(puma, solver=solver, scheme=scheme)
     for k in range(3):
@@ -64,7 +75,9 @@ def test_invalid_state_gives_the_safe_command(puma: RobotModel, bad: str) -> Non
 
 
 def test_invalid_reference_gives_the_safe_command(puma: RobotModel) -> None:
-    o = make(puma).step(0.0, np.zeros(6), np.zeros(6), Reference(np.array([np.nan, 0, 0]), np.zeros(3), np.zeros(3)))
+    o = make(puma).step(
+        0.0, np.zeros(6), np.zeros(6), Reference(np.array([np.nan, 0, 0]), np.zeros(3), np.zeros(3))
+    )
     assert o.status == Status.INVALID_INPUT and np.all(np.abs(o.tau) <= 40.0)
 
 
@@ -88,10 +101,13 @@ def test_torque_equals_inverse_dynamics_of_the_commanded_acceleration(puma: Robo
 def test_unconverged_network_falls_back_to_the_exact_solver(puma: RobotModel) -> None:
     c = make(puma, rnn_max_iter=1, rnn_polish=False)
     q = np.array([0.1, 0.2, -0.1, 0.3, 0.2, 0.1])
-    o = c.step(0.0, q, np.zeros(6), Reference(puma.forward_kinematics(q) + 0.002, np.zeros(3), np.zeros(3)))
+    o = c.step(
+        0.0, q, np.zeros(6), Reference(puma.forward_kinematics(q) + 0.002, np.zeros(3), np.zeros(3))
+    )
     assert o.status == Status.SOLVED and o.fallback == "exact"
-    ref = make(puma, solver="exact").step(0.0, q, np.zeros(6),
-                                          Reference(puma.forward_kinematics(q) + 0.002, np.zeros(3), np.zeros(3)))
+    ref = make(puma, solver="exact").step(
+        0.0, q, np.zeros(6), Reference(puma.forward_kinematics(q) + 0.002, np.zeros(3), np.zeros(3))
+    )
     np.testing.assert_allclose(o.tau, ref.tau, atol=1e-9)
 
 
@@ -115,7 +131,9 @@ def test_scheme22_is_scheme10_without_the_integral(puma: RobotModel) -> None:
     args = (terms, v, q, REF.r, REF.rd, REF.rdd)
     rest = (cfg.bounds, cfg.tau_lower, cfg.tau_upper)
     w = np.array([0.1, -0.2, 0.3])
-    qp10, _ = build_qp("scheme10", *args, np.zeros(3), w, Gains(alpha=5.0, beta=3.0, gamma=9.0), *rest)
+    qp10, _ = build_qp(
+        "scheme10", *args, np.zeros(3), w, Gains(alpha=5.0, beta=3.0, gamma=9.0), *rest
+    )
     qp22, _ = build_qp("scheme22", *args, np.ones(3), w, Gains(delta1=5.0, delta2=3.0), *rest)
     np.testing.assert_allclose(qp10.b0, qp22.b0)
 
@@ -125,8 +143,17 @@ def test_scheme22_is_scheme10_without_the_integral(puma: RobotModel) -> None:
 def test_acceleration_box_is_consistent_and_inside_the_hard_limits(seed: int) -> None:
     rng = np.random.default_rng(seed)
     n = 6
-    b = JointBounds(-np.full(n, 1.0), np.full(n, 1.0), -np.full(n, 4.0), np.full(n, 4.0),
-                    -np.full(n, 4.0), np.full(n, 4.0), kappa1=20.0, kappa2=20.0, margin=0.1)
+    b = JointBounds(
+        -np.full(n, 1.0),
+        np.full(n, 1.0),
+        -np.full(n, 4.0),
+        np.full(n, 4.0),
+        -np.full(n, 4.0),
+        np.full(n, 4.0),
+        kappa1=20.0,
+        kappa2=20.0,
+        margin=0.1,
+    )
     q = rng.uniform(-2, 2, n)
     v = rng.uniform(-6, 6, n)
     lo, hi, adjusted = acceleration_box(b, q, v)
@@ -140,15 +167,27 @@ def test_acceleration_box_is_consistent_and_inside_the_hard_limits(seed: int) ->
     assert adjusted <= int(np.count_nonzero(~ok))
 
 
-@pytest.mark.parametrize(("params", "match"), [
-    ({"alpha": -1.0}, "parameter 'alpha': expected a positive finite number"),
-    ({"torque_lower": [1.0, 2.0]}, r"parameter 'torque_lower': expected a number or a list of 6 numbers, got 2 values"),
-    ({"position_lower": 1.0, "position_upper": -1.0}, "joint 'joint1' has lower 1.0 > upper -1.0"),
-    ({"scheme": "scheme99"}, "parameter 'scheme': expected one of scheme10, scheme22, scheme11"),
-    ({"velocity_upper": float("nan")}, "every value must be finite"),
-    ({"rnn_polish": "yes"}, "parameter 'rnn_polish': expected true or false"),
-    ({"kappa": 3.0}, r"unknown controller parameter\(s\) \['kappa'\]"),
-])
+@pytest.mark.parametrize(
+    ("params", "match"),
+    [
+        ({"alpha": -1.0}, "parameter 'alpha': expected a positive finite number"),
+        (
+            {"torque_lower": [1.0, 2.0]},
+            r"parameter 'torque_lower': expected a number or a list of 6 numbers, got 2 values",
+        ),
+        (
+            {"position_lower": 1.0, "position_upper": -1.0},
+            "joint 'joint1' has lower 1.0 > upper -1.0",
+        ),
+        (
+            {"scheme": "scheme99"},
+            "parameter 'scheme': expected one of scheme10, scheme22, scheme11",
+        ),
+        ({"velocity_upper": float("nan")}, "every value must be finite"),
+        ({"rnn_polish": "yes"}, "parameter 'rnn_polish': expected true or false"),
+        ({"kappa": 3.0}, r"unknown controller parameter\(s\) \['kappa'\]"),
+    ],
+)
 def test_bad_configuration_is_a_clear_error(puma: RobotModel, params: dict, match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         ControllerConfig.from_params(puma, params)

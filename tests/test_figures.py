@@ -282,8 +282,12 @@ def test_version_1_files_load_with_the_actual_acceleration_derived(tmp_path: Pat
 
     ts = synthetic_run(rows=12)
     arrays = {name: getattr(ts, name) for name in FIELDS if name != "qdd_actual"}
-    np.savez(tmp_path / "v1.npz", meta=np.array(json.dumps(ts.meta)), format_version=np.array(1),
-             **arrays)
+    np.savez(
+        tmp_path / "v1.npz",
+        meta=np.array(json.dumps(ts.meta)),
+        format_version=np.array(1),
+        **arrays,
+    )
     back = TimeSeries.load(tmp_path / "v1.npz")
     np.testing.assert_array_equal(back.qdd_actual, ts.qdd_actual)
 

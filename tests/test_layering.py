@@ -9,7 +9,13 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-DOMAIN = ("robot_model", "rnn_controller", "plant_sim", "trajectory_publisher", "disturbance_injector")
+DOMAIN = (
+    "robot_model",
+    "rnn_controller",
+    "plant_sim",
+    "trajectory_publisher",
+    "disturbance_injector",
+)
 SHELLS = {"node.py"}
 
 
@@ -29,7 +35,11 @@ def test_domain_code_does_not_import_middleware(pkg: str) -> None:
     files = [p for p in (ROOT / pkg).rglob("*.py") if p.name not in SHELLS]
     assert files
     for f in files:
-        bad = {m for m in imports(f) if m.split(".")[0] in ("ros2_runtime", "cyclonedds", "rclpy", "experiments")}
+        bad = {
+            m
+            for m in imports(f)
+            if m.split(".")[0] in ("ros2_runtime", "cyclonedds", "rclpy", "experiments")
+        }
         assert not bad, f"{f.relative_to(ROOT)} imports {sorted(bad)}"
 
 

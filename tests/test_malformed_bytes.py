@@ -80,7 +80,8 @@ def test_bad_bytes_on_every_input_leave_the_suite_running(tmp_path: Path) -> Non
         node = rt.create_node("malformed_injector")
         mon = CommandMonitor(node)
         assert wait_until(lambda: mon.count > 200 and mon.config is not None, [node], 60.0), (
-            f"suite did not start: {suite.alive()}\n{suite.log('plant_sim')[-2000:]}")
+            f"suite did not start: {suite.alive()}\n{suite.log('plant_sim')[-2000:]}"
+        )
         raw = capture_raw(node, list(TARGETS))
         mon.learning = False
         fg = forgers(node, list(TARGETS), domain)
@@ -98,9 +99,10 @@ def test_bad_bytes_on_every_input_leave_the_suite_running(tmp_path: Path) -> Non
                     wait_until(lambda: False, [node], 0.002)
                 wait_until(lambda: False, [node], 0.3)
                 assert all(v is None for v in suite.alive().values()), (
-                    f"{topic} {kind}: a node exited: {suite.alive()}")
+                    f"{topic} {kind}: a node exited: {suite.alive()}"
+                )
                 assert mon.count > before[0] + 100, f"{topic} {kind}: commands stopped"
-                new_log = suite.log(TARGETS[topic])[before[1]:]
+                new_log = suite.log(TARGETS[topic])[before[1] :]
                 results[(topic, kind)] = reporter(new_log, topic, kind)
         print("\n".join(f"{t:30s} {k:24s} {v}" for (t, k), v in results.items()))
         assert not mon.bad[:5], mon.bad[:5]

@@ -37,15 +37,28 @@ def sim_metrics(name: str) -> dict:
 @pytest.mark.slow
 @pytest.mark.integration
 def test_two_namespaced_suites_on_one_domain_each_give_their_own_rnn_sim_metrics(
-        tmp_path: Path) -> None:
+    tmp_path: Path,
+) -> None:
     procs = {}
     env = dict(os.environ)  # one ROS_DOMAIN_ID for both (tests/conftest.py pins it)
     for ns, name in RUNS.items():
         procs[ns] = subprocess.Popen(
-            ["bash", str(ROOT / "scripts" / "run_scenario.sh"),
-             str(ROOT / "scenarios" / f"{name}.yaml"), "--out", str(tmp_path / ns.strip("/")),
-             "--duration", str(DURATION), "--namespace", ns],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+            [
+                "bash",
+                str(ROOT / "scripts" / "run_scenario.sh"),
+                str(ROOT / "scenarios" / f"{name}.yaml"),
+                "--out",
+                str(tmp_path / ns.strip("/")),
+                "--duration",
+                str(DURATION),
+                "--namespace",
+                ns,
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=env,
+        )
     outs = {}
     for ns, p in procs.items():
         try:

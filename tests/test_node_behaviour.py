@@ -34,15 +34,22 @@ class Arm:
         self.state_pub = node.create_publisher(self.JS, "/joint_states", QOS_RELIABLE(10))
         self.Ref = T("trajectory_msgs/msg/MultiDOFJointTrajectory")
         self.ref_pub = node.create_publisher(self.Ref, "/reference", QOS_RELIABLE(100))
-        self.dist_pub = (node.create_publisher(T("geometry_msgs/msg/AccelStamped"), "/disturbance",
-                                               QOS_RELIABLE(100)) if with_disturbance else None)
+        self.dist_pub = (
+            node.create_publisher(
+                T("geometry_msgs/msg/AccelStamped"), "/disturbance", QOS_RELIABLE(100)
+            )
+            if with_disturbance
+            else None
+        )
         self.cmds = Collector(node, "std_msgs/msg/Float64MultiArray", "/effort_controller/commands")
         self.diag = Collector(node, "diagnostic_msgs/msg/DiagnosticArray", "/diagnostics")
         self.ready = Ready(node)
 
     def matched(self) -> bool:
-        return (self.cmds.sub.get_publisher_count() >= 1
-                and self.state_pub.get_subscription_count() >= 1)
+        return (
+            self.cmds.sub.get_publisher_count() >= 1
+            and self.state_pub.get_subscription_count() >= 1
+        )
 
     def unmatched(self) -> list[str]:
         return [] if self.matched() else ["arm"]
@@ -52,8 +59,11 @@ class Arm:
 
     def send_state(self, t_ns: int, q: np.ndarray, names: list[str] | None = None) -> None:
         names = names or NAMES
-        self.state_pub.publish(joint_state_from_numpy(self.JS, names, q, np.zeros(len(q)),
-                                                      np.zeros(len(q)), stamp_ns=t_ns))
+        self.state_pub.publish(
+            joint_state_from_numpy(
+                self.JS, names, q, np.zeros(len(q)), np.zeros(len(q)), stamp_ns=t_ns
+            )
+        )
 
     def send_reference(self, t_ns: int, r: np.ndarray) -> None:
         T = rt.get_message_type
@@ -83,10 +93,18 @@ def test_realtime_controller_runs_without_any_disturbance_publisher_and_diagnost
     from robot_model import RobotModel
 
     with runtime():
-        nodes, objs = make_suite(scenario_args("puma_butterfly", "-p", "lockstep:=false",
-                                               "-p", "control_rate_hz:=200.0",
-                                               "-p", "diagnostics_window:=0.3"),
-                                 which=("rnn_controller",))
+        nodes, objs = make_suite(
+            scenario_args(
+                "puma_butterfly",
+                "-p",
+                "lockstep:=false",
+                "-p",
+                "control_rate_hz:=200.0",
+                "-p",
+                "diagnostics_window:=0.3",
+            ),
+            which=("rnn_controller",),
+        )
         ctrl = objs["rnn_controller"]
         assert not ctrl.need_omega
         arm_node = rt.create_node("arm")
@@ -113,8 +131,11 @@ def test_realtime_controller_runs_without_any_disturbance_publisher_and_diagnost
             return False
 
         # Normal control: fresh states and references; the level must come back to OK.
-        assert wait_until(lambda: feed() or (ctrl.counts["instants"] > n0 + 20
-                                             and _levels(arm)[-1] == 0), nodes, 15)
+        assert wait_until(
+            lambda: feed() or (ctrl.counts["instants"] > n0 + 20 and _levels(arm)[-1] == 0),
+            nodes,
+            15,
+        )
         st = arm.diag.msgs[-1].status[0]
         values = {kv.key: kv.value for kv in st.values}
         assert values["last_problem"]  # the last problem is kept as a value
@@ -134,11 +155,20 @@ def test_lockstep_controller_still_waits_for_the_disturbance_of_each_instant() -
 
 def test_realtime_plant_stamps_with_its_clock_and_reports_the_effort_it_applies() -> None:
     with runtime():
-        nodes, objs = make_suite(scenario_args("planar_circle", "-p", "lockstep:=false",
-                                               "-p", "expected_nodes:=[spy]",
-                                               "-p", "stale_command_timeout:=0.02",
-                                               "-p", "duration:=5.0"),
-                                 which=("plant_sim",))
+        nodes, objs = make_suite(
+            scenario_args(
+                "planar_circle",
+                "-p",
+                "lockstep:=false",
+                "-p",
+                "expected_nodes:=[spy]",
+                "-p",
+                "stale_command_timeout:=0.02",
+                "-p",
+                "duration:=5.0",
+            ),
+            which=("plant_sim",),
+        )
         plant = objs["plant_sim"]
         spy = rt.create_node("spy")
         F = rt.get_message_type("std_msgs/msg/Float64MultiArray")
@@ -187,9 +217,20 @@ def _env() -> dict[str, str]:
 def test_a_typo_in_a_node_section_is_named_with_the_closest_known_names(tmp_path: Path) -> None:
     f = tmp_path / "typo.yaml"
     f.write_text("rnn_controller:\n  ros__parameters:\n    alpah: 21.0\n    robot: puma560\n")
-    p = subprocess.run([str(BIN / "rnn_controller"), "--ros-args", "--params-file", str(f),
-                        "-p", "match_timeout:=0.2"], capture_output=True, text=True, timeout=120,
-                       env=_env())
+    p = subprocess.run(
+        [
+            str(BIN / "rnn_controller"),
+            "--ros-args",
+            "--params-file",
+            str(f),
+            "-p",
+            "match_timeout:=0.2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=_env(),
+    )
     lines = [ln for ln in (p.stdout + p.stderr).splitlines() if "alpah" in ln]
     assert len(lines) == 1, p.stdout + p.stderr
     assert "unknown parameter 'alpah'" in lines[0] and "'alpha'" in lines[0]
@@ -203,10 +244,20 @@ def test_a_signal_while_waiting_for_peers_stops_the_node_at_once(sig: signal.Sig
     traceback, exit 0, well before the timeout. Started with SIGINT ignored, as a background
     job of a non-interactive shell is."""
     proc = subprocess.Popen(
-        [str(BIN / "rnn_controller"), "--ros-args", "--params-file",
-         str(ROOT / "scenarios" / "puma_butterfly.yaml"), "-p", "match_timeout:=60.0"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(),
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+        [
+            str(BIN / "rnn_controller"),
+            "--ros-args",
+            "--params-file",
+            str(ROOT / "scenarios" / "puma_butterfly.yaml"),
+            "-p",
+            "match_timeout:=60.0",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_env(),
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    )
     try:
         # Wait until it is in the matching phase (its start-up info line is printed before).
         assert proc.stderr is not None
@@ -225,16 +276,27 @@ def test_a_signal_while_waiting_for_peers_stops_the_node_at_once(sig: signal.Sig
     assert proc.returncode == 0, err
     assert "Traceback" not in err
     assert [ln for ln in err.splitlines() if ln.strip()] == [
-        f"rnn_controller: stopped by {sig.name} during start-up"]
+        f"rnn_controller: stopped by {sig.name} during start-up"
+    ]
 
 
 def test_a_missing_robot_file_is_reported_as_missing(tmp_path: Path) -> None:
-    p = subprocess.run([str(BIN / "rnn_controller"), "--ros-args", "-p",
-                        f"robot_description_file:={tmp_path / 'nope.urdf'}"],
-                       capture_output=True, text=True, timeout=120, env=_env())
+    p = subprocess.run(
+        [
+            str(BIN / "rnn_controller"),
+            "--ros-args",
+            "-p",
+            f"robot_description_file:={tmp_path / 'nope.urdf'}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=_env(),
+    )
     assert p.returncode == 2
     assert p.stderr.strip().splitlines()[-1] == (
-        f"rnn_controller: error: robot_description_file '{tmp_path / 'nope.urdf'}': no such file")
+        f"rnn_controller: error: robot_description_file '{tmp_path / 'nope.urdf'}': no such file"
+    )
 
 
 def test_the_scenario_loader_accepts_every_key_the_nodes_declare(tmp_path: Path) -> None:
@@ -242,15 +304,27 @@ def test_the_scenario_loader_accepts_every_key_the_nodes_declare(tmp_path: Path)
     from experiments.scenario import ScenarioError, load_scenario
 
     base = (ROOT / "scenarios" / "puma_butterfly.yaml").read_text()
-    extra = {"plant_sim": ["stale_command_timeout: 0.1", "command_topic: /x/commands",
-                           "match_timeout: 5.0", "expected_nodes: [a, b]", "publish_clock: false"],
-             "rnn_controller": ["reference_timeout: 0.1", "command_topic: /x/commands",
-                                "disturbance_required: false", "diagnostics_window: 2.0"]}
+    extra = {
+        "plant_sim": [
+            "stale_command_timeout: 0.1",
+            "command_topic: /x/commands",
+            "match_timeout: 5.0",
+            "expected_nodes: [a, b]",
+            "publish_clock: false",
+        ],
+        "rnn_controller": [
+            "reference_timeout: 0.1",
+            "command_topic: /x/commands",
+            "disturbance_required: false",
+            "diagnostics_window: 2.0",
+        ],
+    }
     text = base
     for node, lines in extra.items():
-        text = text.replace(f"{node}:\n  ros__parameters:\n",
-                            f"{node}:\n  ros__parameters:\n"
-                            + "".join(f"    {ln}\n" for ln in lines))
+        text = text.replace(
+            f"{node}:\n  ros__parameters:\n",
+            f"{node}:\n  ros__parameters:\n" + "".join(f"    {ln}\n" for ln in lines),
+        )
     f = tmp_path / "s.yaml"
     f.write_text(text)
     load_scenario(f)
@@ -279,9 +353,12 @@ def test_stamped_buffer_survives_a_far_future_stamp() -> None:
 
 def test_a_failing_control_instant_still_sends_the_safe_command() -> None:
     with runtime():
-        nodes, objs = make_suite(scenario_args("puma_butterfly", "-p", "lockstep:=false",
-                                               "-p", "control_rate_hz:=200.0"),
-                                 which=("rnn_controller",))
+        nodes, objs = make_suite(
+            scenario_args(
+                "puma_butterfly", "-p", "lockstep:=false", "-p", "control_rate_hz:=200.0"
+            ),
+            which=("rnn_controller",),
+        )
         ctrl = objs["rnn_controller"]
         arm_node = rt.create_node("arm")
         arm = Arm(arm_node, with_disturbance=False)
@@ -313,32 +390,52 @@ def test_a_failing_control_instant_still_sends_the_safe_command() -> None:
         assert wait_until(lambda: 2 in _levels(arm), nodes, 10)
 
 
-@pytest.mark.parametrize("node,param", [
-    ("rnn_controller", "state_timeout:=-1.0"), ("rnn_controller", "reference_timeout:=-1.0"),
-    ("plant_sim", "duration:=-5.0"), ("plant_sim", "command_timeout:=-1.0"),
-    ("plant_sim", "stale_command_timeout:=-1.0"),
-])
+@pytest.mark.parametrize(
+    "node,param",
+    [
+        ("rnn_controller", "state_timeout:=-1.0"),
+        ("rnn_controller", "reference_timeout:=-1.0"),
+        ("plant_sim", "duration:=-5.0"),
+        ("plant_sim", "command_timeout:=-1.0"),
+        ("plant_sim", "stale_command_timeout:=-1.0"),
+    ],
+)
 def test_a_timeout_or_duration_that_would_disable_a_safety_behaviour_is_refused(
-        node: str, param: str) -> None:
-    p = subprocess.run([str(BIN / node), "--ros-args", "--params-file",
-                        str(ROOT / "scenarios" / "puma_butterfly.yaml"), "-p", param],
-                       capture_output=True, text=True, timeout=120, env=_env())
+    node: str, param: str
+) -> None:
+    p = subprocess.run(
+        [
+            str(BIN / node),
+            "--ros-args",
+            "--params-file",
+            str(ROOT / "scenarios" / "puma_butterfly.yaml"),
+            "-p",
+            param,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=_env(),
+    )
     assert p.returncode == 2
     name = param.split(":=")[0]
     assert p.stderr.strip().splitlines()[-1] == (
-        f"{node}: error: parameter {name!r} must be > 0, got -{param.split(':=-')[1]}")
+        f"{node}: error: parameter {name!r} must be > 0, got -{param.split(':=-')[1]}"
+    )
 
 
-@pytest.mark.parametrize("exe", ["rnn_controller", "plant_sim", "trajectory_publisher",
-                                 "disturbance_injector"])
+@pytest.mark.parametrize(
+    "exe", ["rnn_controller", "plant_sim", "trajectory_publisher", "disturbance_injector"]
+)
 def test_help_prints_every_parameter_and_starts_nothing(exe: str) -> None:
     import importlib
 
     schema = importlib.import_module(f"{exe}.node").SCHEMA
     env = _env()
     env["ROS_DOMAIN_ID"] = "not-a-domain"  # would fail if it started DDS
-    p = subprocess.run([str(BIN / exe), "--help"], capture_output=True, text=True, timeout=60,
-                       env=env)
+    p = subprocess.run(
+        [str(BIN / exe), "--help"], capture_output=True, text=True, timeout=60, env=env
+    )
     assert p.returncode == 0 and p.stderr == ""
     assert p.stdout.startswith(f"usage: {exe} ")
     listed = {ln.split()[0] for ln in p.stdout.splitlines() if ln.startswith("  ")}
@@ -346,8 +443,12 @@ def test_help_prints_every_parameter_and_starts_nothing(exe: str) -> None:
 
 
 def test_parameter_tables_in_msgs_conventions_are_current() -> None:
-    p = subprocess.run([sys.executable, str(ROOT / "scripts" / "gen_param_docs.py"), "--check"],
-                       capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "gen_param_docs.py"), "--check"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 0, p.stderr
 
 
@@ -366,8 +467,9 @@ def _set(client_node, target: str, *params) -> list:  # noqa: ANN001
     return list(future.result().results)
 
 
-def test_gains_and_limits_can_be_tuned_on_a_running_controller_and_bad_sets_change_nothing(
-        ) -> None:
+def test_gains_and_limits_can_be_tuned_on_a_running_controller_and_bad_sets_change_nothing() -> (
+    None
+):
     """Live tuning over ~/set_parameters: invalid sets (a negative gain, lower > upper, a
     limit wider than the robot file's, a wrong type, a read-only name) are refused with a
     reason and change nothing; a valid one is applied between two instants and republished
@@ -378,14 +480,21 @@ def test_gains_and_limits_can_be_tuned_on_a_running_controller_and_bad_sets_chan
 
     DOUBLE, DOUBLE_ARRAY, STRING = 3, 8, 4
     with runtime():
-        nodes, objs = make_suite(scenario_args("puma_butterfly", "-p", "lockstep:=false",
-                                               "-p", "control_rate_hz:=200.0"),
-                                 which=("rnn_controller",))
+        nodes, objs = make_suite(
+            scenario_args(
+                "puma_butterfly", "-p", "lockstep:=false", "-p", "control_rate_hz:=200.0"
+            ),
+            which=("rnn_controller",),
+        )
         ctrl = objs["rnn_controller"]
         arm_node = rt.create_node("arm")
         arm = Arm(arm_node, with_disturbance=False)
-        configs = Collector(arm_node, "std_msgs/msg/String", "/rnn_controller/config",
-                            rt.qos_profile_transient_local)
+        configs = Collector(
+            arm_node,
+            "std_msgs/msg/String",
+            "/rnn_controller/config",
+            rt.qos_profile_transient_local,
+        )
         start_nodes([ctrl, arm], nodes + [arm_node], timeout=20)
         nodes = nodes + [arm_node]
         model = RobotModel.from_name("puma560")
@@ -418,8 +527,9 @@ def test_gains_and_limits_can_be_tuned_on_a_running_controller_and_bad_sets_chan
         assert ctrl.loop.config.gains.alpha == 40.0 and ctrl.controller.config.gains.alpha == 40.0
         assert ctrl.node.get_parameter("alpha").value == 40.0
         assert json.loads(configs.msgs[0].data)["parameters"]["alpha"] == 21.0
-        assert wait_until(lambda: json.loads(configs.msgs[-1].data)["parameters"]["alpha"]
-                          == 40.0, nodes, 10)
+        assert wait_until(
+            lambda: json.loads(configs.msgs[-1].data)["parameters"]["alpha"] == 40.0, nodes, 10
+        )
         n1 = ctrl.counts["instants"]
         assert wait_until(lambda: feed() or ctrl.counts["instants"] > n1 + 10, nodes, 15)
         for m in arm.cmds.msgs:
@@ -433,16 +543,18 @@ def test_the_whole_path_is_published_once_latched_for_viewers() -> None:
     from trajectory_publisher.paths import make_path
 
     with runtime():
-        nodes, objs = make_suite(scenario_args("puma_butterfly", "-p", "lockstep:=false",
-                                               "-p", "path_preview:=2.0"),
-                                 which=("trajectory_publisher",))
+        nodes, objs = make_suite(
+            scenario_args("puma_butterfly", "-p", "lockstep:=false", "-p", "path_preview:=2.0"),
+            which=("trajectory_publisher",),
+        )
         tp = objs["trajectory_publisher"]
         spy = rt.create_node("spy")
         Collector(spy, "trajectory_msgs/msg/MultiDOFJointTrajectory", "/reference")  # a peer
         start_nodes([tp], nodes + [spy], timeout=20)
         late = rt.create_node("viewer")  # subscribes after it was published
-        paths = Collector(late, "nav_msgs/msg/Path", "/trajectory_publisher/path",
-                          rt.qos_profile_transient_local)
+        paths = Collector(
+            late, "nav_msgs/msg/Path", "/trajectory_publisher/path", rt.qos_profile_transient_local
+        )
         assert wait_until(lambda: len(paths.msgs) == 1, nodes + [spy, late], 10)
     msg = paths.msgs[0]
     assert msg.header.frame_id == "world" and len(msg.poses) == 201
@@ -455,38 +567,60 @@ def test_a_controller_without_a_robot_file_takes_the_urdf_the_plant_latches() ->
     """As on a ROS 2 arm (robot_state_publisher latches robot_description): the plant latches
     the URDF it loaded; a controller given no robot waits for it and loads the same robot."""
     with runtime():
-        nodes, objs = make_suite(scenario_args("planar_circle", "-p", "lockstep:=false",
-                                               "-p", "expected_nodes:=[rnn_controller]"),
-                                 which=("plant_sim",))
+        nodes, objs = make_suite(
+            scenario_args(
+                "planar_circle", "-p", "lockstep:=false", "-p", "expected_nodes:=[rnn_controller]"
+            ),
+            which=("plant_sim",),
+        )
         plant = objs["plant_sim"]
         viewer = rt.create_node("viewer")
-        got = Collector(viewer, "std_msgs/msg/String", "/robot_description",
-                        rt.qos_profile_transient_local)
+        got = Collector(
+            viewer, "std_msgs/msg/String", "/robot_description", rt.qos_profile_transient_local
+        )
         assert wait_until(lambda: len(got.msgs) == 1, nodes + [viewer], 10)
         assert got.msgs[0].data == plant.model.urdf_path.read_text()
         from rnn_controller.node import RnnControllerNode
 
         # A URDF carries no sidecar: tip frame and task are given, as for any URDF.
-        ctrl_node = rt.create_node("rnn_controller", args=["x", "--ros-args", "-p", "tip_frame:=tip",
-                                                           "-p", "task:=xy", "-p", "lockstep:=false"])
+        ctrl_node = rt.create_node(
+            "rnn_controller",
+            args=[
+                "x",
+                "--ros-args",
+                "-p",
+                "tip_frame:=tip",
+                "-p",
+                "task:=xy",
+                "-p",
+                "lockstep:=false",
+            ],
+        )
         ctrl = RnnControllerNode(ctrl_node)  # spins itself until the URDF is there
         assert ctrl.model.n == 4 and ctrl.model.joint_names == plant.model.joint_names
         assert ctrl.model.task == plant.model.task
 
 
 def test_no_robot_and_nothing_on_the_graph_is_one_clear_line() -> None:
-    p = subprocess.run([str(BIN / "rnn_controller"), "--ros-args", "-p", "match_timeout:=0.5"],
-                       capture_output=True, text=True, timeout=120, env=_env())
+    p = subprocess.run(
+        [str(BIN / "rnn_controller"), "--ros-args", "-p", "match_timeout:=0.5"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=_env(),
+    )
     assert p.returncode == 2
     assert p.stderr.strip().splitlines()[-1] == (
         "rnn_controller: error: no robot: set robot, robot_description_file or robot_description, "
-        "or publish the URDF on /robot_description (nothing came within 0.5 s)")
+        "or publish the URDF on /robot_description (nothing came within 0.5 s)"
+    )
 
 
 def test_rnn_record_help_prints_usage_and_starts_nothing() -> None:
     env = _env()
     env["ROS_DOMAIN_ID"] = "not-a-domain"  # would fail if it started DDS
-    p = subprocess.run([str(BIN / "rnn-record"), "--help"], capture_output=True, text=True,
-                       timeout=60, env=env)
+    p = subprocess.run(
+        [str(BIN / "rnn-record"), "--help"], capture_output=True, text=True, timeout=60, env=env
+    )
     assert p.returncode == 0 and p.stderr == ""
     assert p.stdout.startswith("usage: rnn-record [--ros-args")

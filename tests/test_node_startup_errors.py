@@ -12,24 +12,51 @@ ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
 
 
-@pytest.mark.parametrize(("exe", "args", "match"), [
-    ("rnn_controller", ["-p", "robot:=ur3"], "unknown robot 'ur3'"),
-    ("rnn_controller", ["-p", "robot:=puma560", "-p", "tip_frame:=gripper"], "gripper"),
-    ("plant_sim", ["-p", "robot_description_file:=no/such/arm.urdf", "-p", "tip_frame:=tool"], "arm.urdf"),
-    ("rnn_controller", ["-p", "robot:=puma560", "-p", "joints:=[joint1,joint9]"], "joint9"),
-    ("plant_sim", ["-p", "robot:=puma560", "-p", "initial_position:=[0.0,0.0]"],
-     "initial_position: expected 6 values"),
-    ("plant_sim", ["-p", "robot:=puma560", "-p", "integrator:=midpoint"], "parameter 'integrator' must be one of ['rk4', 'euler'], got 'midpoint'"),
-    ("rnn_controller", ["-p", "robot:=puma560", "-p", "alpha:=-1.0"], "parameter 'alpha'"),
-    ("rnn_controller", ["-p", "alpha:=fast"], "alpha"),
-    ("trajectory_publisher", ["-p", "path:=spiral"],
-     "parameter 'path' must be one of ['butterfly', 'triangle', 'circle', 'sampled'], got 'spiral'"),
-    ("disturbance_injector", ["-p", "kind:=storm"], "parameter 'kind' must be one of ['none', "),
-    ("rnn_controller", ["--params-file", "no/such/scenario.yaml"], "scenario.yaml"),
-])
+@pytest.mark.parametrize(
+    ("exe", "args", "match"),
+    [
+        ("rnn_controller", ["-p", "robot:=ur3"], "unknown robot 'ur3'"),
+        ("rnn_controller", ["-p", "robot:=puma560", "-p", "tip_frame:=gripper"], "gripper"),
+        (
+            "plant_sim",
+            ["-p", "robot_description_file:=no/such/arm.urdf", "-p", "tip_frame:=tool"],
+            "arm.urdf",
+        ),
+        ("rnn_controller", ["-p", "robot:=puma560", "-p", "joints:=[joint1,joint9]"], "joint9"),
+        (
+            "plant_sim",
+            ["-p", "robot:=puma560", "-p", "initial_position:=[0.0,0.0]"],
+            "initial_position: expected 6 values",
+        ),
+        (
+            "plant_sim",
+            ["-p", "robot:=puma560", "-p", "integrator:=midpoint"],
+            "parameter 'integrator' must be one of ['rk4', 'euler'], got 'midpoint'",
+        ),
+        ("rnn_controller", ["-p", "robot:=puma560", "-p", "alpha:=-1.0"], "parameter 'alpha'"),
+        ("rnn_controller", ["-p", "alpha:=fast"], "alpha"),
+        (
+            "trajectory_publisher",
+            ["-p", "path:=spiral"],
+            "parameter 'path' must be one of ['butterfly', 'triangle', 'circle', 'sampled'], got 'spiral'",
+        ),
+        (
+            "disturbance_injector",
+            ["-p", "kind:=storm"],
+            "parameter 'kind' must be one of ['none', ",
+        ),
+        ("rnn_controller", ["--params-file", "no/such/scenario.yaml"], "scenario.yaml"),
+    ],
+)
 def test_start_up_errors_are_one_clear_line(exe: str, args: list[str], match: str) -> None:
-    r = subprocess.run([str(BIN / exe), "--ros-args", *args], capture_output=True, text=True, timeout=60,
-                       cwd=ROOT, check=False)
+    r = subprocess.run(
+        [str(BIN / exe), "--ros-args", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ROOT,
+        check=False,
+    )
     assert r.returncode == 2, r.stderr
     err = [ln for ln in r.stderr.splitlines() if ln.strip() and "[INFO]" not in ln]
     assert len(err) == 1, r.stderr

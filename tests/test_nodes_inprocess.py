@@ -9,7 +9,16 @@ import numpy as np
 import pytest
 
 import ros2_runtime as rt
-from node_harness import ROOT, Collector, make_suite, records, runtime, scenario_args, start_nodes, wait_until
+from node_harness import (
+    ROOT,
+    Collector,
+    make_suite,
+    records,
+    runtime,
+    scenario_args,
+    start_nodes,
+    wait_until,
+)
 from ros2_runtime.convert import joint_state_from_numpy
 from ros2_runtime.suite import QOS_RELIABLE, Ready, set_stamp
 
@@ -23,7 +32,9 @@ def sim_run(name: str, duration: float):  # noqa: ANN201
     return run(build_setup(sc))
 
 
-@pytest.mark.parametrize("name", ["planar_circle", "puma_triangle_constant", "puma_butterfly_linear_plantside"])
+@pytest.mark.parametrize(
+    "name", ["planar_circle", "puma_triangle_constant", "puma_butterfly_linear_plantside"]
+)
 def test_lockstep_nodes_in_one_process_give_the_simulators_numbers(name: str) -> None:
     duration = 0.4
     with runtime():
@@ -32,7 +43,9 @@ def test_lockstep_nodes_in_one_process_give_the_simulators_numbers(name: str) ->
         col = Collector(spy, "std_msgs/msg/Float64MultiArray", "/rnn_controller/state")
         start_nodes(list(objs.values()), nodes, timeout=20)
         plant = objs["plant_sim"]
-        assert wait_until(lambda: plant.done and len(col.msgs) >= plant.steps, nodes + [spy], timeout=60)
+        assert wait_until(
+            lambda: plant.done and len(col.msgs) >= plant.steps, nodes + [spy], timeout=60
+        )
         assert plant.exit_code == 0
         recs = records(col.msgs)
     ts = sim_run(name, duration)
@@ -55,16 +68,24 @@ class FakeArm:
         self.node = node
         self.JS = T("sensor_msgs/msg/JointState")
         self.state_pub = node.create_publisher(self.JS, "/joint_states", QOS_RELIABLE(10))
-        self.ref_pub = node.create_publisher(T("trajectory_msgs/msg/MultiDOFJointTrajectory"), "/reference",
-                                             QOS_RELIABLE(100))
-        self.dist_pub = node.create_publisher(T("geometry_msgs/msg/AccelStamped"), "/disturbance", QOS_RELIABLE(100))
+        self.ref_pub = node.create_publisher(
+            T("trajectory_msgs/msg/MultiDOFJointTrajectory"), "/reference", QOS_RELIABLE(100)
+        )
+        self.dist_pub = node.create_publisher(
+            T("geometry_msgs/msg/AccelStamped"), "/disturbance", QOS_RELIABLE(100)
+        )
         self.cmds = Collector(node, "std_msgs/msg/Float64MultiArray", "/effort_controller/commands")
         self.diag = Collector(node, "diagnostic_msgs/msg/DiagnosticArray", "/diagnostics")
         self.ready = Ready(node)
 
     def matched(self) -> bool:
-        return all(p.get_subscription_count() >= 1 for p in (self.state_pub, self.ref_pub, self.dist_pub)) \
+        return (
+            all(
+                p.get_subscription_count() >= 1
+                for p in (self.state_pub, self.ref_pub, self.dist_pub)
+            )
             and self.cmds.sub.get_publisher_count() >= 1
+        )
 
     def unmatched(self) -> list[str]:
         return [] if self.matched() else ["fake arm endpoints"]
@@ -76,9 +97,16 @@ class FakeArm:
         from trajectory_publisher.node import fill_reference
 
         T = rt.get_message_type
-        types = {"point": T("trajectory_msgs/msg/MultiDOFJointTrajectoryPoint"),
-                 "transform": T("geometry_msgs/msg/Transform"), "twist": T("geometry_msgs/msg/Twist")}
-        self.ref_pub.publish(fill_reference(T("trajectory_msgs/msg/MultiDOFJointTrajectory")(), t_ns, r, rd, rdd, types))
+        types = {
+            "point": T("trajectory_msgs/msg/MultiDOFJointTrajectoryPoint"),
+            "transform": T("geometry_msgs/msg/Transform"),
+            "twist": T("geometry_msgs/msg/Twist"),
+        }
+        self.ref_pub.publish(
+            fill_reference(
+                T("trajectory_msgs/msg/MultiDOFJointTrajectory")(), t_ns, r, rd, rdd, types
+            )
+        )
 
     def send_disturbance(self, t_ns: int, w) -> None:  # noqa: ANN001
         msg = rt.get_message_type("geometry_msgs/msg/AccelStamped")()
@@ -87,18 +115,24 @@ class FakeArm:
         self.dist_pub.publish(msg)
 
     def send_state(self, t_ns: int, names, q, v) -> None:  # noqa: ANN001
-        self.state_pub.publish(joint_state_from_numpy(self.JS, names, q, v, np.zeros(len(names)), stamp_ns=t_ns))
+        self.state_pub.publish(
+            joint_state_from_numpy(self.JS, names, q, v, np.zeros(len(names)), stamp_ns=t_ns)
+        )
 
 
 def _controller_and_arm(extra: tuple[str, ...] = ()):  # noqa: ANN202
-    nodes, objs = make_suite(scenario_args("puma_butterfly_sine", *extra), which=("rnn_controller",))
+    nodes, objs = make_suite(
+        scenario_args("puma_butterfly_sine", *extra), which=("rnn_controller",)
+    )
     arm_node = rt.create_node("fake_arm")
     arm = FakeArm(arm_node)
     start_nodes([objs["rnn_controller"], arm], nodes + [arm_node], timeout=20)
     return nodes + [arm_node], objs["rnn_controller"], arm
 
 
-def test_joint_states_with_shuffled_names_and_an_extra_joint_give_the_right_effort_per_joint() -> None:
+def test_joint_states_with_shuffled_names_and_an_extra_joint_give_the_right_effort_per_joint() -> (
+    None
+):
     from robot_model import RobotModel
     from rnn_controller.controller import Controller, Reference
 
@@ -114,7 +148,11 @@ def test_joint_states_with_shuffled_names_and_an_extra_joint_give_the_right_effo
             q = rng.uniform(-1, 1, 6)
             v = rng.uniform(-0.5, 0.5, 6)
             r_d = model.forward_kinematics(q) + rng.uniform(-0.01, 0.01, 3)
-            rd, rdd, w = rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.1, 0.1, 3), rng.uniform(0, 0.01, 3)
+            rd, rdd, w = (
+                rng.uniform(-0.1, 0.1, 3),
+                rng.uniform(-0.1, 0.1, 3),
+                rng.uniform(0, 0.01, 3),
+            )
             order = rng.permutation(7)
             all_names = np.array(names + ["gripper_finger"])[order]
             all_q = np.append(q, 0.33)[order]
@@ -134,9 +172,9 @@ def test_missing_joint_and_malformed_states_are_dropped_with_a_safe_command_not_
         nodes, ctrl, arm = _controller_and_arm()
         names = [f"joint{i}" for i in range(1, 7)]
         bad = [
-            (names[:5], np.zeros(5), np.zeros(5)),                  # joint6 missing
-            (names, np.full(6, np.nan), np.zeros(6)),               # NaN
-            (names + ["x"], np.zeros(6), np.zeros(6)),              # unequal lengths (6 positions, 7 names)
+            (names[:5], np.zeros(5), np.zeros(5)),  # joint6 missing
+            (names, np.full(6, np.nan), np.zeros(6)),  # NaN
+            (names + ["x"], np.zeros(6), np.zeros(6)),  # unequal lengths (6 positions, 7 names)
         ]
         for k, (n, q, v) in enumerate(bad):
             msg = arm.JS()
@@ -152,14 +190,26 @@ def test_missing_joint_and_malformed_states_are_dropped_with_a_safe_command_not_
             assert d.shape == (6,) and np.all(np.isfinite(d)) and np.all(np.abs(d) <= lim)
         assert ctrl.counts["dropped_states"] == 3
         ctrl.publish_diagnostics()
-        assert wait_until(lambda: any(s.level in (2, b"\x02") for a in arm.diag.msgs for s in a.status), nodes, 10)
+        assert wait_until(
+            lambda: any(s.level in (2, b"\x02") for a in arm.diag.msgs for s in a.status), nodes, 10
+        )
 
 
 def test_stale_joint_states_switch_to_the_safe_command_and_recover() -> None:
     # Real-time mode on the wall clock: a timer at 200 Hz, a state timeout of 50 ms.
     with runtime():
-        nodes, ctrl, arm = _controller_and_arm(("-p", "lockstep:=false", "-p", "control_rate_hz:=200.0",
-                                                "-p", "state_timeout:=0.05", "-p", "reference_timeout:=10.0"))
+        nodes, ctrl, arm = _controller_and_arm(
+            (
+                "-p",
+                "lockstep:=false",
+                "-p",
+                "control_rate_hz:=200.0",
+                "-p",
+                "state_timeout:=0.05",
+                "-p",
+                "reference_timeout:=10.0",
+            )
+        )
         from robot_model import RobotModel
 
         model = RobotModel.from_name("puma560")
@@ -180,15 +230,19 @@ def test_stale_joint_states_switch_to_the_safe_command_and_recover() -> None:
         # States stop: within state_timeout the controller switches to the safe command.
         assert wait_until(lambda: ctrl.counts["stale"] > stale0 and ctrl.stale.reported, nodes, 10)
         _M, g = model.dynamics(q, np.zeros(6))
-        np.testing.assert_allclose(np.asarray(arm.cmds.msgs[-1].data), np.clip(g, -40, 40), atol=1e-9)
+        np.testing.assert_allclose(
+            np.asarray(arm.cmds.msgs[-1].data), np.clip(g, -40, 40), atol=1e-9
+        )
 
 
 def test_realtime_publisher_on_the_wall_clock_starts_the_path_at_its_start() -> None:
     from trajectory_publisher.paths import make_path
 
     with runtime():
-        nodes, objs = make_suite(scenario_args("puma_butterfly", "-p", "lockstep:=false"),
-                                 which=("trajectory_publisher",))
+        nodes, objs = make_suite(
+            scenario_args("puma_butterfly", "-p", "lockstep:=false"),
+            which=("trajectory_publisher",),
+        )
         spy = rt.create_node("spy")
         col = Collector(spy, "trajectory_msgs/msg/MultiDOFJointTrajectory", "/reference")
         start_nodes(list(objs.values()), nodes + [spy], timeout=20)
@@ -214,17 +268,25 @@ def test_two_suites_in_namespaces_share_a_domain_without_crossing() -> None:
         nodes, objs, cols = [], [], {}
         spy = rt.create_node("spy")
         for ns, name in runs.items():
-            n, o = make_suite(scenario_args(name, "-p", f"duration:={duration}", "-r",
-                                            f"__ns:={ns}"))
+            n, o = make_suite(
+                scenario_args(name, "-p", f"duration:={duration}", "-r", f"__ns:={ns}")
+            )
             nodes += n
             objs.append(o)
-            cols[ns] = Collector(spy, "std_msgs/msg/Float64MultiArray", f"{ns}/rnn_controller/state")
+            cols[ns] = Collector(
+                spy, "std_msgs/msg/Float64MultiArray", f"{ns}/rnn_controller/state"
+            )
         bare = Collector(spy, "sensor_msgs/msg/JointState", "/joint_states")
         start_nodes([x for o in objs for x in o.values()], nodes, timeout=30)
         plants = [o["plant_sim"] for o in objs]
-        assert wait_until(lambda: all(p.done for p in plants)
-                          and all(len(c.msgs) >= plants[0].steps for c in cols.values()),
-                          nodes + [spy], timeout=90)
+        assert wait_until(
+            lambda: (
+                all(p.done for p in plants)
+                and all(len(c.msgs) >= plants[0].steps for c in cols.values())
+            ),
+            nodes + [spy],
+            timeout=90,
+        )
         assert [p.exit_code for p in plants] == [0, 0]
         assert objs[0]["plant_sim"].node.get_fully_qualified_name() == "/left/plant_sim"
         recs = {ns: records(c.msgs) for ns, c in cols.items()}
@@ -237,13 +299,16 @@ def test_two_suites_in_namespaces_share_a_domain_without_crossing() -> None:
 
 
 def test_scheduled_parameter_changes_apply_at_the_same_instant_in_process_and_over_services(
-        tmp_path) -> None:  # noqa: ANN001
+    tmp_path,
+) -> None:  # noqa: ANN001
     """parameter_changes: rnn-sim applies them to its controller, the lock-step plant sets them
     over the controller's ~/set_parameters before the state of that instant: same numbers."""
     text = (ROOT / "scenarios" / "puma_butterfly.yaml").read_text()
-    text = text.replace("/**/plant_sim:\n  ros__parameters:\n",
-                        "/**/plant_sim:\n  ros__parameters:\n    parameter_changes: "
-                        "['0.15 rnn_controller alpha 40.0', '0.25 rnn_controller gamma 5.0']\n")
+    text = text.replace(
+        "/**/plant_sim:\n  ros__parameters:\n",
+        "/**/plant_sim:\n  ros__parameters:\n    parameter_changes: "
+        "['0.15 rnn_controller alpha 40.0', '0.25 rnn_controller gamma 5.0']\n",
+    )
     f = tmp_path / "tuned.yaml"
     f.write_text(text)
     duration = 0.4
@@ -253,8 +318,9 @@ def test_scheduled_parameter_changes_apply_at_the_same_instant_in_process_and_ov
         col = Collector(spy, "std_msgs/msg/Float64MultiArray", "/rnn_controller/state")
         start_nodes(list(objs.values()), nodes, timeout=20)
         plant = objs["plant_sim"]
-        assert wait_until(lambda: plant.done and len(col.msgs) >= plant.steps, nodes + [spy],
-                          timeout=60)
+        assert wait_until(
+            lambda: plant.done and len(col.msgs) >= plant.steps, nodes + [spy], timeout=60
+        )
         assert plant.exit_code == 0
         assert objs["rnn_controller"].node.get_parameter("gamma").value == 5.0
         recs = records(col.msgs)
@@ -264,4 +330,4 @@ def test_scheduled_parameter_changes_apply_at_the_same_instant_in_process_and_ov
     np.testing.assert_array_equal(tau, ts.tau)
     k = 150  # the first instant with t ≥ 0.15 s: before it the runs agree, after it they do not
     np.testing.assert_array_equal(ts.tau[:k], plain.tau[:k])
-    assert not np.array_equal(ts.tau[k:k + 5], plain.tau[k:k + 5])
+    assert not np.array_equal(ts.tau[k : k + 5], plain.tau[k : k + 5])

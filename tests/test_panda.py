@@ -95,8 +95,9 @@ def _run_checked(name: str) -> dict[str, float]:
         o = ctrl.step(t, q, v, Reference(ps.r, ps.rd, ps.rdd), None)
         assert o.tau_preclip is not None and not o.safe and not o.recovering, k
         worst["qdd"] = max(worst["qdd"], float(np.max(np.maximum(o.qdd - a_hi, a_lo - o.qdd))))
-        worst["tau"] = max(worst["tau"], float(np.max(np.maximum(o.tau_preclip - t_hi,
-                                                                 t_lo - o.tau_preclip))))
+        worst["tau"] = max(
+            worst["tau"], float(np.max(np.maximum(o.tau_preclip - t_hi, t_lo - o.tau_preclip)))
+        )
         worst["qd"] = max(worst["qd"], float(np.max(np.maximum(v - v_hi, v_lo - v))))
         worst["q"] = max(worst["q"], float(np.max(np.maximum(q - q_hi, q_lo - q))))
         if t >= setup.scenario.transient:
@@ -123,7 +124,8 @@ def test_panda_instants_match_the_exact_solver(panda: RobotModel) -> None:
     setup = build_setup(_scenario("panda_butterfly"))
     exact = build_setup(_scenario("panda_butterfly"))
     exact.controller = type(exact.controller)(
-        exact.model, dataclasses.replace(exact.controller.config, solver="exact"))
+        exact.model, dataclasses.replace(exact.controller.config, solver="exact")
+    )
     for k in range(200):
         t = k * 1e-3
         q, v = setup.plant.q, setup.plant.v
@@ -143,11 +145,22 @@ def test_panda_four_process_lockstep_run_gives_rnn_sims_metrics(tmp_path: Path) 
 
     duration = 6.0  # past the 5 s transient, so the after-transient metrics are defined
     out = tmp_path / "panda"
-    r = subprocess.run(["bash", str(ROOT / "scripts" / "run_scenario.sh"),
-                        str(ROOT / "scenarios" / "panda_triangle.yaml"),
-                        "--duration", str(duration),
-                        "--out", str(out)], capture_output=True, text=True, timeout=600,
-                       env=dict(os.environ), check=False)
+    r = subprocess.run(
+        [
+            "bash",
+            str(ROOT / "scripts" / "run_scenario.sh"),
+            str(ROOT / "scenarios" / "panda_triangle.yaml"),
+            "--duration",
+            str(duration),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=dict(os.environ),
+        check=False,
+    )
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     live = json.loads((out / "metrics.json").read_text())
     ref = compute_metrics(run(build_setup(_scenario("panda_triangle", duration))))
@@ -183,8 +196,11 @@ _URDF = """<?xml version="1.0"?>
 
 
 def _two_link(tmp_path: Path, j1: str) -> RobotModel:
-    limit = ('<limit lower="-100" upper="100" effort="50" velocity="3"/>' if j1 == "revolute"
-             else '<limit effort="50" velocity="3"/>')
+    limit = (
+        '<limit lower="-100" upper="100" effort="50" velocity="3"/>'
+        if j1 == "revolute"
+        else '<limit effort="50" velocity="3"/>'
+    )
     f = tmp_path / f"two_link_{j1}.urdf"
     f.write_text(_URDF.format(j1=j1, limit=limit), encoding="utf-8")
     return RobotModel(f, tip_frame="tip")
@@ -204,17 +220,22 @@ def test_a_continuous_joint_is_one_angle_with_the_revolute_joints_dynamics(tmp_p
         pairs = ((tc.r, tr.r), (tc.J, tr.J), (tc.Jdot_v, tr.Jdot_v), (tc.M, tr.M), (tc.h, tr.h))
         for x, y in pairs:
             np.testing.assert_allclose(x, y, atol=1e-12)
-        np.testing.assert_allclose(cont.inverse_dynamics(q, v, a), rev.inverse_dynamics(q, v, a),
-                                   atol=1e-12)
-        np.testing.assert_allclose(cont.forward_dynamics(q, v, tau),
-                                   rev.forward_dynamics(q, v, tau), atol=1e-10)
+        np.testing.assert_allclose(
+            cont.inverse_dynamics(q, v, a), rev.inverse_dynamics(q, v, a), atol=1e-12
+        )
+        np.testing.assert_allclose(
+            cont.forward_dynamics(q, v, tau), rev.forward_dynamics(q, v, tau), atol=1e-10
+        )
     # Independent check of the (cos, sin) encoding: Pinocchio's own configuration.
     q = np.array([2.5, 0.3])
     qp = np.array([np.cos(2.5), np.sin(2.5), 0.3])
     data = cont.pin_model.createData()
     pin.framesForwardKinematics(cont.pin_model, data, qp)
-    np.testing.assert_allclose(cont.forward_kinematics(q),
-                               data.oMf[cont.pin_model.getFrameId("tip")].translation, atol=1e-14)
+    np.testing.assert_allclose(
+        cont.forward_kinematics(q),
+        data.oMf[cont.pin_model.getFrameId("tip")].translation,
+        atol=1e-14,
+    )
     # Integration keeps counting turns instead of wrapping into (−π, π].
     np.testing.assert_allclose(cont.integrate([3.0, 0.0], [1.0, 0.5], 0.5), [3.5, 0.25])
 
@@ -229,8 +250,9 @@ def test_a_continuous_joint_runs_under_the_controller_with_angle_bounds_given(
     # No angle limit in the URDF: the controller's θ± must be given, and saying so is one error.
     with pytest.raises(ConfigError, match="position_lower"):
         ControllerConfig.from_params(cont, {})
-    cfg = ControllerConfig.from_params(cont, {"position_lower": [-10.0, -2.0],
-                                              "position_upper": [10.0, 2.0]})
+    cfg = ControllerConfig.from_params(
+        cont, {"position_lower": [-10.0, -2.0], "position_upper": [10.0, 2.0]}
+    )
     ctrl = Controller(cont, cfg)
     q, v = np.array([3.5, 0.4]), np.zeros(2)
     ref = Reference(cont.forward_kinematics(q), np.zeros(3), np.zeros(3))
@@ -240,7 +262,9 @@ def test_a_continuous_joint_runs_under_the_controller_with_angle_bounds_given(
 
 def test_other_multi_dof_joints_are_refused_with_one_clear_error(tmp_path: Path) -> None:
     f = tmp_path / "floating.urdf"
-    f.write_text(_URDF.format(j1="floating", limit="").replace('<axis xyz="0 0 1"/>', "", 1),
-                 encoding="utf-8")
+    f.write_text(
+        _URDF.format(j1="floating", limit="").replace('<axis xyz="0 0 1"/>', "", 1),
+        encoding="utf-8",
+    )
     with pytest.raises(RobotFileError, match=r"joint 'j1' .*only 1-DoF joints"):
         RobotModel(f, tip_frame="tip")

@@ -20,8 +20,14 @@ SCHEME10 = sorted(p.stem for p in SC.glob("*.yaml") if "scheme" not in p.stem)
 # 5 Nm at joint 1, beyond τ⁺ = 2 Nm: not rejectable, and box ∩ torque rows becomes empty.
 # The torque bounds still hold there (tested below); the acceleration box yields.
 OVERPOWERED = {"planar_circle_constant_plantside", "planar_circle_random_plantside"}
-OTHERS = ["puma_butterfly_scheme11", "puma_triangle_scheme11", "puma_butterfly_constant_scheme22",
-          "puma_triangle_constant_scheme22", "puma_butterfly_linear_scheme22", "puma_triangle_linear_scheme22"]
+OTHERS = [
+    "puma_butterfly_scheme11",
+    "puma_triangle_scheme11",
+    "puma_butterfly_constant_scheme22",
+    "puma_triangle_constant_scheme22",
+    "puma_butterfly_linear_scheme22",
+    "puma_triangle_linear_scheme22",
+]
 
 
 def _run(name: str):  # noqa: ANN202
@@ -43,8 +49,12 @@ def test_scenario_files_are_what_the_generator_writes() -> None:
     import subprocess
     import sys
 
-    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "gen_scenarios.py"), "--check"],
-                       capture_output=True, text=True, check=False)
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "gen_scenarios.py"), "--check"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert r.returncode == 0, r.stderr
 
 
@@ -56,7 +66,9 @@ def test_scheme10_keeps_commanded_acceleration_and_torque_within_bounds(runs, na
 
 
 @pytest.mark.parametrize("name", sorted(OVERPOWERED))
-def test_torque_stays_within_bounds_even_when_the_disturbance_overpowers_the_arm(runs, name: str) -> None:  # noqa: ANN001
+def test_torque_stays_within_bounds_even_when_the_disturbance_overpowers_the_arm(
+    runs, name: str
+) -> None:  # noqa: ANN001
     ts, m = runs[name]
     assert m["max_violation"]["torque"] <= 1e-9
     assert m["tracking_error_max"] > 0.05  # really overpowered: this is not a tracking run
@@ -70,8 +82,9 @@ def test_undisturbed_runs_respect_every_bound(runs, name: str) -> None:  # noqa:
     assert v["acceleration"] <= 1e-6 and v["torque"] <= 1e-6
 
 
-@pytest.mark.parametrize(("name", "bound"), [("puma_butterfly", 2e-4), ("puma_triangle", 2e-4),
-                                             ("planar_circle", 1e-4)])
+@pytest.mark.parametrize(
+    ("name", "bound"), [("puma_butterfly", 2e-4), ("puma_triangle", 2e-4), ("planar_circle", 1e-4)]
+)
 def test_scheme10_tracks_after_the_transient(runs, name: str, bound: float) -> None:  # noqa: ANN001
     # Paper: tracking error at the 1e-4 level (Figs. 1, 2, 5), judged after the 5 s transient.
     _ts, m = runs[name]
@@ -80,7 +93,9 @@ def test_scheme10_tracks_after_the_transient(runs, name: str, bound: float) -> N
 
 
 @pytest.mark.parametrize("path", ["butterfly", "triangle"])
-def test_velocity_level_scheme11_blows_through_the_acceleration_level_bounds_at_start(runs, path: str) -> None:  # noqa: ANN001
+def test_velocity_level_scheme11_blows_through_the_acceleration_level_bounds_at_start(
+    runs, path: str
+) -> None:  # noqa: ANN001
     # Paper: up to ±200 rad/s² and ±600 Nm at the start (Figs. 1e-f, 2e-f). The implied θ̈ is
     # (θ̇_cmd − θ̇)/Δt, so its peak scales with 1/Δt; here Δt = 1 ms.
     ts, m = runs[f"puma_{path}_scheme11"]
@@ -93,7 +108,9 @@ def test_velocity_level_scheme11_blows_through_the_acceleration_level_bounds_at_
 
 
 @pytest.mark.parametrize("path", ["butterfly", "triangle"])
-def test_constant_disturbance_in_b0_scheme22_keeps_a_steady_error_scheme10_removes_it(runs, path: str) -> None:  # noqa: ANN001
+def test_constant_disturbance_in_b0_scheme22_keeps_a_steady_error_scheme10_removes_it(
+    runs, path: str
+) -> None:  # noqa: ANN001
     _, m10 = runs[f"puma_{path}_constant"]
     _, m22 = runs[f"puma_{path}_constant_scheme22"]
     # (22): the PD loop settles at e = ω/δ1 = √3/21 ≈ 0.082 m; (10): the integral removes it.
@@ -103,7 +120,9 @@ def test_constant_disturbance_in_b0_scheme22_keeps_a_steady_error_scheme10_remov
 
 
 @pytest.mark.parametrize("path", ["butterfly", "triangle"])
-def test_constant_disturbance_acting_on_the_puma_defeats_scheme10_until_the_recovery(runs, path: str) -> None:  # noqa: ANN001
+def test_constant_disturbance_acting_on_the_puma_defeats_scheme10_until_the_recovery(
+    runs, path: str
+) -> None:  # noqa: ANN001
     # The same ω = (1, 1, 1) m/s² that (10) removes when it enters b0 (test above), acting on the
     # robot (θ̈ += J⁺ω): rejecting it drives the self-motion (joint 4 past θ⁺) until the task
     # is infeasible inside the bounds; (10) alone loses the path there (README), the recovery
@@ -127,13 +146,16 @@ def test_linear_disturbance_scheme22_error_grows_scheme10_stays_bounded(runs, pa
     i10 = int(np.searchsorted(ts22.t, 10.0))
     assert e22[-1] > 1.8 * e22[i10]  # (22): e ≈ ω(t)/δ1 grows with t
     assert e10[-1] < 1.05 * e10[i10]  # (10): the ramp leaves a constant error ≈ rate/γ
-    assert e10[int(np.searchsorted(ts10.t, 5.0)):].max() < 3e-3
+    assert e10[int(np.searchsorted(ts10.t, 5.0)) :].max() < 3e-3
     assert e22[-1] > 10 * e10[-1]
 
 
 def test_planar_circle_holds_the_papers_torque_bounds_and_reaches_them(runs) -> None:  # noqa: ANN001
     ts, m = runs["planar_circle"]
-    lo, hi = np.array(ts.meta["limits"]["torque_lower"]), np.array(ts.meta["limits"]["torque_upper"])
+    lo, hi = (
+        np.array(ts.meta["limits"]["torque_lower"]),
+        np.array(ts.meta["limits"]["torque_upper"]),
+    )
     assert np.all(lo == -0.3) and np.all(hi == 2.0)
     assert m["max_violation"]["torque"] == 0.0
     at_hi = ts.tau >= hi - 1e-6
@@ -158,8 +180,13 @@ def test_planar_setup_as_printed_is_inconsistent() -> None:
     worst = 0.0
     for t in np.linspace(0.0, 4 * np.pi, 24):
         target = np.array([0.5 + 0.1 * np.cos(0.5 * t), 0.3 + 0.1 * np.sin(0.5 * t)])
-        best = min(minimize(lambda q: float(np.sum((arm.forward_kinematics(q) - target) ** 2)),
-                            np.random.default_rng(s).uniform(-0.9, 0.9, 4),
-                            bounds=[(-0.9, 0.9)] * 4).fun for s in range(6))
+        best = min(
+            minimize(
+                lambda q: float(np.sum((arm.forward_kinematics(q) - target) ** 2)),
+                np.random.default_rng(s).uniform(-0.9, 0.9, 4),
+                bounds=[(-0.9, 0.9)] * 4,
+            ).fun
+            for s in range(6)
+        )
         worst = max(worst, float(np.sqrt(best)))
     assert worst > 0.01  # some point of the circle is more than 1 cm out of reach

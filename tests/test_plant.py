@@ -34,11 +34,17 @@ def held_rhs(model: RobotModel, tau: np.ndarray, omega: np.ndarray | None = None
     return f
 
 
-def reference_step(model: RobotModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float,
-                   omega: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def reference_step(
+    model: RobotModel,
+    q: np.ndarray,
+    v: np.ndarray,
+    tau: np.ndarray,
+    dt: float,
+    omega: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     sol = solve_ivp(held_rhs(model, tau, omega), (0.0, dt), np.concatenate([q, v]), **TOL)
     assert sol.success, sol.message
-    return sol.y[:model.n, -1], sol.y[model.n:, -1]
+    return sol.y[: model.n, -1], sol.y[model.n :, -1]
 
 
 def puma() -> RobotModel:
@@ -49,6 +55,7 @@ Q0_PUMA = np.array([0.0, 0.7854, 3.1416, 0.0, 0.7854, 0.0])
 
 
 # -- (a) the closed loop against a converged solution ------------------------------------------
+
 
 def closed_loop(duration: float, advance) -> np.ndarray:  # noqa: ANN001
     """The PUMA butterfly under scheme (10) for ``duration`` s with the plant ``advance``
@@ -94,6 +101,7 @@ def test_closed_loop_puma_matches_the_converged_solution(duration: float) -> Non
 
 # -- (b) fourth order ------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("omega", [None, np.array([0.5, -0.3, 1.0])])
 def test_rk4_converges_at_fourth_order_and_euler_at_first(omega: np.ndarray | None) -> None:
     model = puma()
@@ -119,6 +127,7 @@ def test_rk4_converges_at_fourth_order_and_euler_at_first(omega: np.ndarray | No
 
 # -- (c) energy ------------------------------------------------------------------------------
 
+
 def test_free_planar_arm_keeps_its_kinetic_energy() -> None:
     arm = RobotModel.from_name("planar4", gravity=[0.0, 0.0, 0.0])
     q0 = np.array([np.pi / 2, -np.pi / 3, -np.pi / 4, 0.0])
@@ -142,6 +151,7 @@ def test_free_planar_arm_keeps_its_kinetic_energy() -> None:
 
 
 # -- (d) ω acts through J⁺ -------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("name", ["puma560", "planar4"])
 def test_omega_shifts_the_task_acceleration_by_omega(name: str) -> None:
@@ -184,16 +194,20 @@ def test_mean_acceleration_is_the_velocity_change_over_the_step() -> None:
 
 # -- (e) unusable input ----------------------------------------------------------------------
 
-@pytest.mark.parametrize(("tau", "omega", "dt", "match"), [
-    ([np.nan, 0, 0, 0, 0, 0], None, 0.001, "effort command: values must be finite"),
-    ([0, 0, np.inf, 0, 0, 0], None, 0.001, "effort command: values must be finite"),
-    ([0, 0, 0], None, 0.001, "effort command: expected 6 values"),
-    ([[0] * 6], None, 0.001, "effort command: expected 6 values"),
-    ([0] * 6, [0.0, 1.0], 0.001, "disturbance ω: expected 3 values"),
-    ([0] * 6, [0.0, np.nan, 1.0], 0.001, "disturbance ω: values must be finite"),
-    ([0] * 6, None, 0.0, "dt must be positive"),
-    ([0] * 6, None, np.nan, "dt must be positive"),
-])
+
+@pytest.mark.parametrize(
+    ("tau", "omega", "dt", "match"),
+    [
+        ([np.nan, 0, 0, 0, 0, 0], None, 0.001, "effort command: values must be finite"),
+        ([0, 0, np.inf, 0, 0, 0], None, 0.001, "effort command: values must be finite"),
+        ([0, 0, 0], None, 0.001, "effort command: expected 6 values"),
+        ([[0] * 6], None, 0.001, "effort command: expected 6 values"),
+        ([0] * 6, [0.0, 1.0], 0.001, "disturbance ω: expected 3 values"),
+        ([0] * 6, [0.0, np.nan, 1.0], 0.001, "disturbance ω: values must be finite"),
+        ([0] * 6, None, 0.0, "dt must be positive"),
+        ([0] * 6, None, np.nan, "dt must be positive"),
+    ],
+)
 def test_unusable_commands_raise_plant_error_and_change_nothing(tau, omega, dt, match: str) -> None:  # noqa: ANN001
     plant = Plant(puma(), Q0_PUMA)
     with pytest.raises(PlantError, match=match):
@@ -202,17 +216,21 @@ def test_unusable_commands_raise_plant_error_and_change_nothing(tau, omega, dt, 
     assert plant.t == 0.0
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [
-    ({"integrator": "midpoint"}, "integrator: expected one of rk4, euler"),
-    ({"substeps": 0}, "substeps must be an integer"),
-    ({"substeps": 1.5}, "substeps must be an integer"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"integrator": "midpoint"}, "integrator: expected one of rk4, euler"),
+        ({"substeps": 0}, "substeps must be an integer"),
+        ({"substeps": 1.5}, "substeps must be an integer"),
+    ],
+)
 def test_unusable_settings_raise_plant_error(kwargs: dict, match: str) -> None:
     with pytest.raises(PlantError, match=match):
         Plant(puma(), Q0_PUMA, **kwargs)
 
 
 # -- the actual θ̈ in the run record ---------------------------------------------------------
+
 
 def short_run(name: str, duration: float = 0.5):  # noqa: ANN201
     import dataclasses

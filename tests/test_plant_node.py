@@ -34,8 +34,10 @@ class FakeController:
 
 
 def _plant(*extra: str):  # noqa: ANN202
-    nodes, objs = make_suite(scenario_args("planar_circle", "-p", "expected_nodes:=[fake_controller]", *extra),
-                             which=("plant_sim",))
+    nodes, objs = make_suite(
+        scenario_args("planar_circle", "-p", "expected_nodes:=[fake_controller]", *extra),
+        which=("plant_sim",),
+    )
     n = rt.create_node("fake_controller")
     fake = FakeController(n, realtime=True)
     start_nodes([objs["plant_sim"], fake], nodes + [n], timeout=20)
@@ -69,13 +71,21 @@ def test_lockstep_without_commands_stops_with_a_message() -> None:
 
 def test_realtime_stale_command_falls_back_to_zero_torque() -> None:
     with runtime():
-        nodes, plant, fake = _plant("-p", "lockstep:=false", "-p", "stale_command:=zero",
-                                    "-p", "stale_command_timeout:=0.02",
-                                    "-p", "duration:=5.0")
+        nodes, plant, fake = _plant(
+            "-p",
+            "lockstep:=false",
+            "-p",
+            "stale_command:=zero",
+            "-p",
+            "stale_command_timeout:=0.02",
+            "-p",
+            "duration:=5.0",
+        )
         fake.send([2.0, 0.0, 0.0, 0.0])
         assert wait_until(lambda: plant.tau_stamp is not None, nodes, 5)
         k0 = plant.k
         assert wait_until(lambda: plant.k > k0 + 200, nodes, 10)
+
         # Joint 1 was driven while the command was fresh; afterwards zero torque: with no gravity
         # in the plane the arm coasts, so its kinetic energy ½θ̇ᵀMθ̇ stays (up to integration error).
         def energy() -> float:

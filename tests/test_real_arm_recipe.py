@@ -46,15 +46,34 @@ TIP = "tool"
 CONTROLLER_JOINTS = ["joint4", "joint2", "joint6", "joint1", "joint5", "joint3"]
 #: The hardware's order, as its joint_state_broadcaster reports it, with a joint not controlled
 #: (a gripper with a position interface only: NaN velocity and effort).
-HARDWARE_JOINTS = ["joint3", "joint5", "gripper_finger_joint", "joint1", "joint6", "joint2",
-                   "joint4"]
+HARDWARE_JOINTS = [
+    "joint3",
+    "joint5",
+    "gripper_finger_joint",
+    "joint1",
+    "joint6",
+    "joint2",
+    "joint4",
+]
 #: Offsets of the held posture from the scenario's initial one [rad], distinct per joint.
-OFFSETS = {"joint1": 0.05, "joint2": -0.1, "joint3": 0.15, "joint4": -0.2, "joint5": 0.25,
-           "joint6": -0.3, "gripper_finger_joint": 0.02}
+OFFSETS = {
+    "joint1": 0.05,
+    "joint2": -0.1,
+    "joint3": 0.15,
+    "joint4": -0.2,
+    "joint5": 0.25,
+    "joint6": -0.3,
+    "gripper_finger_joint": 0.02,
+}
 COMMAND_TOPIC = "/arm_standin_effort_controller/commands"
 #: Placeholder of README's recipe → what this test runs.
-PLACEHOLDERS = ("my_task.yaml", "my_arm.urdf", "tool0", "[j1,j2,j3,j4,j5,j6,j7]",
-                "/my_effort_controller/commands")
+PLACEHOLDERS = (
+    "my_task.yaml",
+    "my_arm.urdf",
+    "tool0",
+    "[j1,j2,j3,j4,j5,j6,j7]",
+    "/my_effort_controller/commands",
+)
 WINDOW_COMMANDS = 3000  # counted after the first command
 WINDOW_TIMEOUT_S = 30.0  # i.e. at least 100 commands/s: a broad band around 1 kHz
 START_TIMEOUT_S = 120.0
@@ -86,8 +105,16 @@ def substitute(line: str, values: dict[str, str]) -> str:
 def fresh_shell_env() -> dict[str, str]:
     """What a user's fresh shell has: no virtualenv, no project variables; only the DDS
     settings that keep this test on loopback and on its own domain (tests/conftest.py)."""
-    keep = ("HOME", "LANG", "LC_ALL", "TMPDIR", "USER", "CYCLONEDDS_URI", "ROS_DOMAIN_ID",
-            "ROS_AUTOMATIC_DISCOVERY_RANGE")
+    keep = (
+        "HOME",
+        "LANG",
+        "LC_ALL",
+        "TMPDIR",
+        "USER",
+        "CYCLONEDDS_URI",
+        "ROS_DOMAIN_ID",
+        "ROS_AUTOMATIC_DISCOVERY_RANGE",
+    )
     env = {k: os.environ[k] for k in keep if k in os.environ}
     env["PATH"] = "/usr/local/bin:/usr/bin:/bin"
     return env
@@ -118,8 +145,9 @@ class UrdfModel:
     """Serial-chain kinematics, joint-space inertia M(q) and gravity torque g(q) of a URDF
     (revolute and fixed joints), with joint vectors in a given joint order. SI units."""
 
-    def __init__(self, urdf: Path, joints: list[str], armature: dict[str, float],
-                 gravity: np.ndarray) -> None:
+    def __init__(
+        self, urdf: Path, joints: list[str], armature: dict[str, float], gravity: np.ndarray
+    ) -> None:
         root = ET.parse(urdf).getroot()
         self.joints = list(joints)
         self.gravity = np.asarray(gravity, dtype=float)
@@ -141,8 +169,13 @@ class UrdfModel:
             com = _vec(origin.get("xyz") if origin is not None else None)
             i = inertial.find("inertia")
             g = {k: float(i.get(k, 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
-            inertia = np.array([[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]],
-                                [g["ixz"], g["iyz"], g["izz"]]])
+            inertia = np.array(
+                [
+                    [g["ixx"], g["ixy"], g["ixz"]],
+                    [g["ixy"], g["iyy"], g["iyz"]],
+                    [g["ixz"], g["iyz"], g["izz"]],
+                ]
+            )
             mass = float(inertial.find("mass").get("value"))
             self.links[link.get("name")] = (mass, com, rc @ inertia @ rc.T)
 
@@ -221,7 +254,7 @@ def record_fields(msg: Float64MultiArray) -> dict[str, np.ndarray]:
     data = np.asarray(msg.data, dtype=float)
     at = msg.layout.data_offset
     for d in msg.layout.dim:
-        out[d.label] = data[at:at + d.size]
+        out[d.label] = data[at : at + d.size]
         at += d.size
     return out
 
@@ -299,25 +332,38 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
 
     params = tmp_path / "task.yaml"
     scenario = write_params(params)
-    initial = dict(zip([f"joint{i}" for i in range(1, 7)],
-                       node_section(scenario, "plant_sim")["initial_position"]))
+    initial = dict(
+        zip(
+            [f"joint{i}" for i in range(1, 7)],
+            node_section(scenario, "plant_sim")["initial_position"],
+        )
+    )
     held = {j: float(initial.get(j, 0.0)) + OFFSETS[j] for j in HARDWARE_JOINTS}
-    values = {"my_task.yaml": shlex.quote(str(params)), "my_arm.urdf": shlex.quote(str(URDF)),
-              "tool0": TIP, "[j1,j2,j3,j4,j5,j6,j7]": "[" + ",".join(CONTROLLER_JOINTS) + "]",
-              "/my_effort_controller/commands": COMMAND_TOPIC}
+    values = {
+        "my_task.yaml": shlex.quote(str(params)),
+        "my_arm.urdf": shlex.quote(str(URDF)),
+        "tool0": TIP,
+        "[j1,j2,j3,j4,j5,j6,j7]": "[" + ",".join(CONTROLLER_JOINTS) + "]",
+        "/my_effort_controller/commands": COMMAND_TOPIC,
+    }
     lines = [substitute(line, values) for line in recipe]
 
     side = yaml.safe_load(SIDECAR.read_text())
-    model = UrdfModel(URDF, CONTROLLER_JOINTS, side.get("armature", {}),
-                      np.array(side["gravity"], dtype=float))
+    model = UrdfModel(
+        URDF, CONTROLLER_JOINTS, side.get("armature", {}), np.array(side["gravity"], dtype=float)
+    )
     n = len(CONTROLLER_JOINTS)
     q_held = np.array([held[j] for j in CONTROLLER_JOINTS])
     tau_max = np.array([model.limits[j] for j in CONTROLLER_JOINTS])
     _, g_held = model.terms(q_held)
 
     commands, records = Inbox(), Inbox()
-    arm = ArmStandin(int(os.environ["ROS_DOMAIN_ID"]), held, rate_hz=1000.0,
-                     position_only=["gripper_finger_joint"])
+    arm = ArmStandin(
+        int(os.environ["ROS_DOMAIN_ID"]),
+        held,
+        rate_hz=1000.0,
+        position_only=["gripper_finger_joint"],
+    )
     arm.listen(COMMAND_TOPIC, commands.put)
     arm.listen("/rnn_controller/state", records.put)
     arm.start()
@@ -326,39 +372,51 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     t0 = time.monotonic()
 
     def tail() -> str:
-        return "\n".join(f"--- {p.name} (exit {q.poll()}):\n{p.read_text()[-3000:]}"
-                         for p, q in zip(logs, procs))
+        return "\n".join(
+            f"--- {p.name} (exit {q.poll()}):\n{p.read_text()[-3000:]}" for p, q in zip(logs, procs)
+        )
 
     try:
         for line, log in zip(lines, logs):  # as typed into a shell in the project's root
             with log.open("w") as fh:
-                procs.append(subprocess.Popen(["bash", "-c", "exec " + line], cwd=ROOT,
-                                              env=fresh_shell_env(), stdout=fh,
-                                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL))
+                procs.append(
+                    subprocess.Popen(
+                        ["bash", "-c", "exec " + line],
+                        cwd=ROOT,
+                        env=fresh_shell_env(),
+                        stdout=fh,
+                        stderr=subprocess.STDOUT,
+                        stdin=subprocess.DEVNULL,
+                    )
+                )
 
         def first(samples: list) -> bool:
             return bool(samples) or any(p.poll() is not None for p in procs)
 
-        assert commands.wait(first, START_TIMEOUT_S) and commands.samples, \
+        assert commands.wait(first, START_TIMEOUT_S) and commands.samples, (
             f"no command on {COMMAND_TOPIC} within {START_TIMEOUT_S:g} s\n{tail()}"
+        )
         t_first = commands.samples[0][0]
         print(f"\nfirst command {t_first - t0:.2f} s after the recipe's processes started")
         start_count = len(commands.samples)
 
         def window(samples: list) -> bool:
-            return (len(samples) >= start_count + WINDOW_COMMANDS
-                    or any(p.poll() is not None for p in procs))
+            return len(samples) >= start_count + WINDOW_COMMANDS or any(
+                p.poll() is not None for p in procs
+            )
 
         commands.wait(window, WINDOW_TIMEOUT_S)
         with commands.cond:
-            got = commands.samples[start_count:start_count + WINDOW_COMMANDS]
-        assert len(got) == WINDOW_COMMANDS, \
+            got = commands.samples[start_count : start_count + WINDOW_COMMANDS]
+        assert len(got) == WINDOW_COMMANDS, (
             f"{len(got)} commands in {WINDOW_TIMEOUT_S:g} s after the first one\n{tail()}"
+        )
         span = got[-1][0] - got[0][0]
         rate = (len(got) - 1) / span
         control_rate = float(scenario["/**"]["ros__parameters"]["control_rate_hz"])
-        print(f"{len(got)} commands in {span:.2f} s: {rate:.0f} /s "
-              f"(control rate {control_rate:g} Hz)")
+        print(
+            f"{len(got)} commands in {span:.2f} s: {rate:.0f} /s (control rate {control_rate:g} Hz)"
+        )
         # One per control period: a timer cannot run faster than its period on average.
         assert len(got) - 1 <= 1.1 * control_rate * span + 20, (len(got), span)
         running = [p.poll() is None for p in procs]
@@ -377,8 +435,10 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
     assert data.shape[1:] == (n,), {len(m.data) for m in cmds}
     assert np.all(np.isfinite(data))
     assert np.all(np.abs(data) <= tau_max), np.abs(data).max(axis=0)
-    layouts = {(tuple((d.label, d.size, d.stride) for d in m.layout.dim), m.layout.data_offset)
-               for m in cmds}
+    layouts = {
+        (tuple((d.label, d.size, d.stride) for d in m.layout.dim), m.layout.data_offset)
+        for m in cmds
+    }
     assert layouts == {((("joints", n, n),), 0)}, layouts
 
     # The records: the stand-in's posture in the controller's order, the stamps it sent, the
@@ -398,20 +458,27 @@ def test_readme_real_arm_recipe_drives_a_standin_arm(tmp_path: Path) -> None:
         np.testing.assert_allclose(rec["r"], r_tip, atol=1e-9)
         if not np.any(rec["active_torque"]):
             unclipped += 1
-            np.testing.assert_allclose(rec["tau"], mass_matrix @ rec["qdd"] + g_held,
-                                       rtol=0, atol=1e-6)
+            np.testing.assert_allclose(
+                rec["tau"], mass_matrix @ rec["qdd"] + g_held, rtol=0, atol=1e-6
+            )
     assert unclipped >= len(recs) // 2, f"only {unclipped} of {len(recs)} instants unclipped"
 
     # data[i] ↔ joints[i]: every command is a record's τ, or the safe command (g(q) at rest; zero
     # before any joint state arrived).
     taus = {tuple(rec["tau"]) for rec in recs}
     safe = [g_held, np.zeros(n)]
-    stray = [row for row in data if tuple(row) not in taus
-             and not any(np.allclose(row, s, rtol=0, atol=1e-9) for s in safe)]
-    assert not stray, (f"{len(stray)} of {len(data)} commands are neither a record's τ nor "
-                       f"safe: {stray[:3]}")
+    stray = [
+        row
+        for row in data
+        if tuple(row) not in taus and not any(np.allclose(row, s, rtol=0, atol=1e-9) for s in safe)
+    ]
+    assert not stray, (
+        f"{len(stray)} of {len(data)} commands are neither a record's τ nor safe: {stray[:3]}"
+    )
     n_safe = sum(bool(np.allclose(row, g_held, rtol=0, atol=1e-9)) for row in data)
-    print(f"{len(cmds)} commands, {len(recs)} records ({unclipped} unclipped), "
-          f"{sum(tuple(r) in taus for r in data)} commands paired with a record, {n_safe} safe; "
-          f"stand-in: {arm.published / arm.running_s:.0f} states/s, longest gap "
-          f"{arm.max_gap_s * 1e3:.1f} ms")
+    print(
+        f"{len(cmds)} commands, {len(recs)} records ({unclipped} unclipped), "
+        f"{sum(tuple(r) in taus for r in data)} commands paired with a record, {n_safe} safe; "
+        f"stand-in: {arm.published / arm.running_s:.0f} states/s, longest gap "
+        f"{arm.max_gap_s * 1e3:.1f} ms"
+    )

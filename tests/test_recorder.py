@@ -444,14 +444,18 @@ def _same_fields(ours: object, theirs: object, where: str) -> int:
     if hasattr(ours, "__dataclass_fields__"):
         names = [k for k in ours.__dataclass_fields__ if k != "__msgtype__" and not k.isupper()]
         assert list(theirs.__slots__) == names, where
-        return sum(_same_fields(getattr(ours, k), getattr(theirs, k), f"{where}.{k}") for k in names)
+        return sum(
+            _same_fields(getattr(ours, k), getattr(theirs, k), f"{where}.{k}") for k in names
+        )
     if isinstance(ours, np.ndarray):
         ours = ours.tolist()
     if isinstance(theirs, (bytes, bytearray)) and not isinstance(ours, (bytes, bytearray)):
         theirs = list(theirs)
     if isinstance(ours, (list, tuple)):
         assert len(ours) == len(theirs), where
-        return sum(_same_fields(a, b, f"{where}[{i}]") for i, (a, b) in enumerate(zip(ours, theirs)))
+        return sum(
+            _same_fields(a, b, f"{where}[{i}]") for i, (a, b) in enumerate(zip(ours, theirs))
+        )
     if isinstance(ours, float) and np.isnan(ours):
         assert np.isnan(theirs), where
     else:
@@ -469,7 +473,9 @@ def decode_every_message_both_ways(mcap_files: list[Path]) -> tuple[int, int]:
     for f in mcap_files:
         with f.open("rb") as fh:
             reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-            for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            for schema, channel, message, decoded in reader.iter_decoded_messages(
+                log_time_order=False
+            ):
                 assert schema is not None and schema.encoding == "ros2msg"
                 ours = TS.deserialize_cdr(message.data, schema.name)
                 leaves += _same_fields(ours, decoded, f"{channel.topic}@{message.log_time}")
@@ -666,7 +672,7 @@ def test_restart_after_sigkill_goes_on_recording_into_the_same_bag(tmp_path: Pat
     st = [raw for _, raw in got["/rnn_controller/state"]]
     for stream, make in ((js, bag_peer.joint_state), (st, bag_peer.state_array)):
         run1 = stream[: len(stream) - sent2]
-        assert stream[len(run1):] == [make(sent1 + i).serialize() for i in range(sent2)]
+        assert stream[len(run1) :] == [make(sent1 + i).serialize() for i in range(sent2)]
         assert run1 == [make(i).serialize() for i in range(len(run1))]  # an in-order prefix
         lost = sent1 - len(run1)
         # What the kill cost: at most the open split's messages, never a closed file's.
@@ -721,7 +727,9 @@ def test_core_resume_continues_its_own_bag_and_refuses_any_other_folder(tmp_path
             BagRecorder(d, topics, split_duration=None, resume=True)
         assert sorted(p.name for p in d.rglob("*")) == listing  # nothing written or removed
 
-    refused(lambda d: (d / "notes.txt").write_text("x"), "not a bag written by bag_recorder .*notes")
+    refused(
+        lambda d: (d / "notes.txt").write_text("x"), "not a bag written by bag_recorder .*notes"
+    )
     refused(lambda d: (d / f"{d.name}_7.db3").write_text("x"), "another storage than mcap")
     refused(lambda d: (d / PARTIAL_DIR / "other_0").mkdir(parents=True), "other_0")
     refused(lambda d: (d / "metadata.yaml").write_text(

@@ -29,8 +29,14 @@ from robot_model import RobotModel
 
 ROOT = Path(__file__).resolve().parent.parent
 PUMA = ROOT / "scenarios" / "puma_butterfly.yaml"
-PAPER = {"position_lower": -4.0, "position_upper": 4.0, "velocity_lower": -4.0,
-         "velocity_upper": 4.0, "torque_lower": -40.0, "torque_upper": 40.0}
+PAPER = {
+    "position_lower": -4.0,
+    "position_upper": 4.0,
+    "velocity_lower": -4.0,
+    "velocity_upper": 4.0,
+    "torque_lower": -40.0,
+    "torque_upper": 40.0,
+}
 
 # Documented times (README "Recovery from anywhere") [s]: the reported start is inside its
 # angle limits for good within REPORTED_INSIDE_S and on the path for good within REPORTED_ON_PATH_S
@@ -96,8 +102,9 @@ def _max_share_lp(qp: QP10, b_ff: np.ndarray, u: np.ndarray) -> float | None:
 
 
 @pytest.mark.parametrize("seed", range(30))
-def test_scaled_task_takes_the_largest_reachable_share_of_the_feedback(puma: RobotModel,
-                                                                        seed: int) -> None:
+def test_scaled_task_takes_the_largest_reachable_share_of_the_feedback(
+    puma: RobotModel, seed: int
+) -> None:
     rng = np.random.default_rng(seed)
     cfg = ControllerConfig.from_params(puma, PAPER)
     q = rng.uniform(-3.0, 3.0, 6)
@@ -125,8 +132,9 @@ def _controller(model: RobotModel, **params) -> Controller:
 
 
 @pytest.mark.parametrize("seed", range(20))
-def test_scheme10_is_untouched_where_it_is_feasible_and_inside_the_limits(puma: RobotModel,
-                                                                          seed: int) -> None:
+def test_scheme10_is_untouched_where_it_is_feasible_and_inside_the_limits(
+    puma: RobotModel, seed: int
+) -> None:
     rng = np.random.default_rng(seed)
     on, off = _controller(puma), _controller(puma, recovery=False)
     q = rng.uniform(-1.0, 1.0, 6)

@@ -31,17 +31,33 @@ HANG_GUARD = 180.0  # [s] a broken script fails the test instead of hanging it
 
 def user_env(**extra: str) -> dict[str, str]:
     """What a user's fresh shell has, plus this test run's loopback DDS settings."""
-    env = {"HOME": os.environ.get("HOME", "/tmp"), "PATH": "/usr/bin:/bin",
-           "ROS_DOMAIN_ID": os.environ["ROS_DOMAIN_ID"], "CYCLONEDDS_URI": LOOPBACK_XML,
-           "RNN_ROS_BACKEND": "dds"}
+    env = {
+        "HOME": os.environ.get("HOME", "/tmp"),
+        "PATH": "/usr/bin:/bin",
+        "ROS_DOMAIN_ID": os.environ["ROS_DOMAIN_ID"],
+        "CYCLONEDDS_URI": LOOPBACK_XML,
+        "RNN_ROS_BACKEND": "dds",
+    }
     env.update(extra)
     return env
 
 
-def run(script: str, *args: str, env: dict[str, str] | None = None, cwd: Path | None = None,
-        timeout: float = HANG_GUARD) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["bash", str(SCRIPTS / script), *args], env=env or user_env(),
-                          cwd=cwd, capture_output=True, text=True, timeout=timeout, check=False)
+def run(
+    script: str,
+    *args: str,
+    env: dict[str, str] | None = None,
+    cwd: Path | None = None,
+    timeout: float = HANG_GUARD,
+) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        ["bash", str(SCRIPTS / script), *args],
+        env=env or user_env(),
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
 
 
 def lines(text: str) -> list[str]:
@@ -82,9 +98,11 @@ def stand_ins(tmp_path: Path) -> Path:
     bin_dir.mkdir(parents=True)
     for exe in CONSOLE_SCRIPTS:
         if exe == "ros2-dds":
-            body = ('echo "${ROS_DOMAIN_ID:-unset}" >> "$FAKE_LOG"\n'
-                    'if [ "$(wc -l < "$FAKE_LOG")" -le "${FAKE_BUSY:-0}" ]; then\n'
-                    '    printf "/plant_sim\\n/rnn_controller\\n/_ros2cli_1\\n"\nfi\n')
+            body = (
+                'echo "${ROS_DOMAIN_ID:-unset}" >> "$FAKE_LOG"\n'
+                'if [ "$(wc -l < "$FAKE_LOG")" -le "${FAKE_BUSY:-0}" ]; then\n'
+                '    printf "/plant_sim\\n/rnn_controller\\n/_ros2cli_1\\n"\nfi\n'
+            )
         else:
             body = f'echo "{exe}: error: stand-in, not the real node" >&2\nexit 3\n'
         (bin_dir / exe).write_text("#!/bin/sh\n" + body)
@@ -93,6 +111,7 @@ def stand_ins(tmp_path: Path) -> Path:
 
 
 # -- usage, arguments ---------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("script", ["run_node.sh", "run_scenario.sh", "record.sh"])
 def test_usage_is_the_comment_block_only(script: str) -> None:
@@ -108,8 +127,9 @@ def test_bad_duration_is_one_line_and_starts_nothing(tmp_path: Path, value: str)
     out = tmp_path / "out"
     r = run("run_scenario.sh", str(SCENARIO), "--out", str(out), "--duration", value)
     assert r.returncode == 2
-    assert lines(r.stderr) == [("run_scenario.sh: error: --duration expects a positive number "
-                                f"of seconds, got '{value}'")]
+    assert lines(r.stderr) == [
+        (f"run_scenario.sh: error: --duration expects a positive number of seconds, got '{value}'")
+    ]
     assert not out.exists()
 
 
@@ -120,45 +140,70 @@ def test_bad_options_are_one_line(args: list[str]) -> None:
     assert lines(r.stderr)[0].startswith("run_scenario.sh: error: ") and "(see --help)" in r.stderr
 
 
-@pytest.mark.parametrize("value, literal", [("2", "2.0"), ("1e3", "1000.0"), (".5", "0.5"),
-                                            ("2.", "2.0"), ("1.5e-1", "0.15")])
-def test_durations_become_ros_double_literals(stand_ins: Path, tmp_path: Path, value: str,
-                                              literal: str) -> None:
+@pytest.mark.parametrize(
+    "value, literal",
+    [("2", "2.0"), ("1e3", "1000.0"), (".5", "0.5"), ("2.", "2.0"), ("1.5e-1", "0.15")],
+)
+def test_durations_become_ros_double_literals(
+    stand_ins: Path, tmp_path: Path, value: str, literal: str
+) -> None:
     # The stand-in plant records its command line and fails; the other nodes wait for it.
     for exe in ("rnn-record", *NODES):
         (stand_ins / "bin" / exe).write_text("#!/bin/sh\nexec sleep 60\n")
     plant = stand_ins / "bin" / "plant_sim"
     plant.write_text('#!/bin/sh\necho "$@" > "$ARGS_LOG"\necho "plant_sim: error: x" >&2\nexit 3\n')
     log = tmp_path / "args"
-    r = run("run_scenario.sh", str(SCENARIO), "--out", str(tmp_path / "out"), "--duration", value,
-            env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds"),
-                         ARGS_LOG=str(log)))
+    r = run(
+        "run_scenario.sh",
+        str(SCENARIO),
+        "--out",
+        str(tmp_path / "out"),
+        "--duration",
+        value,
+        env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds"), ARGS_LOG=str(log)),
+    )
     assert r.returncode != 0
     assert f"-p duration:={literal} " in log.read_text() + " "
 
 
 # -- output directory -----------------------------------------------------------------------
 
+
 def test_uncreatable_out_is_refused_and_nothing_is_written(stand_ins: Path, tmp_path: Path) -> None:
     blocker = tmp_path / "a_file"
     blocker.write_text("user data\n")
     cwd = tmp_path / "cwd"
     cwd.mkdir()
-    r = run("run_scenario.sh", str(SCENARIO), "--out", str(blocker / "sub"), cwd=cwd,
-            env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")))
+    r = run(
+        "run_scenario.sh",
+        str(SCENARIO),
+        "--out",
+        str(blocker / "sub"),
+        cwd=cwd,
+        env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
+    )
     assert r.returncode == 2
     assert len(lines(r.stderr)) == 1 and "cannot create the output directory" in r.stderr
     assert blocker.read_text() == "user data\n"
     assert list(cwd.iterdir()) == [] and sorted(p.name for p in tmp_path.iterdir()) == [
-        "a_file", "cwd", "dds", "standins"]
+        "a_file",
+        "cwd",
+        "dds",
+        "standins",
+    ]
 
 
 def test_foreign_non_empty_out_is_refused_and_left_alone(stand_ins: Path, tmp_path: Path) -> None:
     out = tmp_path / "thesis"
     out.mkdir()
     (out / "chapter1.tex").write_text("precious\n")
-    r = run("run_scenario.sh", str(SCENARIO), "--out", str(out),
-            env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")))
+    r = run(
+        "run_scenario.sh",
+        str(SCENARIO),
+        "--out",
+        str(out),
+        env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
+    )
     assert r.returncode == 2
     assert len(lines(r.stderr)) == 1 and "not an output of run_scenario.sh" in r.stderr
     assert [p.name for p in out.iterdir()] == ["chapter1.tex"]
@@ -188,8 +233,13 @@ def test_earlier_own_output_is_replaced_but_nothing_else(stand_ins: Path, tmp_pa
     (out / "bag").mkdir()
     (out / "bag" / "bag_0.mcap").write_text("x")
     (out / "notes.txt").write_text("mine\n")  # added by the user after that run: not listed
-    r = run("run_scenario.sh", str(SCENARIO), "--out", str(out),
-            env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")))
+    r = run(
+        "run_scenario.sh",
+        str(SCENARIO),
+        "--out",
+        str(out),
+        env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
+    )
     assert r.returncode != 0  # the stand-in nodes fail
     assert not (out / "old.png").exists() and not (out / "bag").exists()
     assert (out / "notes.txt").read_text() == "mine\n"
@@ -199,10 +249,17 @@ def test_earlier_own_output_is_replaced_but_nothing_else(stand_ins: Path, tmp_pa
 
 # -- a failing node, with stand-ins ---------------------------------------------------------
 
+
 def test_first_failing_node_is_reported_with_its_own_line(stand_ins: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"
-    r = run("run_scenario.sh", str(SCENARIO), "--out", str(out), "--no-bag",
-            env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")))
+    r = run(
+        "run_scenario.sh",
+        str(SCENARIO),
+        "--out",
+        str(out),
+        "--no-bag",
+        env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
+    )
     assert r.returncode == 3
     assert "stand-in, not the real node" in r.stderr and "exited (code 3)" in r.stderr
     assert not any(alive(p) for p in started_pids(out))
@@ -210,10 +267,16 @@ def test_first_failing_node_is_reported_with_its_own_line(stand_ins: Path, tmp_p
 
 # -- DDS domain choice (stand-in ros2-dds: no DDS) -------------------------------------------
 
+
 def test_a_chosen_busy_domain_is_refused(stand_ins: Path, tmp_path: Path) -> None:
     log = tmp_path / "dds"
-    r = run("run_scenario.sh", str(SCENARIO), "--out", str(tmp_path / "out"),
-            env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(log), FAKE_BUSY="99"))
+    r = run(
+        "run_scenario.sh",
+        str(SCENARIO),
+        "--out",
+        str(tmp_path / "out"),
+        env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(log), FAKE_BUSY="99"),
+    )
     assert r.returncode == 1
     msg = lines(r.stderr)
     assert len(msg) == 1 and f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}" in msg[0]
@@ -240,8 +303,11 @@ def test_a_drawn_domain_with_nodes_on_it_is_skipped(stand_ins: Path, tmp_path: P
 
 
 def test_executables_come_from_path_without_a_venv(stand_ins: Path, tmp_path: Path) -> None:
-    env = user_env(RNN_VENV=str(tmp_path / "missing"), FAKE_LOG=str(tmp_path / "dds"),
-                   PATH=f"{stand_ins / 'bin'}:/usr/bin:/bin")
+    env = user_env(
+        RNN_VENV=str(tmp_path / "missing"),
+        FAKE_LOG=str(tmp_path / "dds"),
+        PATH=f"{stand_ins / 'bin'}:/usr/bin:/bin",
+    )
     r = run("run_scenario.sh", str(SCENARIO), "--out", str(tmp_path / "out"), env=env)
     assert f"[run_scenario] executables: PATH ({stand_ins / 'bin'})" in r.stdout
     assert "stand-in, not the real node" in r.stderr
@@ -251,6 +317,7 @@ def test_executables_come_from_path_without_a_venv(stand_ins: Path, tmp_path: Pa
 
 
 # -- packaging --------------------------------------------------------------------------------
+
 
 def test_every_package_data_directory_is_a_listed_package() -> None:
     # setuptools >= 77 warns at install (40 lines) about data directories that Python could
@@ -269,6 +336,7 @@ def test_every_package_data_directory_is_a_listed_package() -> None:
 
 # -- the real suite over DDS (loopback, this test run's domain) -----------------------------
 
+
 def linked_console_scripts(tmp_path: Path) -> Path:
     """The project's console scripts in a directory of their own, as pip puts them on PATH."""
     d = tmp_path / "installed" / "bin"
@@ -283,8 +351,15 @@ def linked_console_scripts(tmp_path: Path) -> Path:
 def test_installed_on_path_with_an_integer_duration(tmp_path: Path) -> None:
     bin_dir = linked_console_scripts(tmp_path)
     out = tmp_path / "out"
-    r = run("run_scenario.sh", str(SCENARIO), "--out", str(out), "--duration", "1",
-            env=user_env(RNN_VENV=str(tmp_path / "no_venv"), PATH=f"{bin_dir}:/usr/bin:/bin"))
+    r = run(
+        "run_scenario.sh",
+        str(SCENARIO),
+        "--out",
+        str(out),
+        "--duration",
+        "1",
+        env=user_env(RNN_VENV=str(tmp_path / "no_venv"), PATH=f"{bin_dir}:/usr/bin:/bin"),
+    )
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     assert f"executables: PATH ({bin_dir})" in r.stdout
     assert f"export ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}; source " in r.stdout
@@ -302,8 +377,11 @@ def test_a_node_failing_at_start_up_ends_the_run_with_its_error(tmp_path: Path) 
     r = run("run_scenario.sh", str(bad), "--out", str(out), "--duration", "1")
     assert r.returncode == 2
     # The node's own line, as its log has it (its wording belongs to the node).
-    own = [ln for ln in lines((out / "trajectory_publisher.log").read_text())
-           if ln.startswith("trajectory_publisher: error: ")]
+    own = [
+        ln
+        for ln in lines((out / "trajectory_publisher.log").read_text())
+        if ln.startswith("trajectory_publisher: error: ")
+    ]
     assert len(own) == 1 and "buterfly" in own[0]
     assert own[0] in r.stderr
     assert "not matched within" not in r.stdout + r.stderr
@@ -313,16 +391,29 @@ def test_a_node_failing_at_start_up_ends_the_run_with_its_error(tmp_path: Path) 
 @pytest.fixture
 def squatter(tmp_path: Path):
     """A node named plant_sim on this test run's domain, until the test ends."""
-    code = ("import ros2_runtime as rt\nrt.init(['squatter'], backend='dds')\n"
-            "n = rt.create_node('plant_sim')\nrt.spin(n)\nrt.shutdown()\n")
-    p = subprocess.Popen([sys.executable, "-c", code], env=dict(os.environ),
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    code = (
+        "import ros2_runtime as rt\nrt.init(['squatter'], backend='dds')\n"
+        "n = rt.create_node('plant_sim')\nrt.spin(n)\nrt.shutdown()\n"
+    )
+    p = subprocess.Popen(
+        [sys.executable, "-c", code],
+        env=dict(os.environ),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
+
         def seen() -> bool:
-            r = subprocess.run([str(VENV_BIN / "ros2-dds"), "node", "list", "--spin-time", "0.3"],
-                               capture_output=True, text=True, timeout=60, env=dict(os.environ),
-                               check=False)
+            r = subprocess.run(
+                [str(VENV_BIN / "ros2-dds"), "node", "list", "--spin-time", "0.3"],
+                capture_output=True,
+                text=True,
+                timeout=60,
+                env=dict(os.environ),
+                check=False,
+            )
             return "/plant_sim" in r.stdout.split()
+
         wait_for(seen, what="the squatter node in the graph")
         yield p
     finally:
@@ -348,20 +439,29 @@ def test_nodes_of_the_same_name_on_the_domain_are_refused(squatter, tmp_path: Pa
 
 def start_run(out: Path, *args: str) -> subprocess.Popen[str]:
     """run_scenario.sh in its own process group, as a terminal runs a foreground job."""
-    return subprocess.Popen(["bash", str(SCRIPTS / "run_scenario.sh"), str(SCENARIO), "--out",
-                             str(out), *args], env=user_env(), start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        ["bash", str(SCRIPTS / "run_scenario.sh"), str(SCENARIO), "--out", str(out), *args],
+        env=user_env(),
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 @pytest.mark.slow
 @pytest.mark.integration
-@pytest.mark.parametrize("phase, sig, to_group", [
-    ("start-up", signal.SIGINT, True),    # Ctrl-C while the nodes wait for their peers
-    ("running", signal.SIGINT, True),     # Ctrl-C: the terminal signals the whole group
-    ("running", signal.SIGTERM, False),   # kill PID: only the script gets it
-])
-def test_one_signal_stops_every_process(tmp_path: Path, phase: str, sig: int,
-                                        to_group: bool) -> None:
+@pytest.mark.parametrize(
+    "phase, sig, to_group",
+    [
+        ("start-up", signal.SIGINT, True),  # Ctrl-C while the nodes wait for their peers
+        ("running", signal.SIGINT, True),  # Ctrl-C: the terminal signals the whole group
+        ("running", signal.SIGTERM, False),  # kill PID: only the script gets it
+    ],
+)
+def test_one_signal_stops_every_process(
+    tmp_path: Path, phase: str, sig: int, to_group: bool
+) -> None:
     out = tmp_path / "out"
     p = start_run(out, "--duration", "30")
     try:
@@ -379,13 +479,18 @@ def test_one_signal_stops_every_process(tmp_path: Path, phase: str, sig: int,
                 return False
             log = (out / "plant_sim.log").read_text()
             return "puma560:" in log if phase == "start-up" else "matched and started" in log
+
         wait_for(ready, what=f"the run's {phase} phase")
         if phase == "running" and sig == signal.SIGINT:
             # A second shell with nothing but that line sees the run's nodes.
-            second = subprocess.run(["bash", "-c", f"{paste}; exec ros2-dds node list"],
-                                    env={"HOME": os.environ.get("HOME", "/tmp"),
-                                         "PATH": f"{VENV_BIN}:/usr/bin:/bin"},
-                                    capture_output=True, text=True, timeout=60, check=False)
+            second = subprocess.run(
+                ["bash", "-c", f"{paste}; exec ros2-dds node list"],
+                env={"HOME": os.environ.get("HOME", "/tmp"), "PATH": f"{VENV_BIN}:/usr/bin:/bin"},
+                capture_output=True,
+                text=True,
+                timeout=60,
+                check=False,
+            )
             assert {f"/{n}" for n in (*NODES, "bag_recorder")} <= set(second.stdout.split())
         (os.killpg if to_group else os.kill)(p.pid, sig)
         _, stderr = p.communicate(timeout=HANG_GUARD)
@@ -396,7 +501,8 @@ def test_one_signal_stops_every_process(tmp_path: Path, phase: str, sig: int,
     assert p.returncode == 128 + sig
     name = signal.Signals(sig).name
     assert [ln for ln in lines(stderr) if "run_scenario.sh" in ln] == [
-        f"run_scenario.sh: interrupted by {name}: stopping every process; logs and bag in {out}"]
+        f"run_scenario.sh: interrupted by {name}: stopping every process; logs and bag in {out}"
+    ]
     pids = started_pids(out)
     assert set(pids.values()) >= {*NODES, "bag_recorder"}
     assert not [n for pid, n in pids.items() if alive(pid)]
@@ -415,9 +521,14 @@ def test_record_sh_finalises_the_bag_on_ctrl_c(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
     err = tmp_path / "stderr"
     with err.open("w") as fh:
-        p = subprocess.Popen(["bash", str(SCRIPTS / "record.sh"), str(bag)], env=user_env(),
-                             start_new_session=True, stdout=subprocess.DEVNULL, stderr=fh,
-                             text=True)
+        p = subprocess.Popen(
+            ["bash", str(SCRIPTS / "record.sh"), str(bag)],
+            env=user_env(),
+            start_new_session=True,
+            stdout=subprocess.DEVNULL,
+            stderr=fh,
+            text=True,
+        )
     try:
         wait_for(lambda: "recording" in err.read_text(), what="the recorder's first line")
         os.killpg(p.pid, signal.SIGINT)
@@ -455,18 +566,25 @@ def stand_in(bin_dir: Path, exe: str, body: str) -> None:
     (bin_dir / exe).chmod(0o755)
 
 
-def start_with_stand_ins(stand_ins: Path, tmp_path: Path, script: str = "run_scenario.sh",
-                         *args: str) -> tuple[subprocess.Popen[str], Path]:
+def start_with_stand_ins(
+    stand_ins: Path, tmp_path: Path, script: str = "run_scenario.sh", *args: str
+) -> tuple[subprocess.Popen[str], Path]:
     out = tmp_path / "out"
     argv = [str(SCENARIO), "--out", str(out)] if script == "run_scenario.sh" else [str(out)]
-    p = subprocess.Popen(["bash", str(SCRIPTS / script), *argv, *args], start_new_session=True,
-                         env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        ["bash", str(SCRIPTS / script), *argv, *args],
+        start_new_session=True,
+        env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     return p, out
 
 
-def test_nodes_that_ignore_sigint_are_terminated_then_killed(stand_ins: Path,
-                                                             tmp_path: Path) -> None:
+def test_nodes_that_ignore_sigint_are_terminated_then_killed(
+    stand_ins: Path, tmp_path: Path
+) -> None:
     # As a node may still do while it imports: SIGINT ignored (and, worse, SIGTERM too).
     b = stand_ins / "bin"
     stand_in(b, "rnn-record", WAITER)
@@ -475,17 +593,24 @@ def test_nodes_that_ignore_sigint_are_terminated_then_killed(stand_ins: Path,
     stand_in(b, "disturbance_injector", "trap '' INT TERM\nsleep 60 & wait\n")
     stand_in(b, "plant_sim", "trap '' INT\nsleep 60 & wait\n")
     p, out = start_with_stand_ins(stand_ins, tmp_path)
-    wait_for(lambda: (out / "pids").exists() and len(lines((out / "pids").read_text())) >= 6,
-             what="every process started")
+    wait_for(
+        lambda: (out / "pids").exists() and len(lines((out / "pids").read_text())) >= 6,
+        what="every process started",
+    )
     os.killpg(p.pid, signal.SIGINT)
     _, stderr = p.communicate(timeout=HANG_GUARD)
     assert p.returncode == 130
-    assert lines(stderr) == [(f"run_scenario.sh: interrupted by SIGINT: stopping every process; "
-                              f"logs and bag in {out}")]
+    assert lines(stderr) == [
+        (f"run_scenario.sh: interrupted by SIGINT: stopping every process; logs and bag in {out}")
+    ]
     assert not [n for pid, n in started_pids(out).items() if alive(pid)]
-    assert not [pid for pid, cmd in processes() if "sleep\x0060" in cmd
-                and Path(f"/proc/{pid}/environ").exists()
-                and str(stand_ins) in Path(f"/proc/{pid}/environ").read_bytes().decode("latin1")]
+    assert not [
+        pid
+        for pid, cmd in processes()
+        if "sleep\x0060" in cmd
+        and Path(f"/proc/{pid}/environ").exists()
+        and str(stand_ins) in Path(f"/proc/{pid}/environ").read_bytes().decode("latin1")
+    ]
 
 
 def test_an_error_after_the_run_still_stops_everything(stand_ins: Path, tmp_path: Path) -> None:
@@ -505,31 +630,40 @@ def test_an_error_after_the_run_still_stops_everything(stand_ins: Path, tmp_path
 
 
 @pytest.mark.parametrize("sig, to_group", [(signal.SIGINT, True), (signal.SIGTERM, False)])
-def test_demo_stops_at_once_with_one_line(stand_ins: Path, tmp_path: Path, sig: int,
-                                          to_group: bool) -> None:
+def test_demo_stops_at_once_with_one_line(
+    stand_ins: Path, tmp_path: Path, sig: int, to_group: bool
+) -> None:
     b = stand_ins / "bin"
     for exe in ("rnn-record", *NODES):
         stand_in(b, exe, WAITER)
     p, out = start_with_stand_ins(stand_ins, tmp_path, "demo.sh")
-    wait_for(lambda: (out / "pids").exists() and len(lines((out / "pids").read_text())) >= 6,
-             what="every process started")
+    wait_for(
+        lambda: (out / "pids").exists() and len(lines((out / "pids").read_text())) >= 6,
+        what="every process started",
+    )
     (os.killpg if to_group else os.kill)(p.pid, sig)
     _, stderr = p.communicate(timeout=HANG_GUARD)
     assert p.returncode == 128 + sig
     name = signal.Signals(sig).name
-    assert lines(stderr) == [(f"run_scenario.sh: interrupted by {name}: stopping every process; "
-                              f"logs and bag in {out}")]
+    assert lines(stderr) == [
+        (f"run_scenario.sh: interrupted by {name}: stopping every process; logs and bag in {out}")
+    ]
     assert not [n for pid, n in started_pids(out).items() if alive(pid)]
 
 
 @pytest.mark.parametrize("sig, to_group", [(signal.SIGINT, True), (signal.SIGTERM, False)])
-def test_run_node_stops_its_node_on_one_signal(stand_ins: Path, tmp_path: Path, sig: int,
-                                               to_group: bool) -> None:
+def test_run_node_stops_its_node_on_one_signal(
+    stand_ins: Path, tmp_path: Path, sig: int, to_group: bool
+) -> None:
     stand_in(stand_ins / "bin", "rnn_controller", WAITER)
-    p = subprocess.Popen(["bash", str(SCRIPTS / "run_node.sh"), "rnn_controller", str(SCENARIO)],
-                         env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
-                         start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
+    p = subprocess.Popen(
+        ["bash", str(SCRIPTS / "run_node.sh"), "rnn_controller", str(SCENARIO)],
+        env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert p.stderr is not None
         while "from another shell" not in (line := p.stderr.readline()):
@@ -548,27 +682,44 @@ def test_run_node_stops_its_node_on_one_signal(stand_ins: Path, tmp_path: Path, 
     assert not [pid for pid, cmd in processes() if node in cmd]
 
 
-def test_ctrl_c_on_a_terminal_gives_each_node_exactly_one_sigint(stand_ins: Path,
-                                                                  tmp_path: Path) -> None:
+def test_ctrl_c_on_a_terminal_gives_each_node_exactly_one_sigint(
+    stand_ins: Path, tmp_path: Path
+) -> None:
     # A real terminal: Ctrl-C (^C on a pty) signals its foreground process group.
     import pty
 
     count = tmp_path / "sigints"
-    counter = ("sleep 60 & s=$!\n"
-               f"trap 'echo \"$0\" >> {count}; sleep 0.5; kill $s; exit 0' INT\n"
-               "trap 'kill $s; exit 0' TERM\nwait\n")
+    counter = (
+        "sleep 60 & s=$!\n"
+        f"trap 'echo \"$0\" >> {count}; sleep 0.5; kill $s; exit 0' INT\n"
+        "trap 'kill $s; exit 0' TERM\nwait\n"
+    )
     for exe in ("rnn-record", *NODES):
         stand_in(stand_ins / "bin", exe, counter)
     out = tmp_path / "out"
     master, slave = pty.openpty()
     # setsid -c: a new session whose controlling terminal is the pty (the script's stdin).
-    p = subprocess.Popen(["setsid", "-c", "bash", str(SCRIPTS / "run_scenario.sh"), str(SCENARIO),
-                          "--out", str(out)], stdin=slave, stdout=slave, stderr=slave,
-                         env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")))
+    p = subprocess.Popen(
+        [
+            "setsid",
+            "-c",
+            "bash",
+            str(SCRIPTS / "run_scenario.sh"),
+            str(SCENARIO),
+            "--out",
+            str(out),
+        ],
+        stdin=slave,
+        stdout=slave,
+        stderr=slave,
+        env=user_env(RNN_VENV=str(stand_ins), FAKE_LOG=str(tmp_path / "dds")),
+    )
     os.close(slave)
     try:
-        wait_for(lambda: (out / "pids").exists() and len(lines((out / "pids").read_text())) >= 6,
-                 what="every process started")
+        wait_for(
+            lambda: (out / "pids").exists() and len(lines((out / "pids").read_text())) >= 6,
+            what="every process started",
+        )
         os.write(master, b"\x03")
         p.wait(timeout=HANG_GUARD)
         text = b""

@@ -98,16 +98,22 @@ def test_rnn_matches_exact_on_instances_recorded_along_real_runs(recorded) -> No
 
 def test_torque_bounds_are_active_somewhere_along_the_recorded_runs(recorded) -> None:  # noqa: ANN001
     # Guards the test above against passing only on instances where the torque rows are idle.
-    n_active = sum(any(active_set(i.qp, solve_exact(i.qp).qdd)[1]) for i in recorded
-                   if solve_exact(i.qp).status == Status.SOLVED)
+    n_active = sum(
+        any(active_set(i.qp, solve_exact(i.qp).qdd)[1])
+        for i in recorded
+        if solve_exact(i.qp).status == Status.SOLVED
+    )
     assert n_active > 8
 
 
 def _in_bounds(qp: QP10, x: np.ndarray, tol: float = 1e-6) -> bool:
     Mx = qp.M @ x
-    return bool(np.all(x >= qp.lower - tol) and np.all(x <= qp.upper + tol)
-                and np.all(Mx <= qp.b1 + tol * max(1, np.abs(qp.b1).max()))
-                and np.all(-Mx <= qp.b2 + tol * max(1, np.abs(qp.b2).max())))
+    return bool(
+        np.all(x >= qp.lower - tol)
+        and np.all(x <= qp.upper + tol)
+        and np.all(Mx <= qp.b1 + tol * max(1, np.abs(qp.b1).max()))
+        and np.all(-Mx <= qp.b2 + tol * max(1, np.abs(qp.b2).max()))
+    )
 
 
 @settings(max_examples=300, deadline=None)

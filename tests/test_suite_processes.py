@@ -32,9 +32,20 @@ def sim_metrics(name: str) -> dict:
 @pytest.mark.parametrize("name", ["puma_butterfly", "puma_triangle_constant", "planar_circle"])
 def test_four_process_lockstep_run_gives_rnn_sims_metrics(tmp_path: Path, name: str) -> None:
     out = tmp_path / name
-    r = subprocess.run(["bash", str(ROOT / "scripts" / "run_scenario.sh"), str(ROOT / "scenarios" / f"{name}.yaml"),
-                        "--out", str(out)], capture_output=True, text=True, timeout=600, env=dict(os.environ),
-                       check=False)
+    r = subprocess.run(
+        [
+            "bash",
+            str(ROOT / "scripts" / "run_scenario.sh"),
+            str(ROOT / "scenarios" / f"{name}.yaml"),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=dict(os.environ),
+        check=False,
+    )
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     live = json.loads((out / "metrics.json").read_text())
     ref = sim_metrics(name)
@@ -49,7 +60,12 @@ def test_four_process_lockstep_run_gives_rnn_sims_metrics(tmp_path: Path, name: 
 
     steps = ref["steps"]
     topics = bag_summary(out / "bag")["topics"]
-    for topic in ("/joint_states", "/effort_controller/commands", "/rnn_controller/state", "/clock"):
+    for topic in (
+        "/joint_states",
+        "/effort_controller/commands",
+        "/rnn_controller/state",
+        "/clock",
+    ):
         assert topics[topic]["count"] == steps, topic
     assert topics["/reference"]["count"] == steps + 1  # published one period ahead
     assert topics["/rnn_controller/config"]["count"] == 1

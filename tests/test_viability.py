@@ -11,8 +11,19 @@ from rnn_controller.joint_bounds import JointBounds, acceleration_box
 
 def bounds(mode: str, n: int = 1) -> JointBounds:
     f = lambda x: np.full(n, x)  # noqa: E731
-    return JointBounds(f(-1.0), f(1.0), f(-4.0), f(4.0), f(-4.0), f(4.0), kappa1=20.0, kappa2=20.0, margin=0.1,
-                       mode=mode, dt=0.001)
+    return JointBounds(
+        f(-1.0),
+        f(1.0),
+        f(-4.0),
+        f(4.0),
+        f(-4.0),
+        f(4.0),
+        kappa1=20.0,
+        kappa2=20.0,
+        margin=0.1,
+        mode=mode,
+        dt=0.001,
+    )
 
 
 def drive(mode: str, q0: float, v0: float, side: str, steps: int = 1500) -> float:
@@ -48,7 +59,9 @@ def test_the_papers_spring_term_overshoots_where_viability_does_not() -> None:
     assert drive("viability", 0.0, 2.0, "up") <= 1e-12
 
 
-def test_viability_keeps_the_puma_inside_its_angle_limits_under_constant_disturbance(tmp_path) -> None:  # noqa: ANN001
+def test_viability_keeps_the_puma_inside_its_angle_limits_under_constant_disturbance(
+    tmp_path,
+) -> None:  # noqa: ANN001
     from pathlib import Path
 
     from experiments.metrics import compute_metrics
@@ -57,7 +70,9 @@ def test_viability_keeps_the_puma_inside_its_angle_limits_under_constant_disturb
     root = Path(__file__).resolve().parent.parent
     text = (root / "scenarios" / "puma_butterfly_constant.yaml").read_text()
     f = tmp_path / "via.yaml"
-    f.write_text(text.replace("    margin: 0.1\n", "    margin: 0.1\n    position_bound: viability\n"))
+    f.write_text(
+        text.replace("    margin: 0.1\n", "    margin: 0.1\n    position_bound: viability\n")
+    )
     m = compute_metrics(run_scenario(f))
     assert m["max_violation"]["position"] == 0.0
     assert m["tracking_error_max"] < 2e-4

@@ -25,23 +25,59 @@ __all__ = ["TrajectoryPublisherNode", "main", "PARAMETERS", "SCHEMA", "fill_refe
 _POS: dict[str, Any] = {"low": 0.0, "low_open": True}
 
 #: Every parameter of the node.
-SCHEMA = Schema([
-    Spec("path", "butterfly", "", "the path: (20) butterfly, (21) triangle, (23) circle, or "
-         "sampled (a CSV file)", choices=PATHS, read_only=True),
-    Spec("path_file", "", "", "sampled: CSV of t, x, y[, z] (relative to base_dir)",
-         read_only=True),
-    Spec("path_time_scale", 1.0, "", "time scale of the paper's paths (2 = twice as slow)",
-         read_only=True, **_POS),
-    Spec("publish_rate_hz", 1000.0, "Hz", "samples per second", read_only=True, **_POS),
-    Spec("lockstep", True, "", "one sample per /clock value, one period ahead; false: a timer "
-         "on the node's clock", read_only=True),
-    Spec("base_dir", ".", "", "relative path_file paths start here", read_only=True),
-    Spec("path_preview", 20.0, "s", "length of the whole path published once, latched, on "
-         "~/path (nav_msgs/Path, for RViz or Foxglove); 0: none", low=0.0, read_only=True),
-    Spec("frame_id", "world", "", "frame of ~/path (the task's base frame)", read_only=True),
-    Spec("match_timeout", 30.0, "s", "give up (exit 2) if no subscriber is matched by then",
-         **_POS),
-])
+SCHEMA = Schema(
+    [
+        Spec(
+            "path",
+            "butterfly",
+            "",
+            "the path: (20) butterfly, (21) triangle, (23) circle, or sampled (a CSV file)",
+            choices=PATHS,
+            read_only=True,
+        ),
+        Spec(
+            "path_file",
+            "",
+            "",
+            "sampled: CSV of t, x, y[, z] (relative to base_dir)",
+            read_only=True,
+        ),
+        Spec(
+            "path_time_scale",
+            1.0,
+            "",
+            "time scale of the paper's paths (2 = twice as slow)",
+            read_only=True,
+            **_POS,
+        ),
+        Spec("publish_rate_hz", 1000.0, "Hz", "samples per second", read_only=True, **_POS),
+        Spec(
+            "lockstep",
+            True,
+            "",
+            "one sample per /clock value, one period ahead; false: a timer on the node's clock",
+            read_only=True,
+        ),
+        Spec("base_dir", ".", "", "relative path_file paths start here", read_only=True),
+        Spec(
+            "path_preview",
+            20.0,
+            "s",
+            "length of the whole path published once, latched, on "
+            "~/path (nav_msgs/Path, for RViz or Foxglove); 0: none",
+            low=0.0,
+            read_only=True,
+        ),
+        Spec("frame_id", "world", "", "frame of ~/path (the task's base frame)", read_only=True),
+        Spec(
+            "match_timeout",
+            30.0,
+            "s",
+            "give up (exit 2) if no subscriber is matched by then",
+            **_POS,
+        ),
+    ]
+)
 
 #: By name → default (the scenario loader's key list).
 PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA}
@@ -49,6 +85,7 @@ PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA}
 
 def fill_reference(msg: Any, t_ns: int, r, rd, rdd, types: dict[str, type]) -> Any:  # noqa: ANN001
     """Fill a MultiDOFJointTrajectory with one sample (planar paths: z = 0)."""
+
     def vec(v, x):  # noqa: ANN001, ANN202
         v.x = float(x[0])
         v.y = float(x[1])
@@ -87,14 +124,22 @@ class TrajectoryPublisherNode:
         self.pub = node.create_publisher(self.types["msg"], "reference", QOS_RELIABLE(100))
         self.published = 0
         self.match_timeout = float(p["match_timeout"])
-        self.grid = GridPublisher(node, self.pub, node.resolve_topic_name("reference"),
-                                  self.period_ns, self.publish_at,
-                                  bool(p["lockstep"]))
+        self.grid = GridPublisher(
+            node,
+            self.pub,
+            node.resolve_topic_name("reference"),
+            self.period_ns,
+            self.publish_at,
+            bool(p["lockstep"]),
+        )
         self.matched, self.unmatched = self.grid.matched, self.grid.unmatched
         self.preview_s = float(p["path_preview"])
         self.frame_id = str(p["frame_id"])
-        self.path_pub = (node.create_publisher(rt.get_message_type("nav_msgs/msg/Path"), "~/path",
-                                               QOS_LATCHED) if self.preview_s > 0 else None)
+        self.path_pub = (
+            node.create_publisher(rt.get_message_type("nav_msgs/msg/Path"), "~/path", QOS_LATCHED)
+            if self.preview_s > 0
+            else None
+        )
 
     def start(self) -> None:
         if self.path_pub is not None:

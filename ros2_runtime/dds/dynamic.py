@@ -73,6 +73,7 @@ def message_class(ros_type: str) -> type:
         spec.append((name, ann, field(default_factory=factory)))
     if not spec:
         spec.append(("structure_needs_at_least_one_member", t.uint8, field(default=0)))
+
     def body(ns: dict[str, Any]) -> None:
         ns["__annotations__"] = {n: a for n, a, _ in spec}
         ns.update({n: f for n, _, f in spec})

@@ -28,8 +28,14 @@ from ..names import (
     remap_topic_name,
     validate_node_name,
 )
-from ..params import (Parameter, ParameterStore, ParameterType, Validator, own_override_names,
-                      resolve_overrides)
+from ..params import (
+    Parameter,
+    ParameterStore,
+    ParameterType,
+    Validator,
+    own_override_names,
+    resolve_overrides,
+)
 from ..msgs import Time as TimeMsg
 from ..qos import (
     QoSProfile,
@@ -357,7 +363,9 @@ class DdsNode:
         overrides = resolve_overrides(ros_args.params, self.get_fully_qualified_name())
         overrides.update(parameter_overrides or {})
         self._params = ParameterStore(overrides)
-        self._own_override_names = own_override_names(ros_args.params, self.get_fully_qualified_name())
+        self._own_override_names = own_override_names(
+            ros_args.params, self.get_fully_qualified_name()
+        )
         ns = self._namespace.strip("/").replace("/", ".")
         self._logger = Logger(f"{ns}.{self._name}" if ns else self._name)
         self._guard = _Guarded(self._logger)
@@ -425,7 +433,9 @@ class DdsNode:
 
         def sink(level: int, name: str, message: str, stamp_ns: int) -> None:
             sec, nsec = divmod(stamp_ns, 1_000_000_000)
-            pub.publish(Log(stamp=TimeMsg(sec=sec, nanosec=nsec), level=level, name=name, msg=message))
+            pub.publish(
+                Log(stamp=TimeMsg(sec=sec, nanosec=nsec), level=level, name=name, msg=message)
+            )
 
         self._logger.sink = sink
 

@@ -82,7 +82,7 @@ def list_parameters(names: list[str], prefixes: list[str], depth: int) -> tuple[
                     name == prefix
                     or (
                         name.startswith(prefix + SEPARATOR)
-                        and (depth == 0 or shallow(name[len(prefix) + 1:]))
+                        and (depth == 0 or shallow(name[len(prefix) + 1 :]))
                     )
                     for prefix in prefixes
                 )

@@ -150,9 +150,7 @@ class ParameterEvent(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterEv
 
 @dataclass
 @annotate.final
-class ListParametersResult(
-    IdlStruct, typename="rcl_interfaces::msg::dds_::ListParametersResult_"
-):
+class ListParametersResult(IdlStruct, typename="rcl_interfaces::msg::dds_::ListParametersResult_"):
     names: sequence[str] = field(default_factory=list)
     prefixes: sequence[str] = field(default_factory=list)
 

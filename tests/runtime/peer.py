@@ -41,7 +41,9 @@ def main() -> int:
     ap.add_argument("--wait-subs", type=int, default=1)
     ap.add_argument("--timeout", type=float, default=30.0)
     ap.add_argument("--linger", action="store_true")
-    ap.add_argument("--keep-all", action="store_true", help="writer history KEEP_ALL (no overwrite before ack)")
+    ap.add_argument(
+        "--keep-all", action="store_true", help="writer history KEEP_ALL (no overwrite before ack)"
+    )
     opts, rest = ap.parse_known_args()
     qos = PROFILES[opts.profile]
     if opts.depth:

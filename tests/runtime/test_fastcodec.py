@@ -46,6 +46,7 @@ TS = get_typestore(Stores.ROS2_JAZZY)
 HOT = [JointState, Float64MultiArray, Clock, AccelStamped, MultiDOFJointTrajectory, String]
 HOT_IDS = [c.__name__ for c in HOT]
 
+
 @pytest.fixture(autouse=True)
 def _fast_path_on(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(fastcdr, "ENABLED", True)  # whatever RNN_ROS_FASTCDR says
@@ -122,8 +123,9 @@ def random_message(cls: type, r: random.Random):  # noqa: ANN201
             k = r.choice([0, 1, 2, 7])
             points.append(
                 MultiDOFJointTrajectoryPoint(
-                    [Transform(_vec(r), Quaternion(rf(r), rf(r), rf(r), rf(r)))
-                     for _ in range(k)],  # fmt: skip
+                    [
+                        Transform(_vec(r), Quaternion(rf(r), rf(r), rf(r), rf(r))) for _ in range(k)
+                    ],  # fmt: skip
                     [_twist(r) for _ in range(r.choice([0, k]))],
                     [_twist(r) for _ in range(r.choice([0, k]))],
                     Duration(ri32(r), ru32(r)),
@@ -214,15 +216,25 @@ def test_explicit_edge_values() -> None:
         for m in (
             Clock(Time(sec, nsec)),
             JointState(Header(Time(sec, nsec), ""), [], [], [], []),
-            JointState(Header(Time(sec, nsec), "日本"), ["", "ä"] + ["j"] * 998,
-                       SPECIAL_F * 90 + [0.0] * 10, [-0.0] * 1000, []),  # fmt: skip
-            Float64MultiArray(MultiArrayLayout([MultiArrayDimension("", 2**32 - 1, 0)], 2**32 - 1),
-                              [math.nan, NAN_PAYLOAD, -math.inf, 5e-324]),  # fmt: skip
-            String(""), String("\x00inside"),
+            JointState(
+                Header(Time(sec, nsec), "日本"),
+                ["", "ä"] + ["j"] * 998,
+                SPECIAL_F * 90 + [0.0] * 10,
+                [-0.0] * 1000,
+                [],
+            ),  # fmt: skip
+            Float64MultiArray(
+                MultiArrayLayout([MultiArrayDimension("", 2**32 - 1, 0)], 2**32 - 1),
+                [math.nan, NAN_PAYLOAD, -math.inf, 5e-324],
+            ),  # fmt: skip
+            String(""),
+            String("\x00inside"),
         ):
             fast = fastcdr.encode(m)
             ros_type = ros_type_of(type(m))
-            assert fast == m.serialize() == bytes(TS.serialize_cdr(to_rosbags(m, ros_type), ros_type))
+            assert (
+                fast == m.serialize() == bytes(TS.serialize_cdr(to_rosbags(m, ros_type), ros_type))
+            )
             assert same(fastcdr.decode(type(m), fast), m)
 
 

@@ -76,9 +76,7 @@ def test_two_processes_exchange_hot_types_intact(node) -> None:  # noqa: ANN001
     got: dict[type, list] = {cls: [] for cls in hot}
     pubs, subs = {}, {}
     for cls in hot:
-        subs[cls] = node.create_subscription(
-            cls, f"/fc_out/{cls.__name__}", got[cls].append, QOS
-        )
+        subs[cls] = node.create_subscription(cls, f"/fc_out/{cls.__name__}", got[cls].append, QOS)
         pubs[cls] = node.create_publisher(cls, f"/fc_in/{cls.__name__}", QOS)
         assert pubs[cls]._encode is not None and subs[cls]._decode is not None
     peer = subprocess.Popen(

@@ -205,7 +205,8 @@ def test_a_dds_node_satisfies_the_runtime_interface() -> None:
         String = rt.get_message_type("std_msgs/msg/String")
         assert isinstance(node, Node)
         assert isinstance(node.create_publisher(String, "/iface", 10), Publisher)
-        assert isinstance(node.create_subscription(String, "/iface", lambda m: None, 10),
-                          Subscription)
+        assert isinstance(
+            node.create_subscription(String, "/iface", lambda m: None, 10), Subscription
+        )
     finally:
         rt.shutdown()

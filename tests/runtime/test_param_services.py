@@ -132,7 +132,7 @@ class PlainClient:
     """One service client the way rmw_cyclonedds builds it, with plain cyclonedds."""
 
     def __init__(self, dp: DomainParticipant, service: str, req: type, rep: type, n: int) -> None:
-        ud = ("clientid=" + ".".join(f"{b:x}" for b in dp.guid.bytes[:12]) + f".0.0.0.{n:x};")
+        ud = "clientid=" + ".".join(f"{b:x}" for b in dp.guid.bytes[:12]) + f".0.0.0.{n:x};"
         qos = _rmw_qos(ud.encode())
         self.writer = DataWriter(dp, Topic(dp, f"rq{service}Request", req), qos)
         self.reader = DataReader(dp, Topic(dp, f"rr{service}Reply", rep), qos)
@@ -165,8 +165,9 @@ class PlainClient:
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 TS.register(
-    get_types_from_msg("rcl_interfaces/ParameterValue[] values",
-                       "rcl_interfaces/msg/GetParameters_Response")  # fmt: skip
+    get_types_from_msg(
+        "rcl_interfaces/ParameterValue[] values", "rcl_interfaces/msg/GetParameters_Response"
+    )  # fmt: skip
 )
 
 
@@ -391,8 +392,12 @@ def test_events_on_declaration_and_change_and_atomic_sets(runtime) -> None:  # n
     none = _call(listener, "/arm/tuned/get_parameter_types",
                  "rcl_interfaces/srv/GetParameterTypes", names=["alpha", "zzz"])  # fmt: skip
     assert list(none.types) == []
-    desc = _call(listener, "/arm/tuned/describe_parameters",
-                 "rcl_interfaces/srv/DescribeParameters", names=["alpha", "beta", "names"])
+    desc = _call(
+        listener,
+        "/arm/tuned/describe_parameters",
+        "rcl_interfaces/srv/DescribeParameters",
+        names=["alpha", "beta", "names"],
+    )
     d_alpha, d_beta, d_names = desc.descriptors
     assert d_alpha.floating_point_range[0].from_value == 5e-324
     assert math.isinf(d_alpha.floating_point_range[0].to_value) and not d_alpha.integer_range
@@ -529,12 +534,15 @@ def test_a_node_shell_offers_its_parameters_while_it_waits_for_peers() -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["service", "call", "/x", "std_srvs/srv/SetBool", "{data:[}"],
-         "ros2-dds: invalid YAML"),
-        (["service", "call", "/x", "std_srvs/srv/SetBool", "{nofield: 1}"],
-         "Failed to populate field: SetBool_Request has no field 'nofield'"),
-        (["service", "call", "/x", "std_srvs/srv/SetBool", "-r", "0"],
-         "rate must be greater than zero"),
+        (["service", "call", "/x", "std_srvs/srv/SetBool", "{data:[}"], "ros2-dds: invalid YAML"),
+        (
+            ["service", "call", "/x", "std_srvs/srv/SetBool", "{nofield: 1}"],
+            "Failed to populate field: SetBool_Request has no field 'nofield'",
+        ),
+        (
+            ["service", "call", "/x", "std_srvs/srv/SetBool", "-r", "0"],
+            "rate must be greater than zero",
+        ),
         (["service", "call", "/x", "pkg/srv/Unknown"], "The passed service type is invalid"),
         (["param", "list", "--filter", "(", "--spin-time", "0"], "invalid --filter regex '('"),
     ],

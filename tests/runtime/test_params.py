@@ -190,7 +190,9 @@ def test_params_file_errors(tmp_path) -> None:  # noqa: ANN001
     bad = tmp_path / "bad.yaml"
     bad.write_text("n:\n  ros__parameters:\n    v: [1, 2.5]\n")
     with pytest.raises(ParametersFileError, match="'v'"):
-        resolve_overrides(parse_ros_args(["p", "--ros-args", "--params-file", str(bad)]).params, "/n")
+        resolve_overrides(
+            parse_ros_args(["p", "--ros-args", "--params-file", str(bad)]).params, "/n"
+        )
     with pytest.raises(ParametersFileError, match="cannot read"):
         resolve_overrides(
             parse_ros_args(["p", "--ros-args", "--params-file", str(tmp_path / "no")]).params, "/n"

@@ -301,7 +301,8 @@ class _Node:
         if param.type_ is not _Type.NOT_SET and param.type_.value != descriptor.type:
             expected = _Type(descriptor.type)
             return SetParametersResult(
-                False, f"Wrong parameter type, expected '{expected}' got '{param.type_}'")
+                False, f"Wrong parameter type, expected '{expected}' got '{param.type_}'"
+            )
         for callback in self._on_set:
             result = callback([param])
             if not result.successful:
@@ -701,11 +702,13 @@ def test_parameter_errors_as_the_dds_backend(fake: dict) -> None:
     with pytest.raises(rt.ParameterTypeError) as info:
         node.declare_parameter("q0", [], type_=ParameterType.DOUBLE_ARRAY)
     assert str(info.value) == _dds_error(
-        {"q0": [1, 2]}, lambda s: s.declare("q0", [], type_=ParameterType.DOUBLE_ARRAY))
+        {"q0": [1, 2]}, lambda s: s.declare("q0", [], type_=ParameterType.DOUBLE_ARRAY)
+    )
     with pytest.raises(rt.ParameterTypeError) as info:
         node.declare_parameter("scalar", [], type_=ParameterType.DOUBLE)
     assert str(info.value) == _dds_error(
-        {}, lambda s: s.declare("scalar", [], type_=ParameterType.DOUBLE))
+        {}, lambda s: s.declare("scalar", [], type_=ParameterType.DOUBLE)
+    )
     node.declare_parameter("gain", 1.0)
     with pytest.raises(rt.ParameterError, match="already declared"):
         node.declare_parameter("gain", 1.0)
@@ -714,19 +717,22 @@ def test_parameter_errors_as_the_dds_backend(fake: dict) -> None:
     with pytest.raises(rt.ParameterTypeError) as info:
         node.set_parameter("gain", "high")
     assert str(info.value) == _dds_error(
-        {}, lambda s: (s.declare("gain", 1.0), s.set("gain", "high")))
+        {}, lambda s: (s.declare("gain", 1.0), s.set("gain", "high"))
+    )
     node.declare_parameter("fixed", 2, read_only=True)
     with pytest.raises(rt.ParameterValueError) as info:
         node.set_parameter("fixed", 3)
     assert str(info.value) == _dds_error(
-        {}, lambda s: (s.declare("fixed", 2, read_only=True), s.set("fixed", 3)))
+        {}, lambda s: (s.declare("fixed", 2, read_only=True), s.set("fixed", 3))
+    )
 
 
 def test_set_parameters_result_is_checked(fake: dict) -> None:
     node, _raw = _node()
     node.declare_parameter("gain", 1.0)
     node.add_on_set_parameters_callback(
-        lambda params: SetParametersResult(False, "gain is locked while running"))
+        lambda params: SetParametersResult(False, "gain is locked while running")
+    )
     with pytest.raises(rt.ParameterValueError, match="parameter 'gain': gain is locked"):
         node.set_parameter("gain", 2.0)
     assert node.get_parameter("gain").value == 1.0

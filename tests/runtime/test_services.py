@@ -31,7 +31,8 @@ SRV_TEXT = {
         "rcl_interfaces/ListParametersResult result",
     ),
     "rcl_interfaces/srv/GetParameters": (
-        "string[] names", "rcl_interfaces/ParameterValue[] values"
+        "string[] names",
+        "rcl_interfaces/ParameterValue[] values",
     ),
     "rcl_interfaces/srv/SetParameters": (
         "rcl_interfaces/Parameter[] parameters",

@@ -30,7 +30,9 @@ def _topic() -> str:
 RELIABLE = ["default", "system_default", "transient_local"]
 
 
-@pytest.mark.parametrize("profile", ["default", "system_default", "transient_local", "sensor_data", "clock"])
+@pytest.mark.parametrize(
+    "profile", ["default", "system_default", "transient_local", "sensor_data", "clock"]
+)
 def test_ten_thousand_messages(node, profile: str) -> None:  # noqa: ANN001
     from .peer import PROFILES
 

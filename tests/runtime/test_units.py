@@ -185,9 +185,12 @@ def test_select_backend_reason_is_one_line() -> None:
     name, why = select_backend_with_reason(None, {}, probe=lambda: True)
     assert name == "dds" and "RNN_ROS_BACKEND=rclpy selects it" in why and "\n" not in why
     assert select_backend_with_reason(None, {"RNN_ROS_BACKEND": "rclpy"}, probe=lambda: True) == (
-        "rclpy", "requested by RNN_ROS_BACKEND")
+        "rclpy",
+        "requested by RNN_ROS_BACKEND",
+    )
     assert select_backend_with_reason("dds", {}, probe=lambda: True)[1] == (
-        "requested by init(backend=...)")
+        "requested by init(backend=...)"
+    )
 
 
 def test_select_backend_errors() -> None:
