@@ -29,9 +29,9 @@ os.environ["CYCLONEDDS_URI"] = LOOPBACK_XML
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["RNN_ROS_BACKEND"] = "dds"
 
-import ros2_runtime as rt  # noqa: E402
-from ros2_runtime.dds import fastcdr  # noqa: E402
-from ros2_runtime.msgs import (  # noqa: E402
+import ros2_runtime as rt
+from ros2_runtime.dds import fastcdr
+from ros2_runtime.msgs import (
     Accel,
     AccelStamped,
     Clock,
@@ -108,7 +108,7 @@ def cases() -> list[tuple[str, object]]:
     ]
 
 
-def per_call_us(fn, repeat: int, target_s: float = 0.05) -> float:  # noqa: ANN001
+def per_call_us(fn, repeat: int, target_s: float = 0.05) -> float:
     t = timeit.Timer(fn)
     n, _ = t.autorange()
     n = max(1, int(n * target_s / 0.2))

@@ -79,7 +79,7 @@ def run_suite(
             env=env,
             stdout=open(diag_out, "w"),
             stderr=subprocess.DEVNULL,
-        )  # noqa: SIM115
+        )
     plant = subprocess.run(
         [str(BIN / "plant_sim"), *common],
         env=env,

@@ -23,16 +23,16 @@ os.environ["CYCLONEDDS_URI"] = LOOPBACK_XML
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["RNN_ROS_BACKEND"] = "dds"
 
-from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState, WaitSet  # noqa: E402
-from cyclonedds.domain import DomainParticipant  # noqa: E402
-from cyclonedds.pub import DataWriter  # noqa: E402
-from cyclonedds.sub import DataReader  # noqa: E402
-from cyclonedds.topic import Topic  # noqa: E402
-from cyclonedds.util import duration  # noqa: E402
+from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
 
-import ros2_runtime as rt  # noqa: E402
-from ros2_runtime.dds.qos import reader_qos, writer_qos  # noqa: E402
-from ros2_runtime.msgs import JointState  # noqa: E402
+import ros2_runtime as rt
+from ros2_runtime.dds.qos import reader_qos, writer_qos
+from ros2_runtime.msgs import JointState
 
 QOS = rt.qos_profile_default  # reliable, keep last 10: what a controller's topics use
 PING, PONG = "/bench_ping", "/bench_pong"
@@ -59,7 +59,7 @@ def echo_runtime() -> None:
     rt.shutdown()
 
 
-def _raw_endpoints(dp: DomainParticipant, write: str, read: str):  # noqa: ANN202
+def _raw_endpoints(dp: DomainParticipant, write: str, read: str):
     qw = writer_qos(QOS)
     qr = reader_qos(QOS)
     writer = DataWriter(dp, Topic(dp, "rt" + write, JointState), qw)

@@ -15,10 +15,10 @@ from pathlib import Path
 __all__ = ["main", "report"]
 
 
-def report(ts, out: Path, *, figures: bool = True) -> dict:  # noqa: ANN001
+def report(ts, out: Path, *, figures: bool = True) -> dict:
     """Write metrics.json, timeseries.npz and figures of a run into ``out``; return the metrics."""
-    from .figures import plot_run  # noqa: PLC0415
-    from .metrics import compute_metrics, write_metrics  # noqa: PLC0415
+    from .figures import plot_run
+    from .metrics import compute_metrics, write_metrics
 
     out.mkdir(parents=True, exist_ok=True)
     metrics = compute_metrics(ts)
@@ -72,12 +72,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     args = parser.parse_args(argv)
 
-    from robot_model import RobotModelError  # noqa: PLC0415
-    from rnn_controller.errors import ControllerError  # noqa: PLC0415
+    from robot_model import RobotModelError
+    from rnn_controller.errors import ControllerError
 
-    from .scenario import load_scenario  # noqa: PLC0415
-    from .sim import build_setup, run  # noqa: PLC0415
-    from .timeseries import ExperimentError  # noqa: PLC0415
+    from .scenario import load_scenario
+    from .sim import build_setup, run
+    from .timeseries import ExperimentError
 
     try:
         sc = load_scenario(args.scenario)

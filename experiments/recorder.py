@@ -810,7 +810,7 @@ def _salvage_mcap(path: Path) -> tuple[dict[int, ChannelSpec], list[tuple[int, i
                 if isinstance(record, Chunk):
                     compression = record.compression
                     break
-        except Exception:  # noqa: BLE001, S110 - the file is cut: keep what was read
+        except Exception:  # the file is cut: keep what was read
             pass
     schemas: dict[int, tuple[str, str]] = {}
     channels: dict[int, ChannelSpec] = {}
@@ -827,7 +827,7 @@ def _salvage_mcap(path: Path) -> tuple[dict[int, ChannelSpec], list[tuple[int, i
                     channels[record.id] = ChannelSpec(record.topic, msgtype, qos, msgdef, digest)
                 elif isinstance(record, Message):
                     messages.append((record.channel_id, record.log_time, record.data))
-        except Exception:  # noqa: BLE001, S110 - the file ends inside a record: keep what was read
+        except Exception:  # the file ends inside a record: keep what was read
             pass
     return channels, messages, compression if compression in ("", "zstd") else "zstd"
 
@@ -851,7 +851,7 @@ def _write_split(
 
 # -- the node ------------------------------------------------------------------------------
 def _serialize(msg: Any) -> bytes:
-    from ros2_runtime.dds.node import RawSample  # noqa: PLC0415
+    from ros2_runtime.dds.node import RawSample
 
     if isinstance(msg, RawSample):  # dds backend, raw subscription: the bytes off the wire
         return bytes(msg.data)
@@ -891,7 +891,7 @@ class _WriterThread:
                     return
                 topic, t_ns, msg = item
                 rec.write(topic, _serialize(msg), t_ns)
-        except BaseException as exc:  # noqa: BLE001 - reported by stop()
+        except BaseException as exc:  # reported by stop()
             self.error = exc
 
     def stop(self) -> dict[str, int]:
@@ -936,7 +936,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     try:
         rt.init(args)
-    except Exception as exc:  # noqa: BLE001 - one clear line, not a traceback
+    except Exception as exc:  # one clear line, not a traceback
         return _fail(exc)
     try:
         try:
@@ -1039,7 +1039,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             kw = {"raw": True} if rt.backend_name() == "dds" else {}
             subs.append(node.create_subscription(cls, topic, on_msg, qos, **kw))
         log.info(f"recording {len(specs)} topics into '{recorder.path}' ({storage})")
-        from ros2_runtime.suite import Ready  # noqa: PLC0415
+        from node_suite import Ready
 
         by_topic = dict(zip(specs, subs))
         ready = Ready(node) if ready_topics else None

@@ -69,7 +69,7 @@ def run_from(
     q0,
     v0,
     duration: float,
-    *,  # noqa: ANN001
+    *,
     on_path: float = 1e-3,
     params: dict | None = None,
 ) -> RecoveryRun:

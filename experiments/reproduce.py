@@ -21,8 +21,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _run_one(scenario_file: str, out_dir: str) -> dict:
-    from .cli import report  # noqa: PLC0415
-    from .sim import run_scenario  # noqa: PLC0415
+    from .cli import report
+    from .sim import run_scenario
 
     t0 = time.monotonic()
     ts = run_scenario(scenario_file)
@@ -55,8 +55,8 @@ def summary_table(results: list[dict]) -> str:
 
 
 def _compare(out: Path, names: list[str]) -> None:
-    from .figures import plot_compare  # noqa: PLC0415
-    from .timeseries import TimeSeries  # noqa: PLC0415
+    from .figures import plot_compare
+    from .timeseries import TimeSeries
 
     have = {n for n in names if (out / n / "timeseries.npz").is_file()}
     pairs = []
@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
             name = futs[fut]
             try:
                 m = fut.result()
-            except Exception as exc:  # noqa: BLE001 - report and go on with the others
+            except Exception as exc:  # report and go on with the others
                 print(f"[{i}/{len(files)}] {name}: FAILED: {exc}", file=sys.stderr, flush=True)
                 continue
             results.append(m)

@@ -119,7 +119,7 @@ def _retuner(setup: Setup) -> Callable[[ParameterChange], None]:
         nonlocal values
         try:
             new, values = retune(model, values, {change.name: change.value}, wide)
-        except Exception as exc:  # noqa: BLE001 - ConfigError and friends: one clear line
+        except Exception as exc:  # ConfigError and friends: one clear line
             raise ScenarioError(
                 f"scenario {setup.scenario.name}: parameter change "
                 f"{change.describe()} refused: {exc}"
@@ -200,9 +200,9 @@ def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeS
     return out.build()
 
 
-def run_scenario(path_or_scenario, *, progress: bool = False) -> TimeSeries:  # noqa: ANN001
+def run_scenario(path_or_scenario, *, progress: bool = False) -> TimeSeries:
     """Load (if a path) and run a scenario in-process."""
-    from .scenario import load_scenario  # noqa: PLC0415
+    from .scenario import load_scenario
 
     sc = (
         path_or_scenario

@@ -177,7 +177,7 @@ class PlantStepper:
     def _integrate(self, tau: FloatArray, w: FloatArray | None) -> Step:
         try:
             self.plant.step(tau, self.dt, w)
-        except Exception as exc:  # noqa: BLE001 - a diverged simulation ends the run, with why
+        except Exception as exc:  # a diverged simulation ends the run, with why
             self.error = f"simulation failed at t = {self.t_ns * 1e-9:.3f} s: {exc}"
             return Step.FAILED
         self.applied = np.array(tau, dtype=np.float64)

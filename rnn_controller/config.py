@@ -185,7 +185,7 @@ class ControllerConfig:
         return int(self.tau_lower.size)
 
     @classmethod
-    def from_params(cls, model, params: Mapping[str, Any] | None = None) -> "ControllerConfig":  # noqa: ANN001
+    def from_params(cls, model, params: Mapping[str, Any] | None = None) -> "ControllerConfig":
         """Validate ``params`` (names of :data:`PARAMETERS`) against ``model``; unknown keys are errors."""
         p = dict(params or {})
         unknown = sorted(set(p) - set(PARAMETERS))
@@ -272,7 +272,7 @@ class ControllerConfig:
         )
 
 
-def run_meta(config: ControllerConfig, model, **extra: Any) -> dict[str, Any]:  # noqa: ANN001
+def run_meta(config: ControllerConfig, model, **extra: Any) -> dict[str, Any]:
     """The metadata of a run (the time series' ``meta``, the ``/rnn_controller/config`` JSON):
     scheme, robot, joints, step, solver and the limits the metrics are measured against, plus
     ``extra`` (scenario, transient_s, path, disturbance, ...)."""

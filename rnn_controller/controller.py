@@ -118,9 +118,9 @@ class ControlOutput:
 class Controller:
     """Scheme (10) (or a baseline) for one :class:`robot_model.RobotModel`."""
 
-    def __init__(self, model, config: ControllerConfig) -> None:  # noqa: ANN001
+    def __init__(self, model, config: ControllerConfig) -> None:
         if config.n != model.n:
-            from .errors import ConfigError  # noqa: PLC0415
+            from .errors import ConfigError
 
             raise ConfigError(f"controller config has {config.n} joints, the robot model {model.n}")
         self.model = model
@@ -165,12 +165,12 @@ class Controller:
         vv = np.zeros(n) if v is None or np.shape(v) != (n,) or not np.all(np.isfinite(v)) else v
         try:
             _M, g = self.model.dynamics(q, np.zeros(n))
-        except Exception:  # noqa: BLE001 - never let the safe path raise
+        except Exception:  # never let the safe path raise
             return zero
         tau = self._clip_tau(g - self.config.safe_damping * vv)
         return tau if np.all(np.isfinite(tau)) else zero
 
-    def _invalid(self, q, v, why: str) -> ControlOutput:  # noqa: ANN001
+    def _invalid(self, q, v, why: str) -> ControlOutput:
         n, m = self.model.n, self.model.m
         return ControlOutput(
             self.safe_torque(q, v),
@@ -334,7 +334,7 @@ class Controller:
         t: float,
         terms,
         q: FloatArray,
-        v: FloatArray,  # noqa: ANN001, PLR0913
+        v: FloatArray,
         e: FloatArray,
         edot: FloatArray,
         rdd_d: FloatArray,

@@ -31,7 +31,7 @@ _DAQP_INFEASIBLE = -1
 
 def _daqp():
     try:
-        import daqp  # noqa: PLC0415
+        import daqp
     except ImportError as exc:  # pragma: no cover - daqp is a dependency
         msg = "the exact solver 'daqp' is not installed (pip install daqp)"
         raise SolverUnavailableError(msg) from exc
@@ -75,7 +75,7 @@ def _solve_daqp(qp: QP10) -> QPResult:
 
 def _solve_quadprog(qp: QP10) -> QPResult:
     try:
-        import quadprog  # noqa: PLC0415
+        import quadprog
     except ImportError as exc:  # pragma: no cover
         raise SolverUnavailableError("the exact solver 'quadprog' is not installed") from exc
     n, m = qp.n, qp.m
@@ -107,7 +107,7 @@ def _solve_quadprog(qp: QP10) -> QPResult:
 
 def _solve_proxsuite(qp: QP10) -> QPResult:
     try:
-        import proxsuite  # noqa: PLC0415
+        import proxsuite
     except ImportError as exc:  # pragma: no cover
         raise SolverUnavailableError("the exact solver 'proxsuite' is not installed") from exc
     n, m = qp.n, qp.m

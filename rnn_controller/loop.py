@@ -331,7 +331,7 @@ class ControlLoop:
                 self.pending.append(self.latest)
                 return self._drain()
             return []
-        except Exception as exc:  # noqa: BLE001 - nothing from a topic may stop control
+        except Exception as exc:  # nothing from a topic may stop control
             return self._failed("joint state", exc, self.lockstep)
 
     def on_reference(
@@ -408,7 +408,7 @@ class ControlLoop:
         (see :meth:`_blend`) so that entering or leaving the safe command is no torque step."""
         try:
             cmd = self._tick(now_ns)
-        except Exception as exc:  # noqa: BLE001 - a failing period still gets the safe command
+        except Exception as exc:  # a failing period still gets the safe command
             cmd = self._failed("control period", exc, True)[0]
         return self._blend(cmd)
 
@@ -499,7 +499,7 @@ class ControlLoop:
                         w[0] if w is not None else self._latest_omega(stamp),
                     )
                 )
-            except Exception as exc:  # noqa: BLE001 - one command per state: the safe one
+            except Exception as exc:  # one command per state: the safe one
                 out.extend(self._failed("control instant", exc, True))
         return out
 
@@ -556,7 +556,7 @@ class ControlLoop:
             return []
         try:
             return [self.safe_command()]
-        except Exception as exc2:  # noqa: BLE001 - last resort: zero torque
+        except Exception as exc2:  # last resort: zero torque
             self.log.error(f"safe command failed too: {exc2}", throttle_duration_sec=1.0)
             return [Command(np.zeros(self.model.n))]
 

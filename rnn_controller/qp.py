@@ -75,7 +75,7 @@ class QP10:
 
     def check(self) -> int:
         """0 usable, 1 some entry not finite, 2 some ξ⁻ > ξ⁺ (``_kernels.CHECK_*``)."""
-        from ._kernels import check_instance  # noqa: PLC0415
+        from ._kernels import check_instance
 
         return int(
             check_instance(self.J, self.b0, self.M, self.b1, self.b2, self.lower, self.upper)
@@ -87,7 +87,7 @@ class QP10:
         }
 
     @classmethod
-    def from_arrays(cls, J, b0, M, b1, b2, lower, upper) -> "QP10":  # noqa: ANN001
+    def from_arrays(cls, J, b0, M, b1, b2, lower, upper) -> "QP10":
         f = lambda a: np.array(a, dtype=np.float64, copy=True)  # noqa: E731
         return cls(f(J), f(b0), f(M), f(b1), f(b2), f(lower), f(upper))
 
@@ -123,7 +123,7 @@ def kkt_residual(
     Its four blocks are: θ̈ − P_box(Jᵀλ1 − Mᵀλ2 + Mᵀλ3), Jθ̈ − b0, λ2 − max(λ2 + Mθ̈ − b1, 0)
     and λ3 − max(λ3 − Mθ̈ − b2, 0): stationarity, equality, and the two complementarities.
     """
-    from ._kernels import residual_original  # noqa: PLC0415
+    from ._kernels import residual_original
 
     f = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
     return float(

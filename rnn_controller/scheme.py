@@ -50,7 +50,7 @@ def build_qp(
     v: FloatArray,
     q: FloatArray,
     r_d: FloatArray,
-    rd_d: FloatArray,  # noqa: ANN001, PLR0913
+    rd_d: FloatArray,
     rdd_d: FloatArray,
     e_int: FloatArray,
     omega: FloatArray,

@@ -155,7 +155,7 @@ def solve_recovery(
     qp: QP10,
     b_ff: np.ndarray,
     u: np.ndarray,
-    a_ref: np.ndarray,  # noqa: PLR0913
+    a_ref: np.ndarray,
     hard: QP10,
     tau_pd: np.ndarray,
     h: np.ndarray,
@@ -215,7 +215,7 @@ def solve_qp10(
     b2,
     lower,
     upper,
-    solver: str = "rnn",  # noqa: ANN001, PLR0913
+    solver: str = "rnn",
     warm_start: QPResult | None = None,
     **options,
 ) -> QPResult:

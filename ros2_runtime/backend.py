@@ -24,7 +24,7 @@ BACKENDS = ("auto", "dds", "rclpy")
 def rclpy_importable() -> bool:
     try:
         importlib.import_module("rclpy")
-    except Exception:  # noqa: BLE001 - ImportError, or a broken ROS install (missing .so)
+    except Exception:  # ImportError, or a broken ROS install (missing .so)
         return False
     return True
 

@@ -47,7 +47,7 @@ class Time:
     def to_msg(self, cls: type | None = None) -> Any:
         """builtin_interfaces/Time (the DDS class unless ``cls`` is given)."""
         if cls is None:
-            from .msgs import Time as cls  # noqa: N813
+            from .msgs import Time as cls
         sec, nsec = self.seconds_nanoseconds()
         return cls(sec=sec, nanosec=nsec)
 

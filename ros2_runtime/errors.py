@@ -26,7 +26,7 @@ class ArgumentError(Ros2RuntimeError):
     """A malformed ``--ros-args`` command line."""
 
 
-class NameError_(Ros2RuntimeError):  # noqa: N801 - NameError is a builtin
+class NameError_(Ros2RuntimeError):  # NameError is a builtin
     """An invalid node name, namespace or topic name."""
 
 

@@ -97,7 +97,7 @@ class Logger:
         if to_sink and self.sink is not None:
             try:
                 self.sink(value, self.name, message, stamp)
-            except Exception:  # noqa: BLE001 - logging must never raise (e.g. at shutdown)
+            except Exception:  # logging must never raise (e.g. at shutdown)
                 pass
         return True
 

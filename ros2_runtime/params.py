@@ -489,7 +489,7 @@ class ParameterStore:
         for callback in self._on_set:
             try:
                 result = callback(list(params))
-            except Exception as exc:  # noqa: BLE001 - a vetting callback that fails rejects
+            except Exception as exc:  # a vetting callback that fails rejects
                 return f"on-set callback raised {type(exc).__name__}: {exc}"
             ok = result if isinstance(result, bool) else getattr(result, "successful", None)
             if not ok:

@@ -128,7 +128,7 @@ def _guarded(logger: Any, what: str, fn: Callable[..., None]) -> Callable[..., N
     def call(*args: Any) -> None:
         try:
             fn(*args)
-        except Exception as exc:  # noqa: BLE001 - never take the node down
+        except Exception as exc:  # never take the node down
             now = time.monotonic()
             if now - last[0] >= CALLBACK_ERROR_THROTTLE_S:
                 last[0] = now
@@ -490,7 +490,7 @@ class RclpyRuntime:
         if executor is not None:
             try:
                 executor.wake()
-            except Exception:  # noqa: BLE001 - its context may be gone already
+            except Exception:  # its context may be gone already
                 pass
 
     def install_signal_handlers(self) -> None:
@@ -618,14 +618,14 @@ class RclpyRuntime:
         if self._executor is not None:
             try:
                 self._executor.shutdown(timeout_sec=1.0)
-            except Exception:  # noqa: BLE001 - context already gone
+            except Exception:  # context already gone
                 pass
             self._executor = None
             self._executor_nodes = []
         for node in self.nodes:
             try:
                 node.destroy_node()
-            except Exception:  # noqa: BLE001 - already destroyed
+            except Exception:  # already destroyed
                 pass
         self._rclpy.try_shutdown(context=self.context)
         self.restore_signal_handlers()

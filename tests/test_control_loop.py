@@ -22,7 +22,7 @@ def puma() -> RobotModel:
     return RobotModel.from_name("puma560")
 
 
-def _loop(model: RobotModel, lockstep: bool, await_omega: bool = False, **cfg) -> ControlLoop:  # noqa: ANN003
+def _loop(model: RobotModel, lockstep: bool, await_omega: bool = False, **cfg) -> ControlLoop:
     config = ControllerConfig.from_params(model, cfg)
     return ControlLoop(
         Controller(model, config),
@@ -90,7 +90,7 @@ def test_realtime_tick_controls_on_fresh_states_and_is_safe_when_stale(puma: Rob
 def test_nothing_raised_inside_an_instant_escapes(puma: RobotModel) -> None:
     loop = _loop(puma, lockstep=False)
 
-    def boom(*_a, **_k):  # noqa: ANN002, ANN003, ANN202
+    def boom(*_a, **_k):
         raise RuntimeError("injected")
 
     loop.controller.step = boom  # type: ignore[method-assign]
@@ -139,7 +139,7 @@ def test_health_level_says_what_is_true_now() -> None:
 # -- plant ----------------------------------------------------------------------------------
 
 
-def _stepper(lockstep: bool, **kw) -> PlantStepper:  # noqa: ANN003
+def _stepper(lockstep: bool, **kw) -> PlantStepper:
     model = RobotModel.from_name("planar4")
     plant = Plant(model, np.zeros(4))
     args = dict(
@@ -219,7 +219,7 @@ def test_joint_map_picks_by_name_in_the_controllers_order() -> None:
         (["a", "b", "c", "b"], [0.0, 1.0, 0.0, 2.0], [0.0] * 4, r"\['b'\] more than once"),
     ],
 )
-def test_joint_map_refuses_what_it_cannot_use(names, pos, vel, match) -> None:  # noqa: ANN001
+def test_joint_map_refuses_what_it_cannot_use(names, pos, vel, match) -> None:
     from rnn_controller.inputs import InputError, JointMap
 
     with pytest.raises(InputError, match=match):

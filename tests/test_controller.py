@@ -29,7 +29,7 @@ def puma() -> RobotModel:
     return RobotModel.from_name("puma560")
 
 
-def make(puma: RobotModel, **over) -> Controller:  # noqa: ANN003
+def make(puma: RobotModel, **over) -> Controller:
     return Controller(puma, ControllerConfig.from_params(puma, {**PAPER, **over}))
 
 

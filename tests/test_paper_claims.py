@@ -30,7 +30,7 @@ OTHERS = [
 ]
 
 
-def _run(name: str):  # noqa: ANN202
+def _run(name: str):
     from experiments.metrics import compute_metrics
     from experiments.sim import run_scenario
 
@@ -59,7 +59,7 @@ def test_scenario_files_are_what_the_generator_writes() -> None:
 
 
 @pytest.mark.parametrize("name", [n for n in SCHEME10 if n not in OVERPOWERED])
-def test_scheme10_keeps_commanded_acceleration_and_torque_within_bounds(runs, name: str) -> None:  # noqa: ANN001
+def test_scheme10_keeps_commanded_acceleration_and_torque_within_bounds(runs, name: str) -> None:
     _ts, m = runs[name]
     assert m["max_violation"]["acceleration"] <= 1e-6
     assert m["max_violation"]["torque"] <= 1e-6
@@ -68,14 +68,14 @@ def test_scheme10_keeps_commanded_acceleration_and_torque_within_bounds(runs, na
 @pytest.mark.parametrize("name", sorted(OVERPOWERED))
 def test_torque_stays_within_bounds_even_when_the_disturbance_overpowers_the_arm(
     runs, name: str
-) -> None:  # noqa: ANN001
+) -> None:
     ts, m = runs[name]
     assert m["max_violation"]["torque"] <= 1e-9
     assert m["tracking_error_max"] > 0.05  # really overpowered: this is not a tracking run
 
 
 @pytest.mark.parametrize("name", ["puma_butterfly", "puma_triangle", "planar_circle"])
-def test_undisturbed_runs_respect_every_bound(runs, name: str) -> None:  # noqa: ANN001
+def test_undisturbed_runs_respect_every_bound(runs, name: str) -> None:
     _ts, m = runs[name]
     v = m["max_violation"]
     assert v["position"] == 0.0 and v["velocity"] <= 1e-9
@@ -85,7 +85,7 @@ def test_undisturbed_runs_respect_every_bound(runs, name: str) -> None:  # noqa:
 @pytest.mark.parametrize(
     ("name", "bound"), [("puma_butterfly", 2e-4), ("puma_triangle", 2e-4), ("planar_circle", 1e-4)]
 )
-def test_scheme10_tracks_after_the_transient(runs, name: str, bound: float) -> None:  # noqa: ANN001
+def test_scheme10_tracks_after_the_transient(runs, name: str, bound: float) -> None:
     # Paper: tracking error at the 1e-4 level (Figs. 1, 2, 5), judged after the 5 s transient.
     _ts, m = runs[name]
     assert m["tracking_error_max"] < bound
@@ -95,7 +95,7 @@ def test_scheme10_tracks_after_the_transient(runs, name: str, bound: float) -> N
 @pytest.mark.parametrize("path", ["butterfly", "triangle"])
 def test_velocity_level_scheme11_blows_through_the_acceleration_level_bounds_at_start(
     runs, path: str
-) -> None:  # noqa: ANN001
+) -> None:
     # Paper: up to ±200 rad/s² and ±600 Nm at the start (Figs. 1e-f, 2e-f). The implied θ̈ is
     # (θ̇_cmd − θ̇)/Δt, so its peak scales with 1/Δt; here Δt = 1 ms.
     ts, m = runs[f"puma_{path}_scheme11"]
@@ -110,7 +110,7 @@ def test_velocity_level_scheme11_blows_through_the_acceleration_level_bounds_at_
 @pytest.mark.parametrize("path", ["butterfly", "triangle"])
 def test_constant_disturbance_in_b0_scheme22_keeps_a_steady_error_scheme10_removes_it(
     runs, path: str
-) -> None:  # noqa: ANN001
+) -> None:
     _, m10 = runs[f"puma_{path}_constant"]
     _, m22 = runs[f"puma_{path}_constant_scheme22"]
     # (22): the PD loop settles at e = ω/δ1 = √3/21 ≈ 0.082 m; (10): the integral removes it.
@@ -122,7 +122,7 @@ def test_constant_disturbance_in_b0_scheme22_keeps_a_steady_error_scheme10_remov
 @pytest.mark.parametrize("path", ["butterfly", "triangle"])
 def test_constant_disturbance_acting_on_the_puma_defeats_scheme10_until_the_recovery(
     runs, path: str
-) -> None:  # noqa: ANN001
+) -> None:
     # The same ω = (1, 1, 1) m/s² that (10) removes when it enters b0 (test above), acting on the
     # robot (θ̈ += J⁺ω): rejecting it drives the self-motion (joint 4 past θ⁺) until the task
     # is infeasible inside the bounds; (10) alone loses the path there (README), the recovery
@@ -139,7 +139,7 @@ def test_constant_disturbance_acting_on_the_puma_defeats_scheme10_until_the_reco
 
 
 @pytest.mark.parametrize("path", ["butterfly", "triangle"])
-def test_linear_disturbance_scheme22_error_grows_scheme10_stays_bounded(runs, path: str) -> None:  # noqa: ANN001
+def test_linear_disturbance_scheme22_error_grows_scheme10_stays_bounded(runs, path: str) -> None:
     ts10, m10 = runs[f"puma_{path}_linear"]
     ts22, _ = runs[f"puma_{path}_linear_scheme22"]
     e10, e22 = ts10.error_norm, ts22.error_norm
@@ -150,7 +150,7 @@ def test_linear_disturbance_scheme22_error_grows_scheme10_stays_bounded(runs, pa
     assert e22[-1] > 10 * e10[-1]
 
 
-def test_planar_circle_holds_the_papers_torque_bounds_and_reaches_them(runs) -> None:  # noqa: ANN001
+def test_planar_circle_holds_the_papers_torque_bounds_and_reaches_them(runs) -> None:
     ts, m = runs["planar_circle"]
     lo, hi = (
         np.array(ts.meta["limits"]["torque_lower"]),

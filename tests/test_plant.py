@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 TOL = {"method": "DOP853", "rtol": 1e-12, "atol": 1e-12}
 
 
-def held_rhs(model: RobotModel, tau: np.ndarray, omega: np.ndarray | None = None):  # noqa: ANN201
+def held_rhs(model: RobotModel, tau: np.ndarray, omega: np.ndarray | None = None):
     """(θ, θ̇)' = (θ̇, M⁻¹(τ − c − g) + J⁺ω) with τ and ω held, written from M and c + g (not from
     the plant's forward dynamics), for scipy."""
     n = model.n
@@ -57,7 +57,7 @@ Q0_PUMA = np.array([0.0, 0.7854, 3.1416, 0.0, 0.7854, 0.0])
 # -- (a) the closed loop against a converged solution ------------------------------------------
 
 
-def closed_loop(duration: float, advance) -> np.ndarray:  # noqa: ANN001
+def closed_loop(duration: float, advance) -> np.ndarray:
     """The PUMA butterfly under scheme (10) for ``duration`` s with the plant ``advance``
     (q, v, τ, Δt) -> (q, v) at the product's 1 ms period; returns θ at the end."""
     from experiments.scenario import load_scenario
@@ -75,10 +75,10 @@ def closed_loop(duration: float, advance) -> np.ndarray:  # noqa: ANN001
     return q
 
 
-def plant_advance(integrator: str):  # noqa: ANN201
+def plant_advance(integrator: str):
     plant: Plant | None = None
 
-    def advance(q, v, tau, dt):  # noqa: ANN001, ANN202
+    def advance(q, v, tau, dt):
         nonlocal plant
         if plant is None:
             plant = Plant(puma(), q, v, integrator=integrator)
@@ -208,7 +208,7 @@ def test_mean_acceleration_is_the_velocity_change_over_the_step() -> None:
         ([0] * 6, None, np.nan, "dt must be positive"),
     ],
 )
-def test_unusable_commands_raise_plant_error_and_change_nothing(tau, omega, dt, match: str) -> None:  # noqa: ANN001
+def test_unusable_commands_raise_plant_error_and_change_nothing(tau, omega, dt, match: str) -> None:
     plant = Plant(puma(), Q0_PUMA)
     with pytest.raises(PlantError, match=match):
         plant.step(tau, dt, omega)
@@ -232,7 +232,7 @@ def test_unusable_settings_raise_plant_error(kwargs: dict, match: str) -> None:
 # -- the actual θ̈ in the run record ---------------------------------------------------------
 
 
-def short_run(name: str, duration: float = 0.5):  # noqa: ANN201
+def short_run(name: str, duration: float = 0.5):
     import dataclasses
 
     from experiments.scenario import load_scenario

@@ -180,7 +180,7 @@ def test_a_joint_beyond_its_limit_is_driven_back_not_collapsed(puma: RobotModel)
     assert o.qdd[3] < 0.0
 
 
-def _bounds_held(run) -> None:  # noqa: ANN001
+def _bounds_held(run) -> None:
     where = f"q0 = {run.q0.tolist()}, v0 = {run.v0.tolist()}"
     assert run.acceleration_excess <= TOL, where
     assert run.torque_excess <= TOL, where

@@ -42,7 +42,7 @@ def short(tmp_path: Path, name: str = "puma_triangle_constant", duration: float 
     return f
 
 
-def test_report_has_exactly_the_contract_keys_and_the_figures(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+def test_report_has_exactly_the_contract_keys_and_the_figures(tmp_path: Path, capsys) -> None:
     out = tmp_path / "out"
     assert main([str(short(tmp_path)), "--out", str(out), "--quiet"]) == 0
     m = json.loads((out / "metrics.json").read_text())
@@ -90,7 +90,7 @@ def test_report_has_exactly_the_contract_keys_and_the_figures(tmp_path: Path, ca
 )
 def test_bad_scenarios_give_one_clear_error_and_exit_2(
     tmp_path: Path, capsys, content, match
-) -> None:  # noqa: ANN001
+) -> None:
     f = tmp_path / "s.yaml"
     if content is not None:
         f.write_text(content)

@@ -24,7 +24,7 @@ def active_set(qp: QP10, x: np.ndarray, tol: float = 1e-7) -> tuple:
     return box, rows
 
 
-def assert_matches_exact(qp: QP10, r, e) -> None:  # noqa: ANN001
+def assert_matches_exact(qp: QP10, r, e) -> None:
     assert r.status == Status.SOLVED, (r.status, r.iterations, r.residual)
     assert e.status == Status.SOLVED
     scale = max(1.0, np.linalg.norm(e.qdd))
@@ -80,7 +80,7 @@ def recorded():
     return out
 
 
-def test_rnn_matches_exact_on_instances_recorded_along_real_runs(recorded) -> None:  # noqa: ANN001
+def test_rnn_matches_exact_on_instances_recorded_along_real_runs(recorded) -> None:
     solved = infeasible = 0
     warm = None
     for inst in recorded:
@@ -96,7 +96,7 @@ def test_rnn_matches_exact_on_instances_recorded_along_real_runs(recorded) -> No
     assert solved > 500 and infeasible > 0  # the PUMA runs start infeasible (start off the path)
 
 
-def test_torque_bounds_are_active_somewhere_along_the_recorded_runs(recorded) -> None:  # noqa: ANN001
+def test_torque_bounds_are_active_somewhere_along_the_recorded_runs(recorded) -> None:
     # Guards the test above against passing only on instances where the torque rows are idle.
     n_active = sum(
         any(active_set(i.qp, solve_exact(i.qp).qdd)[1])

@@ -61,7 +61,7 @@ def test_the_papers_spring_term_overshoots_where_viability_does_not() -> None:
 
 def test_viability_keeps_the_puma_inside_its_angle_limits_under_constant_disturbance(
     tmp_path,
-) -> None:  # noqa: ANN001
+) -> None:
     from pathlib import Path
 
     from experiments.metrics import compute_metrics

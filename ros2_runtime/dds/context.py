@@ -105,7 +105,7 @@ class Context:
         self._shutdown.set()
         try:
             self.guard.set(True)
-        except Exception:  # noqa: BLE001 - already deleted during shutdown
+        except Exception:  # already deleted during shutdown
             pass
 
     def install_signal_handlers(self) -> None:

@@ -125,7 +125,7 @@ class Publisher:
         if encode is not None and type(msg) is self.msg_type:
             try:
                 data = encode(msg)
-            except Exception:  # noqa: BLE001 - let the generic path raise its own error
+            except Exception:  # let the generic path raise its own error
                 data = None
             if data is not None:
                 pad = -len(data) & 3
@@ -254,13 +254,13 @@ class Subscription:
             if decode is not None:
                 try:
                     msg = decode(data)
-                except Exception:  # noqa: BLE001 - CdrError; anything else: generic decides
+                except Exception:  # CdrError; anything else: generic decides
                     msg = None
                     self.fallback_count += 1
             if msg is None:
                 try:
                     msg = self._deserialize(data)
-                except Exception as exc:  # noqa: BLE001 - a bad sample must not stop spin
+                except Exception as exc:  # a bad sample must not stop spin
                     self._on_malformed(data, exc)
                     continue
             msg.sample_info = info
@@ -289,7 +289,7 @@ class Subscription:
         ctx = self._node.context
         try:
             ctx.waitset.detach(self.condition)
-        except Exception:  # noqa: BLE001 - the waitset is already gone at shutdown
+        except Exception:  # the waitset is already gone at shutdown
             pass
         self.condition.__del__()
         self._reader.__del__()
@@ -329,7 +329,7 @@ class _Guarded:
     def __call__(self, what: str, fn: Callable[..., None], *args: Any) -> None:
         try:
             fn(*args)
-        except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
+        except Exception as exc:  # a callback must never take the node down
             self.errors += 1
             tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
             self.logger.error(

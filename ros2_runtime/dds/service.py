@@ -175,7 +175,7 @@ class _Endpoints:
                 continue
             try:
                 out.append((self._deserialize(data), info))
-            except Exception as exc:  # noqa: BLE001 - a bad sample must not stop spin
+            except Exception as exc:  # a bad sample must not stop spin
                 self.malformed_count += 1
                 self._node.get_logger().error(
                     f"dropped a sample on service '{self.srv_name}' that does not decode"
@@ -188,7 +188,7 @@ class _Endpoints:
     def _close(self) -> None:
         try:
             self._node.context.waitset.detach(self.condition)
-        except Exception:  # noqa: BLE001 - the waitset is already gone at shutdown
+        except Exception:  # the waitset is already gone at shutdown
             pass
         self.condition.__del__()
         self._reader.__del__()
@@ -226,7 +226,7 @@ class Service(_Endpoints):
             request = self.srv_type.request_from_wire(wire)
             try:
                 response = self.callback(request, self.srv_type.Response())
-            except Exception as exc:  # noqa: BLE001 - never take the node down
+            except Exception as exc:  # never take the node down
                 self._node.get_logger().error(
                     f"exception in service callback of '{self.srv_name}': "
                     f"{type(exc).__name__}: {exc}",
@@ -276,7 +276,7 @@ class Service(_Endpoints):
         writer is no longer matched, "maybe" while its reader is not (yet)."""
         try:
             endpoint = self._reader.get_matched_publication_data(request_writer)
-        except Exception:  # noqa: BLE001 - no longer matched
+        except Exception:  # no longer matched
             endpoint = None
         if endpoint is None:
             return "gone"
@@ -286,7 +286,7 @@ class Service(_Endpoints):
         for handle in self._writer.get_matched_subscriptions():
             try:
                 reader = self._writer.get_matched_subscription_data(handle)
-            except Exception:  # noqa: BLE001 - went away meanwhile
+            except Exception:  # went away meanwhile
                 continue
             if reader is not None and _user_data_key(reader.qos, "clientid") == clientid:
                 return "yes"
@@ -406,7 +406,7 @@ class Client(_Endpoints):
         for future, response in ready:
             try:
                 future.set_result(response)
-            except Exception as exc:  # noqa: BLE001 - a done callback must not stop spin
+            except Exception as exc:  # a done callback must not stop spin
                 self._node.get_logger().error(
                     f"exception in a done callback of '{self.srv_name}':"
                     f" {type(exc).__name__}: {exc}",
@@ -420,7 +420,7 @@ class Client(_Endpoints):
         if self._waitset is not None:
             try:
                 self._waitset.detach(self._own_condition)
-            except Exception:  # noqa: BLE001
+            except Exception:
                 pass
             self._own_condition.__del__()
             self._waitset.__del__()

@@ -13,7 +13,7 @@ def type_hash(ros_type: str) -> str | None:
         from rosbags.typesys import Stores, get_typestore
 
         return get_typestore(Stores.ROS2_JAZZY).hash_rihs01(ros_type)
-    except Exception:  # noqa: BLE001 - unknown type or rosbags missing: no hash, as before Iron
+    except Exception:  # unknown type or rosbags missing: no hash, as before Iron
         return None
 
 

@@ -20,7 +20,7 @@ def cli(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def peer():  # noqa: ANN201
+def peer():
     with Peer("pub", "--topic", "/cli_states", "--profile", "transient_local", "--count", "1",
               "--wait-subs", "0", "--linger", "--ros-args", "-r", "__ns:=/arm") as p:  # fmt: skip
         p.expect("DONE")
@@ -28,12 +28,12 @@ def peer():  # noqa: ANN201
         p.close()
 
 
-def test_topic_list(peer) -> None:  # noqa: ANN001
+def test_topic_list(peer) -> None:
     out = cli("topic", "list", "-t").stdout
     assert "/cli_states [sensor_msgs/msg/JointState]" in out.splitlines()
 
 
-def test_topic_info_verbose(peer) -> None:  # noqa: ANN001
+def test_topic_info_verbose(peer) -> None:
     out = cli("topic", "info", "/cli_states", "-v").stdout
     assert "Type: sensor_msgs/msg/JointState" in out and "Publisher count: 1" in out
     assert "Node name: peer_pub" in out and "Node namespace: /arm" in out
@@ -41,11 +41,11 @@ def test_topic_info_verbose(peer) -> None:  # noqa: ANN001
     assert cli("topic", "info", "/nothing_here").returncode == 1
 
 
-def test_node_list(peer) -> None:  # noqa: ANN001
+def test_node_list(peer) -> None:
     assert "/arm/peer_pub" in cli("node", "list").stdout.splitlines()
 
 
-def test_topic_echo_once(peer) -> None:  # noqa: ANN001
+def test_topic_echo_once(peer) -> None:
     res = cli("topic", "echo", "/cli_states", "--once")
     assert res.returncode == 0, res.stderr
     assert res.stdout.endswith("---\n")

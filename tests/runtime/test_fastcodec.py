@@ -104,7 +104,7 @@ def _twist(r: random.Random) -> Twist:
     return Twist(_vec(r), _vec(r))
 
 
-def random_message(cls: type, r: random.Random):  # noqa: ANN201
+def random_message(cls: type, r: random.Random):
     """A random instance of a hot type (field values drawn to hit the edge cases)."""
     if cls is JointState:
         n = rn(r)
@@ -137,7 +137,7 @@ def random_message(cls: type, r: random.Random):  # noqa: ANN201
     raise AssertionError(cls)
 
 
-def to_rosbags(obj, ros_type: str):  # noqa: ANN001, ANN201
+def to_rosbags(obj, ros_type: str):
     """The rosbags (Jazzy typestore) object with the same field values as ours."""
     _, fdefs = TS.fielddefs[ros_type]
     kw = {}
@@ -160,7 +160,7 @@ def to_rosbags(obj, ros_type: str):  # noqa: ANN001, ANN201
     return TS.types[ros_type](**kw)
 
 
-def same(a, b) -> bool:  # noqa: ANN001
+def same(a, b) -> bool:
     """Structural equality; floats bit for bit (NaN payloads and -0.0 included)."""
     if type(a) is not type(b):
         return False
@@ -262,9 +262,9 @@ def test_decoded_sequences_are_plain_lists_of_python_floats() -> None:
 def test_bad_values_raise_in_the_encoder_like_the_generic_one() -> None:
     for bad in (Clock(Time(2**31, 0)), Clock(Time(0, -1)), String(b"bytes"),  # type: ignore[arg-type]
                 JointState(name=[1]), Float64MultiArray(data=["1.5"])):  # type: ignore[list-item]  # fmt: skip
-        with pytest.raises(Exception):  # noqa: B017, PT011
+        with pytest.raises(Exception):  # noqa: B017
             fastcdr.encode(bad)
-        with pytest.raises(Exception):  # noqa: B017, PT011
+        with pytest.raises(Exception):  # noqa: B017
             bad.serialize()
 
 

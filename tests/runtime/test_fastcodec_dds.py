@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 QOS = rt.qos_profile_default.with_(history=HistoryPolicy.KEEP_ALL)
 
 
-def _hot():  # noqa: ANN202
+def _hot():
     from .test_fastcodec import HOT
 
     return HOT
@@ -61,14 +61,14 @@ def _fast_path_on(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 @pytest.fixture(scope="module")
-def node():  # noqa: ANN201
+def node():
     rt.init(["test"], backend="dds", install_signal_handlers=False)
     n = rt.create_node("test_fastcodec", enable_rosout=False)
     yield n
     rt.shutdown()
 
 
-def test_two_processes_exchange_hot_types_intact(node) -> None:  # noqa: ANN001
+def test_two_processes_exchange_hot_types_intact(node) -> None:
     from .test_fastcodec import _messages, same
 
     hot = _hot()
@@ -116,7 +116,7 @@ def test_two_processes_exchange_hot_types_intact(node) -> None:  # noqa: ANN001
         pubs[cls].destroy()
 
 
-def _raw_writer_pair(node, cls: type, topic: str):  # noqa: ANN001, ANN202
+def _raw_writer_pair(node, cls: type, topic: str):
     got: list = []
     sub = node.create_subscription(cls, topic, got.append, QOS)
     pub = node.create_publisher(cls, topic, QOS)
@@ -124,7 +124,7 @@ def _raw_writer_pair(node, cls: type, topic: str):  # noqa: ANN001, ANN202
     return pub, sub, got
 
 
-def test_bytes_the_fast_decoder_refuses_are_decoded_generically(node) -> None:  # noqa: ANN001
+def test_bytes_the_fast_decoder_refuses_are_decoded_generically(node) -> None:
     from cyclonedds._clayer import ddspy_write
 
     pub, sub, got = _raw_writer_pair(node, Clock, "/fc_fallback")
@@ -139,7 +139,7 @@ def test_bytes_the_fast_decoder_refuses_are_decoded_generically(node) -> None:  
     pub.destroy()
 
 
-def test_undecodable_sample_is_dropped_and_logged_not_raised(node, capfd) -> None:  # noqa: ANN001
+def test_undecodable_sample_is_dropped_and_logged_not_raised(node, capfd) -> None:
     from cyclonedds._clayer import ddspy_write
 
     pub, sub, got = _raw_writer_pair(node, String, "/fc_malformed")
@@ -156,7 +156,7 @@ def test_undecodable_sample_is_dropped_and_logged_not_raised(node, capfd) -> Non
     pub.destroy()
 
 
-def test_same_process_publish_callback_with_fast_path(node) -> None:  # noqa: ANN001
+def test_same_process_publish_callback_with_fast_path(node) -> None:
     from .test_fastcodec import _messages, same
 
     pub, sub, got = _raw_writer_pair(node, JointState, "/fc_local")
@@ -170,7 +170,7 @@ def test_same_process_publish_callback_with_fast_path(node) -> None:  # noqa: AN
     pub.destroy()
 
 
-def test_disabled_fast_path_uses_the_generic_path(node, monkeypatch) -> None:  # noqa: ANN001
+def test_disabled_fast_path_uses_the_generic_path(node, monkeypatch) -> None:
     monkeypatch.setattr(fastcdr, "ENABLED", False)
     pub, sub, got = _raw_writer_pair(node, JointState, "/fc_generic")
     assert pub._encode is None and sub._decode is None
@@ -182,7 +182,7 @@ def test_disabled_fast_path_uses_the_generic_path(node, monkeypatch) -> None:  #
     pub.destroy()
 
 
-def test_wrong_class_still_raises_type_error(node) -> None:  # noqa: ANN001
+def test_wrong_class_still_raises_type_error(node) -> None:
     pub = node.create_publisher(JointState, "/fc_wrong", QOS)
     with pytest.raises(TypeError):
         pub.publish(String("not a joint state"))

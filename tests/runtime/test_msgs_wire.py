@@ -31,7 +31,7 @@ STRINGS = {"empty": "", "non_ascii": "Gelenk_ä✓ 日本語 🤖", "big": "x" *
 CASES = ["default", "empty", "big", "non_ascii", "extreme"]
 
 
-def _base_value(name: str, case: str, i: int):  # noqa: ANN202
+def _base_value(name: str, case: str, i: int):
     if name in ("string", "wstring"):
         return STRINGS.get(case, f"s{i}")
     if name in ("float64", "float32"):
@@ -53,7 +53,7 @@ def _seq_len(case: str) -> int:
     return {"empty": 0, "big": 1000, "extreme": 8}.get(case, 3)
 
 
-def build(ros_type: str, case: str, depth: int = 0):  # noqa: ANN202
+def build(ros_type: str, case: str, depth: int = 0):
     """(our object, rosbags object) with the same field values."""
     ours_cls = MESSAGE_TYPES[ros_type]
     theirs_cls = TS.types[ros_type]
@@ -65,7 +65,7 @@ def build(ros_type: str, case: str, depth: int = 0):  # noqa: ANN202
     return ours_cls(**ours_kw), theirs_cls(**theirs_kw)
 
 
-def _field(desc, case: str, k: int, depth: int):  # noqa: ANN001, ANN202
+def _field(desc, case: str, k: int, depth: int):
     kind, rest = desc
     kind = kind.name
     if kind == "BASE":
@@ -164,7 +164,7 @@ _f64 = st.floats(allow_nan=True, allow_infinity=True, width=64)
     names=st.lists(_names, max_size=20),
     data=st.data(),
 )
-def test_joint_state_bytes_equal_rosbags_for_all_values(sec, nanosec, frame, names, data) -> None:  # noqa: ANN001
+def test_joint_state_bytes_equal_rosbags_for_all_values(sec, nanosec, frame, names, data) -> None:
     from ros2_runtime.msgs import Header, JointState, Time
 
     n = len(names)
@@ -180,7 +180,7 @@ def test_joint_state_bytes_equal_rosbags_for_all_values(sec, nanosec, frame, nam
 
 @settings(max_examples=200, deadline=None)
 @given(values=st.lists(_f64, max_size=300), label=_names, size=st.integers(0, 2**32 - 1))
-def test_float64_multi_array_bytes_equal_rosbags(values, label, size) -> None:  # noqa: ANN001
+def test_float64_multi_array_bytes_equal_rosbags(values, label, size) -> None:
     from ros2_runtime.msgs import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
     ours = Float64MultiArray(MultiArrayLayout([MultiArrayDimension(label, size, size)], 3), values)

@@ -18,7 +18,7 @@ from .helpers import Peer
 
 
 @pytest.fixture
-def runtime():  # noqa: ANN201
+def runtime():
     rt.init(["test"], backend="dds", install_signal_handlers=False)
     yield
     rt.shutdown()
@@ -28,7 +28,7 @@ def _clock_msg(ns: int) -> Clock:
     return Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9))
 
 
-def test_sim_time_timer_fires_by_clock_not_wall(runtime) -> None:  # noqa: ANN001
+def test_sim_time_timer_fires_by_clock_not_wall(runtime) -> None:
     node = rt.create_node("sim", args=["p", "--ros-args", "-p", "use_sim_time:=true"])
     src = rt.create_node("clock_source")
     pub = src.create_publisher(Clock, "/clock", rt.qos_profile_clock)
@@ -56,7 +56,7 @@ def test_sim_time_timer_fires_by_clock_not_wall(runtime) -> None:  # noqa: ANN00
     assert len(fired) == 2
 
 
-def test_raising_callbacks_do_not_take_the_node_down(runtime, capfd) -> None:  # noqa: ANN001
+def test_raising_callbacks_do_not_take_the_node_down(runtime, capfd) -> None:
     node = rt.create_node("fragile")
     ticks: list[int] = []
 
@@ -82,7 +82,7 @@ def test_raising_callbacks_do_not_take_the_node_down(runtime, capfd) -> None:  #
     assert err.count("timer exploded") < 5  # rate-limited
 
 
-def test_several_nodes_one_executor(runtime) -> None:  # noqa: ANN001
+def test_several_nodes_one_executor(runtime) -> None:
     nodes = [rt.create_node(f"n{i}", namespace="/team") for i in range(3)]
     pubs = [n.create_publisher(String, "~/out", 10) for n in nodes]
     got: dict[str, list[str]] = {n.get_name(): [] for n in nodes}
@@ -98,7 +98,7 @@ def test_several_nodes_one_executor(runtime) -> None:  # noqa: ANN001
     assert got["n2"] == ["/team/n2/out"]
 
 
-def test_node_from_ros_args(runtime, tmp_path) -> None:  # noqa: ANN001
+def test_node_from_ros_args(runtime, tmp_path) -> None:
     f = tmp_path / "p.yaml"
     f.write_text("/arm/ctrl:\n  ros__parameters:\n    rate_hz: 500.0\n    joints: [a, b]\n")
     argv = ["prog", "--ros-args", "-r", "__node:=ctrl", "-r", "__ns:=/arm",
@@ -113,7 +113,7 @@ def test_node_from_ros_args(runtime, tmp_path) -> None:  # noqa: ANN001
         node.set_parameter("joints", [1, 2])
 
 
-def test_graph_lists_nodes_of_another_process(runtime) -> None:  # noqa: ANN001
+def test_graph_lists_nodes_of_another_process(runtime) -> None:
     node = rt.create_node("observer")
     reader = graph_reader(node.context.participant)
     ts = get_typestore(Stores.ROS2_JAZZY)
@@ -163,7 +163,7 @@ def test_signal_shutdown_exit_code_zero(sig: int) -> None:
     assert "CLEAN" in out and "Traceback" not in err
 
 
-def test_xcdr2_writer_is_reported_not_silently_ignored(runtime, capfd) -> None:  # noqa: ANN001
+def test_xcdr2_writer_is_reported_not_silently_ignored(runtime, capfd) -> None:
     """An XCDR2 writer (what @appendable types get) cannot match rmw's XCDR1-only readers;
     ours say so, with the policy ROS would name."""
     from cyclonedds.core import Policy, Qos
@@ -180,7 +180,7 @@ def test_xcdr2_writer_is_reported_not_silently_ignored(runtime, capfd) -> None: 
     writer.__del__()
 
 
-def test_log_lines_reach_rosout(runtime) -> None:  # noqa: ANN001
+def test_log_lines_reach_rosout(runtime) -> None:
     from ros2_runtime.msgs import Log
 
     node = rt.create_node("talkative", namespace="/arm")

@@ -225,14 +225,14 @@ def cli(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def node_process():  # noqa: ANN201
+def node_process():
     with NodeProcess() as peer:
         yield peer
         peer.close()
 
 
 @pytest.mark.slow  # > 10 s on a loaded 2-core machine (one process per call)
-def test_cli_param_list_get(node_process) -> None:  # noqa: ANN001
+def test_cli_param_list_get(node_process) -> None:
     out = cli("param", "list", NODE, "--timeout", "20")
     assert out.returncode == 0, out.stderr
     assert out.stdout.splitlines() == [
@@ -250,7 +250,7 @@ def test_cli_param_list_get(node_process) -> None:  # noqa: ANN001
     assert (missing.returncode, missing.stderr.splitlines()[-1]) == (1, "Parameter not set")
 
 
-def test_cli_param_describe(node_process) -> None:  # noqa: ANN001
+def test_cli_param_describe(node_process) -> None:
     out = cli("param", "describe", NODE, "gain", "rate_hz", "steps", "mode", "--timeout", "20")
     assert out.stdout.splitlines() == [
         "Parameter name: gain", "  Type: double", "  Description: proportional gain [1/s]",
@@ -267,7 +267,7 @@ def test_cli_param_describe(node_process) -> None:  # noqa: ANN001
 
 
 @pytest.mark.slow  # > 10 s on a loaded 2-core machine (one process per call)
-def test_cli_param_set_and_dump(node_process) -> None:  # noqa: ANN001
+def test_cli_param_set_and_dump(node_process) -> None:
     rejected = [
         ("gain", "abc", "Setting parameter failed: parameter 'gain' expects type DOUBLE, got"),
         ("gain", "9.0", "Setting parameter failed: gain 9.0 above gain_limit 8.0"),  # vetoed
@@ -292,7 +292,7 @@ def test_cli_param_set_and_dump(node_process) -> None:  # noqa: ANN001
 
 
 @pytest.mark.slow  # > 10 s on a loaded 2-core machine (one process per call)
-def test_cli_service_list_type(node_process) -> None:  # noqa: ANN001
+def test_cli_service_list_type(node_process) -> None:
     out = cli("service", "list", "-t", "--spin-time", "3").stdout.splitlines()
     for name, srv in [("get_parameters", "GetParameters"), ("set_parameters", "SetParameters"),
                       ("list_parameters", "ListParameters"),
@@ -305,7 +305,7 @@ def test_cli_service_list_type(node_process) -> None:  # noqa: ANN001
     assert cli("service", "type", "/no/such").returncode == 1
 
 
-def test_cli_service_call(node_process) -> None:  # noqa: ANN001
+def test_cli_service_call(node_process) -> None:
     out = cli("service", "call", f"{NODE}/get_parameter_types",
               "rcl_interfaces/srv/GetParameterTypes", "{names: [gain, joints, ids]}")  # fmt: skip
     assert out.returncode == 0, out.stderr
@@ -331,7 +331,7 @@ def test_cli_service_call(node_process) -> None:  # noqa: ANN001
 
 
 @pytest.fixture
-def runtime():  # noqa: ANN201
+def runtime():
     rt.init(["test"], backend="dds")
     yield rt
     rt.shutdown()
@@ -346,7 +346,7 @@ def _call(node: object, srv_name: str, ros_type: str, **fields_: object) -> obje
     return future.result()
 
 
-def test_events_on_declaration_and_change_and_atomic_sets(runtime) -> None:  # noqa: ANN001
+def test_events_on_declaration_and_change_and_atomic_sets(runtime) -> None:
     from ros2_runtime.msgs import rcl_interfaces as rcl
 
     listener = rt.create_node("listener", start_parameter_services=False)
@@ -362,8 +362,8 @@ def test_events_on_declaration_and_change_and_atomic_sets(runtime) -> None:  # n
     assert declared[:4] == [("/arm/tuned", ["use_sim_time"]), ("/arm/tuned", ["alpha"]),
                             ("/arm/tuned", ["beta"]), ("/arm/tuned", ["names"])]  # fmt: skip
     events.clear()
-    P = rcl.Parameter  # noqa: N806
-    V = rcl.ParameterValue  # noqa: N806
+    P = rcl.Parameter
+    V = rcl.ParameterValue
     good = [P("alpha", V(type=3, double_value=0.5)), P("beta", V(type=2, integer_value=4))]
     bad = good[:1] + [P("beta", V(type=2, integer_value=6))]
     for params, ok in ((bad, False), (good, True)):
@@ -407,7 +407,7 @@ def test_events_on_declaration_and_change_and_atomic_sets(runtime) -> None:  # n
     assert sorted(listed.result.names) == ["alpha", "beta", "names", "use_sim_time"]
 
 
-def test_on_set_callback_vets_and_post_set_is_told_after(runtime) -> None:  # noqa: ANN001
+def test_on_set_callback_vets_and_post_set_is_told_after(runtime) -> None:
     from ros2_runtime.msgs import SetParametersResult
 
     node = rt.create_node("hooked")

@@ -94,7 +94,7 @@ rnn_controller:
 
 
 @pytest.fixture
-def params_file(tmp_path):  # noqa: ANN001, ANN201
+def params_file(tmp_path):
     path = tmp_path / "scenario.yaml"
     path.write_text(PARAMS_FILE)
     return str(path)
@@ -186,7 +186,7 @@ def test_validators_name_parameter() -> None:
         store.set("ro", 2)
 
 
-def test_params_file_errors(tmp_path) -> None:  # noqa: ANN001
+def test_params_file_errors(tmp_path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("n:\n  ros__parameters:\n    v: [1, 2.5]\n")
     with pytest.raises(ParametersFileError, match="'v'"):

@@ -59,7 +59,7 @@ def _key(ros_type: str, part: str) -> str:
     return ros_type.replace("/srv/", "/msg/") + "_" + part
 
 
-def _typestore():  # noqa: ANN202
+def _typestore():
     ts = get_typestore(Stores.ROS2_JAZZY)
     types = {}
     for name, (req, rep) in SRV_TEXT.items():
@@ -170,13 +170,13 @@ def test_wire_bytes_are_rosbags_bytes_behind_the_request_header(ros_type: str, p
 
 
 @pytest.fixture
-def runtime():  # noqa: ANN201
+def runtime():
     rt.init(["test"], backend="dds")
     yield rt
     rt.shutdown()
 
 
-def test_in_process_call_async_call_and_done_callbacks(runtime) -> None:  # noqa: ANN001
+def test_in_process_call_async_call_and_done_callbacks(runtime) -> None:
     server = rt.create_node("adder")
     calls = []
 
@@ -206,7 +206,7 @@ def test_in_process_call_async_call_and_done_callbacks(runtime) -> None:  # noqa
         client.call_async(std_srvs.Trigger.Request())
 
 
-def test_service_callback_errors_are_logged_not_raised(runtime, capfd) -> None:  # noqa: ANN001
+def test_service_callback_errors_are_logged_not_raised(runtime, capfd) -> None:
     server = rt.create_node("broken")
     server.create_service(std_srvs.Trigger, "~/boom", lambda req, rep: 1 / 0)
     server.create_service(std_srvs.Trigger, "~/none", lambda req, rep: None)
@@ -223,7 +223,7 @@ def test_service_callback_errors_are_logged_not_raised(runtime, capfd) -> None: 
     assert "service callback of '/broken/none' returned NoneType" in err
 
 
-def test_two_processes_call_and_call_from_inside_a_callback(runtime) -> None:  # noqa: ANN001
+def test_two_processes_call_and_call_from_inside_a_callback(runtime) -> None:
     node = rt.create_node("caller3", start_parameter_services=False)
     with NodeProcess() as peer:
         client = node.create_client(std_srvs.SetBool, "/robot/param_node/enable")
@@ -266,7 +266,7 @@ def test_two_processes_call_and_call_from_inside_a_callback(runtime) -> None:  #
     assert lone.call(std_srvs.Trigger.Request(), timeout_sec=0.3) is None
 
 
-def test_service_endpoints_in_ros_discovery_info(runtime) -> None:  # noqa: ANN001
+def test_service_endpoints_in_ros_discovery_info(runtime) -> None:
     """rmw's add_service_graph: the request reader and reply writer of each service are
     listed under the node (as readers / writers), so `ros2 service list` sees them."""
     node = rt.create_node("observer", start_parameter_services=False)
@@ -310,7 +310,7 @@ def test_service_endpoints_in_ros_discovery_info(runtime) -> None:  # noqa: ANN0
         peer.close()
 
 
-def test_rclpy_adapter_delegates_services_and_parameter_hooks(monkeypatch) -> None:  # noqa: ANN001
+def test_rclpy_adapter_delegates_services_and_parameter_hooks(monkeypatch) -> None:
     """On rclpy, services, clients and the hooks are rclpy's own: the adapter passes through
     (checked against the stand-in of rclpy's API in test_rclpy_backend.py)."""
     from .test_rclpy_backend import _install_fake_rclpy
@@ -340,7 +340,7 @@ def test_rclpy_adapter_delegates_services_and_parameter_hooks(monkeypatch) -> No
         rt.shutdown()
 
 
-def test_a_reply_waiting_for_its_client_never_stalls_the_node(runtime) -> None:  # noqa: ANN001
+def test_a_reply_waiting_for_its_client_never_stalls_the_node(runtime) -> None:
     """While the client's reply reader is not matched yet ("maybe"), the reply is queued and
     the node's timers go on; it goes out once matched, or is dropped after reply_wait_s."""
     server = rt.create_node("patient")
@@ -367,7 +367,7 @@ def test_a_reply_waiting_for_its_client_never_stalls_the_node(runtime) -> None: 
     assert service.pending == [] and not lost.done()
 
 
-def test_call_from_a_callback_to_a_service_of_the_same_executor(runtime) -> None:  # noqa: ANN001
+def test_call_from_a_callback_to_a_service_of_the_same_executor(runtime) -> None:
     """The executor is blocked in the caller's callback; the service it would have served
     is served from inside the waiting call (same thread), so no deadlock."""
     server = rt.create_node("local_server")

@@ -16,7 +16,7 @@ _topics = itertools.count()
 
 
 @pytest.fixture(scope="module")
-def node():  # noqa: ANN201
+def node():
     rt.init(["test"], backend="dds", install_signal_handlers=False)
     n = rt.create_node("test_subscriber")
     yield n
@@ -33,7 +33,7 @@ RELIABLE = ["default", "system_default", "transient_local"]
 @pytest.mark.parametrize(
     "profile", ["default", "system_default", "transient_local", "sensor_data", "clock"]
 )
-def test_ten_thousand_messages(node, profile: str) -> None:  # noqa: ANN001
+def test_ten_thousand_messages(node, profile: str) -> None:
     from .peer import PROFILES
 
     qos = PROFILES[profile]
@@ -66,7 +66,7 @@ def test_ten_thousand_messages(node, profile: str) -> None:  # noqa: ANN001
         sub.destroy()
 
 
-def test_transient_local_late_joiner(node) -> None:  # noqa: ANN001
+def test_transient_local_late_joiner(node) -> None:
     topic = _topic()
     with Peer("pub", "--topic", topic, "--profile", "transient_local", "--depth", "5",
               "--count", "5", "--wait-subs", "0", "--linger") as pub:  # fmt: skip
@@ -80,7 +80,7 @@ def test_transient_local_late_joiner(node) -> None:  # noqa: ANN001
         pub.close()
 
 
-def test_incompatible_qos_is_reported(node, capfd) -> None:  # noqa: ANN001
+def test_incompatible_qos_is_reported(node, capfd) -> None:
     topic = _topic()
     sub = node.create_subscription(JointState, topic, lambda m: None, rt.qos_profile_default)
     with Peer("pub", "--topic", topic, "--profile", "sensor_data", "--count", "1",
@@ -94,7 +94,7 @@ def test_incompatible_qos_is_reported(node, capfd) -> None:  # noqa: ANN001
     assert "Last incompatible policy: RELIABILITY" in err
 
 
-def test_message_right_after_match_is_not_lost(node) -> None:  # noqa: ANN001
+def test_message_right_after_match_is_not_lost(node) -> None:
     """The peer publishes one volatile sample the moment wait_for_subscribers returns."""
     for _ in range(3):
         topic = _topic()

@@ -175,7 +175,7 @@ SELECT_TABLE = [
 
 
 @pytest.mark.parametrize(("requested", "env", "importable", "expected"), SELECT_TABLE)
-def test_select_backend(requested, env, importable, expected) -> None:  # noqa: ANN001
+def test_select_backend(requested, env, importable, expected) -> None:
     assert select_backend(requested, env, probe=lambda: importable) == expected
 
 
@@ -209,7 +209,7 @@ def test_rclpy_not_importable_here() -> None:
     assert select_backend(None, {}) == "dds"
 
 
-def test_init_reports_backend_and_refuses_missing_rclpy(capfd) -> None:  # noqa: ANN001
+def test_init_reports_backend_and_refuses_missing_rclpy(capfd) -> None:
     import ros2_runtime as rt
     from ros2_runtime.backend import rclpy_importable
 
