@@ -28,7 +28,6 @@ import numpy as np
 import numpy.typing as npt
 
 from experiments.timeseries import ExperimentError, TimeSeries
-
 from rnn_controller.state_record import (
     STATE_FIELDS,
     StateRecordError,

@@ -72,8 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     args = parser.parse_args(argv)
 
-    from robot_model import RobotModelError
     from rnn_controller.errors import ControllerError
+    from robot_model import RobotModelError
 
     from .scenario import load_scenario
     from .sim import build_setup, run

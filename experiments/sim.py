@@ -24,8 +24,8 @@ import numpy as np
 from disturbance_injector.disturbances import Disturbance, disturbance_from_params
 from plant_sim.plant import Plant
 from plant_sim.schedule import ParameterChange, parse_parameter_changes
-from rnn_controller.config import ControllerConfig, controller_params, run_meta
 from rnn_controller.config import PARAMETERS as CONTROLLER_PARAMETERS
+from rnn_controller.config import ControllerConfig, controller_params, run_meta
 from rnn_controller.controller import Controller, Reference
 from rnn_controller.tuning import retune, widest_limits
 from robot_model import RobotModel, model_from_params

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from .config import ControllerConfig
 from .controller import Controller, ControlOutput, Reference
-from .inputs import InputError, JointMap, StampedBuffer, StaleMonitor, advance_reference
+from .inputs import InputError, JointMap, StaleMonitor, StampedBuffer, advance_reference
 from .qp import Status
 from .state_record import StatePacker
 

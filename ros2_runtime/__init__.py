@@ -35,9 +35,9 @@ from .errors import (
     ArgumentError,
     BackendError,
     ParameterError,
+    ParametersFileError,
     ParameterTypeError,
     ParameterValueError,
-    ParametersFileError,
     Ros2RuntimeError,
 )
 from .logging import Logger

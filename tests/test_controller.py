@@ -7,12 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robot_model import RobotModel
 from rnn_controller import ConfigError, Status
 from rnn_controller.config import ControllerConfig
 from rnn_controller.controller import Controller, Reference
 from rnn_controller.joint_bounds import JointBounds, acceleration_box
 from rnn_controller.scheme import Gains, build_qp
+from robot_model import RobotModel
 
 PAPER = {
     "position_lower": -4.0,

@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from qp_instances import random_any, random_feasible, random_vertex
 
 from rnn_controller import QP10, RNNSettings, Status, kkt_residual, solve, solve_qp10
 from rnn_controller.exact import solve_exact
-
-from qp_instances import random_any, random_feasible, random_vertex
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -20,6 +20,7 @@ from cyclonedds.sub import DataReader
 from ..arguments import RosArguments, parse_ros_args
 from ..clock import Clock, ClockType, Duration, Time, TimerSchedule
 from ..logging import Logger, set_level
+from ..msgs import Time as TimeMsg
 from ..msgs import ros_type_of
 from ..names import (
     dds_topic_name,
@@ -36,7 +37,6 @@ from ..params import (
     own_override_names,
     resolve_overrides,
 )
-from ..msgs import Time as TimeMsg
 from ..qos import (
     QoSProfile,
     as_profile,

@@ -12,8 +12,8 @@ every applied set is announced on ``/parameter_events`` (``qos_profile_parameter
 
 from typing import TYPE_CHECKING, Any
 
-from ..msgs import rcl_interfaces as rcl
 from ..msgs import Time as TimeMsg
+from ..msgs import rcl_interfaces as rcl
 from ..params import Parameter, ParameterType
 from ..qos import qos_profile_parameter_events, qos_profile_parameters
 

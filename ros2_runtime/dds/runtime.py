@@ -1,9 +1,8 @@
 """The Cyclone DDS backend behind the module-level API of :mod:`ros2_runtime`."""
 
+import importlib.metadata
 from collections.abc import Callable, Sequence
 from typing import Any
-
-import importlib.metadata
 
 from ..arguments import parse_ros_args
 from ..msgs import MESSAGE_TYPES

@@ -10,13 +10,13 @@ Import them from here or from the per-package modules::
 :func:`ros2_runtime.get_message_type` instead, which returns the ROS package's own class.
 """
 
+from . import rcl_interfaces as _rcl
+from . import std_srvs as _std_srvs
 from ._base import dds_type_name, ros_type_name
+from ._srv import ServiceType, srv_type
 from .builtin_interfaces import Duration, Time
 from .diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
 from .geometry_msgs import Accel, AccelStamped, Point, Quaternion, Transform, Twist, Vector3
-from .rmw_dds_common import Gid, NodeEntitiesInfo, ParticipantEntitiesInfo
-from . import rcl_interfaces as _rcl, std_srvs as _std_srvs
-from ._srv import ServiceType, srv_type
 from .rcl_interfaces import (
     FloatingPointRange,
     IntegerRange,
@@ -27,6 +27,7 @@ from .rcl_interfaces import (
     ParameterValue,
     SetParametersResult,
 )
+from .rmw_dds_common import Gid, NodeEntitiesInfo, ParticipantEntitiesInfo
 from .rosgraph_msgs import Clock
 from .sensor_msgs import JointState
 from .std_msgs import Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout, String

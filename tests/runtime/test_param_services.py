@@ -15,8 +15,15 @@ from dataclasses import dataclass, field
 
 import pytest
 import yaml
-from cyclonedds.core import Policy, Qos, ReadCondition, SampleState, ViewState, InstanceState
-from cyclonedds.core import WaitSet
+from cyclonedds.core import (
+    InstanceState,
+    Policy,
+    Qos,
+    ReadCondition,
+    SampleState,
+    ViewState,
+    WaitSet,
+)
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl import annotations as annotate
@@ -25,7 +32,7 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
-from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 import ros2_runtime as rt
 

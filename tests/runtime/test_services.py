@@ -12,17 +12,15 @@ from cyclonedds.builtin import (
     BuiltinTopicDcpsPublication,
     BuiltinTopicDcpsSubscription,
 )
-from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 import ros2_runtime as rt
 from ros2_runtime.dds.graph import graph_reader
-from ros2_runtime.msgs import SERVICE_TYPES
+from ros2_runtime.msgs import SERVICE_TYPES, std_srvs
 from ros2_runtime.msgs import rcl_interfaces as rcl
-from ros2_runtime.msgs import std_srvs
 from ros2_runtime.msgs._srv import RequestHeader
 
 from .helpers import NodeProcess
-
 
 # The .srv texts (rcl_interfaces and std_srvs, jazzy), written out independently of our code.
 SRV_TEXT = {
@@ -118,8 +116,9 @@ SAMPLES = {
 
 def _theirs(value: object, ros_type: str) -> object:
     """The rosbags object with the same values as one of ours (recursively)."""
-    import numpy as np
     from dataclasses import fields, is_dataclass
+
+    import numpy as np
 
     cls = TS.types[ros_type]
     _, defs = TS.fielddefs[ros_type]
