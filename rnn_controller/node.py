@@ -24,7 +24,7 @@ from robot_model import ROBOT_PARAMETERS, model_from_params, robot_given
 from ros2_runtime.convert import byte_value, float64_multi_array_from_numpy
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
-from ros2_runtime.suite import (
+from node_suite import (
     QOS_LATCHED,
     QOS_RELIABLE,
     Ready,

@@ -21,7 +21,7 @@ from typing import Any
 from rtps_forge import Forger
 
 import ros2_runtime as rt
-from ros2_runtime.suite import QOS_LATCHED, QOS_RELIABLE, wait_until
+from node_suite import QOS_LATCHED, QOS_RELIABLE, wait_until
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent

@@ -13,7 +13,7 @@ import time
 from typing import Any
 
 import ros2_runtime as rt
-from ros2_runtime.suite import QOS_RELIABLE
+from node_suite import QOS_RELIABLE
 
 
 def main() -> int:

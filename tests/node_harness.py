@@ -10,7 +10,7 @@ from typing import Any, Iterator
 import numpy as np
 
 import ros2_runtime as rt
-from ros2_runtime.suite import QOS_RELIABLE, start_nodes, wait_until
+from node_suite import QOS_RELIABLE, start_nodes, wait_until
 
 ROOT = Path(__file__).resolve().parent.parent
 

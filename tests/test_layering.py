@@ -38,7 +38,8 @@ def test_domain_code_does_not_import_middleware(pkg: str) -> None:
         bad = {
             m
             for m in imports(f)
-            if m.split(".")[0] in ("ros2_runtime", "cyclonedds", "rclpy", "experiments")
+            if m.split(".")[0]
+            in ("ros2_runtime", "node_suite", "cyclonedds", "rclpy", "experiments")
         }
         assert not bad, f"{f.relative_to(ROOT)} imports {sorted(bad)}"
 
@@ -49,3 +50,15 @@ def test_node_shells_do_not_import_each_other(pkg: str) -> None:
     others = {f"{o}.node" for o in DOMAIN if o != pkg}
     bad = imports(shell) & others
     assert not bad, f"{shell.relative_to(ROOT)} imports {sorted(bad)}"
+
+
+def test_the_generic_runtime_knows_nothing_of_the_suite() -> None:
+    """ros2_runtime is a ROS 2 runtime for any node; the suite's own protocol (start-up
+    handshake, lock-step grid, run_node) lives in node_suite, on top of it."""
+    for f in (ROOT / "ros2_runtime").rglob("*.py"):
+        bad = {
+            m
+            for m in imports(f)
+            if m.split(".")[0] in ("node_suite", "experiments") or m.split(".")[0] in DOMAIN
+        }
+        assert not bad, f"{f.relative_to(ROOT)} imports {sorted(bad)}"

@@ -24,7 +24,7 @@ import pytest
 from fault_suite import CommandMonitor, Suite, capture_raw, forgers
 
 import ros2_runtime as rt
-from ros2_runtime.suite import wait_until
+from node_suite import wait_until
 
 pytestmark = pytest.mark.integration
 

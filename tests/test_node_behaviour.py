@@ -17,7 +17,7 @@ import pytest
 import ros2_runtime as rt
 from node_harness import Collector, make_suite, runtime, scenario_args, start_nodes, wait_until
 from ros2_runtime.convert import joint_state_from_numpy
-from ros2_runtime.suite import QOS_RELIABLE, Ready, set_stamp
+from node_suite import QOS_RELIABLE, Ready, set_stamp
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent

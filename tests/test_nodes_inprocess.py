@@ -20,7 +20,7 @@ from node_harness import (
     wait_until,
 )
 from ros2_runtime.convert import joint_state_from_numpy
-from ros2_runtime.suite import QOS_RELIABLE, Ready, set_stamp
+from node_suite import QOS_RELIABLE, Ready, set_stamp
 
 
 def sim_run(name: str, duration: float):  # noqa: ANN201

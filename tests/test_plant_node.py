@@ -7,7 +7,7 @@ import numpy as np
 
 import ros2_runtime as rt
 from node_harness import Collector, make_suite, runtime, scenario_args, start_nodes, wait_until
-from ros2_runtime.suite import QOS_RELIABLE, Ready
+from node_suite import QOS_RELIABLE, Ready
 
 
 class FakeController:

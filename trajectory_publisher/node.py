@@ -16,7 +16,7 @@ import numpy as np
 import ros2_runtime as rt
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
-from ros2_runtime.suite import QOS_LATCHED, QOS_RELIABLE, GridPublisher, run_node, set_stamp
+from node_suite import QOS_LATCHED, QOS_RELIABLE, GridPublisher, run_node, set_stamp
 
 from .paths import PATHS, Path, path_from_params
 

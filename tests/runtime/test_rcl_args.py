@@ -138,7 +138,7 @@ def test_bad_param_prefix_is_one_error_line_from_a_node() -> None:
     import subprocess
     import sys
 
-    code = "import sys; from ros2_runtime.suite import run_node; sys.exit(run_node('n', print))"
+    code = "import sys; from node_suite import run_node; sys.exit(run_node('n', print))"
     proc = subprocess.run([sys.executable, "-c", code, "--ros-args", "-p", "/n:x:=1"],
                           capture_output=True, text=True, timeout=60, check=False)  # fmt: skip
     assert proc.returncode == 2, proc.stderr

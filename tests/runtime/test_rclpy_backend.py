@@ -779,7 +779,7 @@ def test_publisher_count_leaves_out_incompatible_publishers(fake: dict) -> None:
 
 
 def test_flush_waits_for_acks_of_reliable_publishers(fake: dict) -> None:
-    from ros2_runtime.suite import flush
+    from node_suite import flush
 
     node, raw = _node()
     JointState = sys.modules["sensor_msgs.msg"].JointState
@@ -795,7 +795,7 @@ def test_run_node_on_rclpy_stops_cleanly_on_sigterm(fake: dict) -> None:
     """suite.run_node end to end on the adapter: start-up (its StartupInterrupted handlers
     installed over the runtime's and restored), the run, a SIGTERM from a callback, close(),
     flush, exit 0, and the signal handlers of before."""
-    from ros2_runtime.suite import run_node
+    from node_suite import run_node
 
     before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     JointState = sys.modules["sensor_msgs.msg"].JointState

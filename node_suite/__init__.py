@@ -1,4 +1,5 @@
-"""What the node shells of this suite share, on top of the runtime interface.
+"""The node suite's own protocol, on top of the runtime interface (not part of the generic
+runtime): what the node shells of this product share.
 
 - :func:`run_node`: the ``main()`` of a node: init, build, spin until done or SIGINT/SIGTERM,
   clean shutdown; a start-up error is one line on stderr and exit code 2.
@@ -48,7 +49,7 @@ READY_TOPIC = "sim/ready"  # relative: a namespace holds its own run
 
 
 #: Reliable, volatile, keep last ``depth`` (the suite's data topics).
-def QOS_RELIABLE(depth: int = 10) -> rt.QoSProfile:  # noqa: N802
+def QOS_RELIABLE(depth: int = 10) -> rt.QoSProfile:
     return rt.qos_profile_default.with_(depth=depth)
 
 
@@ -358,7 +359,7 @@ def run_node(
     obj = None
     try:
         rt.init(args)
-    except Exception as exc:  # noqa: BLE001 - one clear line, not a traceback
+    except Exception as exc:  # one clear line, not a traceback
         print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
         return 2
     try:
@@ -373,7 +374,7 @@ def run_node(
                 took = start_nodes([obj], [node], float(getattr(obj, "match_timeout", 30.0)))
             except StartupInterrupted:
                 raise
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 if not rt.ok():  # the runtime's own handler saw the signal first
                     raise StartupInterrupted(signal.SIGINT) from None
                 print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
