@@ -126,8 +126,8 @@ def bench_codecs(repeat: int) -> None:
         assert fastcdr.decode(cls, data) == msg
         ge = per_call_us(msg.serialize, repeat)
         fe = per_call_us(lambda m=msg: fastcdr.encode(m), repeat)
-        gd = per_call_us(lambda d=data: cls.deserialize(d), repeat)
-        fd = per_call_us(lambda d=data: fastcdr.decode(cls, d), repeat)
+        gd = per_call_us(lambda d=data, c=cls: c.deserialize(d), repeat)
+        fd = per_call_us(lambda d=data, c=cls: fastcdr.decode(c, d), repeat)
         print(f"{label:40s} {len(data):6d} | {ge:18.2f} {fe:7.2f} {ge / fe:5.1f}x"
               f" | {gd:18.2f} {fd:7.2f} {gd / fd:5.1f}x")  # fmt: skip
 

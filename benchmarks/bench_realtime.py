@@ -26,9 +26,10 @@ import sys
 import time
 from pathlib import Path
 
+from ros2_runtime.dds.config import LOOPBACK_XML as LOOPBACK
+
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
-from ros2_runtime.dds.config import LOOPBACK_XML as LOOPBACK
 
 
 def run_suite(

@@ -169,7 +169,7 @@ def round_trips(count: int, period: float, joints: int, block: int = 250) -> tup
             time.sleep(0.01)
         time.sleep(0.2)
         results: tuple[list, list] = ([], [])
-        for k, p in enumerate(pingers):
+        for p in pingers:
             for _ in range(100):
                 p.ping()
         t_next = time.perf_counter()

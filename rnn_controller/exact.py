@@ -79,12 +79,12 @@ def _solve_quadprog(qp: QP10) -> QPResult:
     except ImportError as exc:  # pragma: no cover
         raise SolverUnavailableError("the exact solver 'quadprog' is not installed") from exc
     n, m = qp.n, qp.m
-    I = np.eye(n)
+    eye = np.eye(n)
     # quadprog: min ½xᵀGx − aᵀx  s.t.  Cᵀx ≥ b, the first meq rows as equalities.
-    C = np.vstack((qp.J, -qp.M, qp.M, I, -I)).T
+    C = np.vstack((qp.J, -qp.M, qp.M, eye, -eye)).T
     b = np.concatenate((qp.b0, -qp.b1, -qp.b2, qp.lower, -qp.upper))
     try:
-        x, _f, _xu, iters, lagr, _act = quadprog.solve_qp(I, np.zeros(n), C, b, m)
+        x, _f, _xu, iters, lagr, _act = quadprog.solve_qp(eye, np.zeros(n), C, b, m)
     except ValueError:  # "constraints are inconsistent, no solution"
         return QPResult(
             np.zeros(n),

@@ -143,7 +143,7 @@ def parse_ros_args(argv: Sequence[str] | None) -> RosArguments:
             i += 1
             continue
 
-        def value() -> str:
+        def value(i: int = i, arg: str = arg) -> str:
             if i + 1 >= len(args) or args[i + 1] in ("--", "--ros-args"):
                 raise ArgumentError(f"ROS argument {arg} expects a value")
             return args[i + 1]

@@ -62,7 +62,9 @@ def record_fields(ts: TimeSeries, k: int) -> dict[str, Any]:
 
 def state_message_cdr(labels_sizes: list[tuple[str, int]], data: np.ndarray) -> bytes:
     msg = F64(
-        layout=LAYOUT(dim=[DIM(label=l, size=s, stride=s) for l, s in labels_sizes], data_offset=0),
+        layout=LAYOUT(
+            dim=[DIM(label=lab, size=s, stride=s) for lab, s in labels_sizes], data_offset=0
+        ),
         data=np.asarray(data, dtype=np.float64),
     )
     return bytes(TS.serialize_cdr(msg, "std_msgs/msg/Float64MultiArray"))

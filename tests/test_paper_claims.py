@@ -182,7 +182,7 @@ def test_planar_setup_as_printed_is_inconsistent() -> None:
         target = np.array([0.5 + 0.1 * np.cos(0.5 * t), 0.3 + 0.1 * np.sin(0.5 * t)])
         best = min(
             minimize(
-                lambda q: float(np.sum((arm.forward_kinematics(q) - target) ** 2)),
+                lambda q, target=target: float(np.sum((arm.forward_kinematics(q) - target) ** 2)),
                 np.random.default_rng(s).uniform(-0.9, 0.9, 4),
                 bounds=[(-0.9, 0.9)] * 4,
             ).fun

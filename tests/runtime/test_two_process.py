@@ -100,11 +100,11 @@ def test_message_right_after_match_is_not_lost(node) -> None:
         topic = _topic()
         got: list[float] = []
         sub = node.create_subscription(
-            JointState, topic, lambda m: got.append(m.position[0]), rt.qos_profile_default
+            JointState, topic, lambda m, got=got: got.append(m.position[0]), rt.qos_profile_default
         )
         with Peer("pub", "--topic", topic, "--count", "1", "--wait-subs", "1") as pub:
             assert sub.wait_for_publishers(1, timeout=20.0)
-            assert rt.spin_until(lambda: len(got) == 1, node, timeout_sec=20.0)
+            assert rt.spin_until(lambda got=got: len(got) == 1, node, timeout_sec=20.0)
             assert pub.expect("DONE") == "DONE 1"
         assert got == [0.0]
         sub.destroy()
