@@ -289,6 +289,8 @@ class RnnControllerNode:
     def _vet(self, params: list[Any]) -> "_Verdict":
         """Accept a set only under the rules of :mod:`rnn_controller.tuning` (node-only
         parameters such as the timeouts were checked by their schema already)."""
+        if not any(p.name in self.values for p in params):
+            return _Verdict(True, "")  # not a parameter of this node's schema (declared later)
         changes = {p.name: p.value for p in params if p.name in CONTROL_PARAMETERS}
         try:
             cfg, merged = retune(self.model, self.values, changes, self._wide)
