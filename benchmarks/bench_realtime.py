@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Real-time and lock-step speed of the node suite (one process per node, DDS on loopback).
 
-    .venv/bin/python benchmarks/bench_realtime.py [--duration 60] [--scenario scenarios/puma_butterfly.yaml]
+    .venv/bin/python benchmarks/bench_realtime.py [--duration 60] \
+        [--scenario scenarios/puma_butterfly.yaml]
 
 1. Real-time mode at 1 kHz for ``--duration`` s: the plant integrates on a wall-clock timer and
    publishes ``/clock`` + ``/joint_states``; the controller acts on its 1 kHz timer. Printed from
@@ -131,9 +132,8 @@ def main() -> int:
 
     print(f"real-time run: {scenario.name}, {args.duration:g} s at 1 kHz ...", flush=True)
     t0 = time.monotonic()
-    print(
-        f"  scheduling: {'SCHED_FIFO priority %d' % args.sched_fifo if args.sched_fifo else 'normal (CFS)'}"
-    )
+    sched = f"SCHED_FIFO priority {args.sched_fifo}" if args.sched_fifo else "normal (CFS)"
+    print(f"  scheduling: {sched}")
     log = run_suite(scenario, True, args.duration, env, diag, args.sched_fifo)
     d = last_controller_diag(diag)
     diag.unlink(missing_ok=True)
@@ -146,11 +146,12 @@ def main() -> int:
         periods = int(d.get("periods", "0"))
         missed = int(d.get("missed_deadlines", "0"))
         print(
-            f"  controller timer rate      {float(d['timer_rate_hz']):8.1f} Hz over {periods} periods "
-            f"(start-up included)"
+            f"  controller timer rate      {float(d['timer_rate_hz']):8.1f} Hz over {periods} "
+            f"periods (start-up included)"
         )
         print(
-            f"  period p50 / p99 / max     {d['period_p50_us']} / {d['period_p99_us']} / {d['period_max_us']} µs"
+            f"  period p50 / p99 / max     {d['period_p50_us']} / {d['period_p99_us']} / "
+            f"{d['period_max_us']} µs"
         )
         print(f"  |period − 1 ms| p99        {d['period_jitter_p99_us']} µs")
         print(
@@ -165,8 +166,8 @@ def main() -> int:
         print("  (no controller diagnostics received)")
     if m:
         print(
-            f"  plant: sim/wall            {m.group(1)}x; state tx → command rx {m.group(2)} µs median, "
-            f"{m.group(3)} µs p99 (end to end)"
+            f"  plant: sim/wall            {m.group(1)}x; state tx → command rx {m.group(2)} µs "
+            f"median, {m.group(3)} µs p99 (end to end)"
         )
 
     sc_dur = args.lockstep_duration

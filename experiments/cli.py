@@ -90,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     if progress:
         progress(
             f"[rnn-sim] {sc.name}: {setup.steps} steps of {setup.dt * 1e3:g} ms "
-            f"({sc.duration:g} s), robot {setup.model.urdf_path.stem}, scheme {setup.controller.config.scheme}"
+            f"({sc.duration:g} s), robot {setup.model.urdf_path.stem}, "
+            f"scheme {setup.controller.config.scheme}"
         )
     ts = run(setup, progress=progress)
     wall = time.monotonic() - t0
@@ -99,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     print(format_metrics(metrics))
     print(
         f"  run time {wall:.1f} s ({sc.duration / max(wall, 1e-9):.1f}x real time); "
-        f"written to {out}/ (metrics.json, timeseries.npz{', *.png' if not args.no_figures else ''})"
+        f"written to {out}/ "
+        f"(metrics.json, timeseries.npz{', *.png' if not args.no_figures else ''})"
     )
     return 0
 

@@ -31,7 +31,8 @@ class RecordedInstant:
 def record_instances(
     scenario_file, *, duration: float | None = None, every: int = 1
 ) -> list[RecordedInstant]:
-    """Run ``scenario_file`` (for ``duration`` s, default the scenario's) and keep every ``every``-th QP."""
+    """Run ``scenario_file`` (for ``duration`` s, default the scenario's) and keep every
+    ``every``-th QP."""
     setup = build_setup(load_scenario(scenario_file))
     ctrl, plant, model = setup.controller, setup.plant, setup.model
     cfg = ctrl.config

@@ -33,7 +33,8 @@ _WALL_CLOCK_NS = 10**15
 
 #: The controller's /diagnostics values copied into ``controller_timing`` (floats).
 _TIMING_KEYS = ("timer_rate_hz", "period_p50_us", "period_p99_us", "period_max_us",
-                "period_jitter_p99_us", "latency_p50_us", "latency_p99_us", "latency_max_us")  # fmt: skip
+                "period_jitter_p99_us", "latency_p50_us", "latency_p99_us",
+                "latency_max_us")  # fmt: skip
 
 
 def _float(text: str | None) -> float | None:

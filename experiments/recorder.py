@@ -757,8 +757,9 @@ def recover_bag(path: str | Path) -> dict[str, int]:
 
     Each cut file in ``BAG/.partial/`` is read with PyPI ``mcap``'s stream reader up to the
     cut (the records of every chunk written before the kill), written as one more complete
-    file of the bag (same schemas, channel metadata and chunk compression), and ``metadata.yaml`` is rewritten to list every
-    file. A bag without cut files is left as it is (and returns ``{}``).
+    file of the bag (same schemas, channel metadata and chunk compression), and
+    ``metadata.yaml`` is rewritten to list every file. A bag without cut files is left as it
+    is (and returns ``{}``).
 
     Raises:
         BagError: ``path`` is not a bag directory of this recorder.

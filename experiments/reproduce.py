@@ -38,7 +38,8 @@ def _fmt(x: float) -> str:
 def summary_table(results: list[dict]) -> str:
     head = (
         "| scenario | scheme | ‖e‖ max (t ≥ 5 s) [m] | ‖e‖ final [m] | peak \\|θ̈\\| [rad/s²] | "
-        "peak \\|τ\\| [Nm] | violation θ / θ̇ / θ̈ / τ | infeasible steps | RNN iterations median/max |"
+        "peak \\|τ\\| [Nm] | violation θ / θ̇ / θ̈ / τ | infeasible steps | "
+        "RNN iterations median/max |"
     )
     sep = "|" + "---|" * 9
     rows = [head, sep]

@@ -108,7 +108,8 @@ class Scenario:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and check a scenario file (sections and key names; values are checked by their users)."""
+    """Read and check a scenario file (sections and key names; values are checked by their
+    users)."""
     file = Path(path)
     if not file.is_file():
         raise ScenarioError(f"scenario file {str(file)!r} does not exist")

@@ -307,7 +307,8 @@ class TimeSeriesBuilder:
 
     Unset entries of a row are NaN for ``q, qd, qdd, tau, r, r_d, residual, qdd_actual`` and
     zero for ``omega, lam1, lam2, lam3, status, iterations, solve_time_us``. Every filled row
-    must set ``t``. :meth:`build` keeps rows ``0 … K`` where K is the last filled row, and refuses gaps.
+    must set ``t``. :meth:`build` keeps rows ``0 … K`` where K is the last filled row, and
+    refuses gaps.
     """
 
     def __init__(

@@ -43,7 +43,8 @@ def velocity_qp_bounds(
 def solve_scheme11(
     J: FloatArray, rhs: FloatArray, lo: FloatArray, hi: FloatArray
 ) -> tuple[FloatArray, Status]:
-    """θ̇ of (11) by daqp; if J θ̇ = rhs is unreachable in the box, the nearest point (weighted LS)."""
+    """θ̇ of (11) by daqp; if J θ̇ = rhs is unreachable in the box, the nearest point
+    (weighted LS)."""
     import daqp
 
     n, m = J.shape[1], J.shape[0]

@@ -186,7 +186,8 @@ class ControllerConfig:
 
     @classmethod
     def from_params(cls, model, params: Mapping[str, Any] | None = None) -> "ControllerConfig":
-        """Validate ``params`` (names of :data:`PARAMETERS`) against ``model``; unknown keys are errors."""
+        """Validate ``params`` (names of :data:`PARAMETERS`) against ``model``; unknown keys
+        are errors."""
         p = dict(params or {})
         unknown = sorted(set(p) - set(PARAMETERS))
         if unknown:

@@ -65,7 +65,8 @@ class JointBounds:
 def acceleration_box(
     b: JointBounds, q: FloatArray, v: FloatArray
 ) -> tuple[FloatArray, FloatArray, int]:
-    """ξ⁻, ξ⁺ at joint angles ``q`` [rad] and velocities ``v`` [rad/s]; and how many joints were adjusted.
+    """ξ⁻, ξ⁺ at joint angles ``q`` [rad] and velocities ``v`` [rad/s]; and how many joints
+    were adjusted.
 
     The result always satisfies θ̈⁻ ≤ ξ⁻ ≤ ξ⁺ ≤ θ̈⁺ (given θ̈⁻ ≤ θ̈⁺).
     """

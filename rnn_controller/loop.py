@@ -132,7 +132,9 @@ class Timing:
                     "period_p50_us": f"{np.percentile(per, 50):.1f}",
                     "period_p99_us": f"{np.percentile(per, 99):.1f}",
                     "period_max_us": f"{per.max():.1f}",
-                    "period_jitter_p99_us": f"{np.percentile(np.abs(per - self.period_ns / 1e3), 99):.1f}",
+                    "period_jitter_p99_us": (
+                        f"{np.percentile(np.abs(per - self.period_ns / 1e3), 99):.1f}"
+                    ),
                     "missed_deadlines": str(
                         int(np.count_nonzero(per > 1.5 * self.period_ns / 1e3))
                     ),

@@ -1,4 +1,5 @@
-"""The quadratic program (10) of one control instant, as a value, and the result type of its solvers.
+"""The quadratic program (10) of one control instant, as a value, and the result type of its
+solvers.
 
     minimise   ½‖θ̈‖²
     subject to J θ̈ = b0,   M θ̈ ≤ b1,   −M θ̈ ≤ b2,   lower ≤ θ̈ ≤ upper
@@ -29,7 +30,8 @@ class Status(enum.IntEnum):
     SOLVED = 0
     """A KKT point of (10) to the requested tolerance."""
     NOT_CONVERGED = 1
-    """The iteration cap or the real-time budget ended first; ``qdd`` is the last iterate, in the box."""
+    """The iteration cap or the real-time budget ended first; ``qdd`` is the last iterate, in
+    the box."""
     INFEASIBLE = 2
     """(10) has no feasible point; ``qdd`` is the documented fallback (see :mod:`.solve`)."""
     INVALID_INPUT = 3

@@ -83,7 +83,8 @@ def _warm(qp: QP10, warm_start: QPResult | None) -> tuple[np.ndarray, ...]:
 
 
 def solve_rnn(qp: QP10, settings: RNNSettings, warm_start: QPResult | None = None) -> QPResult:
-    """Run the network on a finite instance with a consistent box (see :func:`.solve.solve_qp10`)."""
+    """Run the network on a finite instance with a consistent box (see
+    :func:`.solve.solve_qp10`)."""
     x, l1, l2, l3 = _warm(qp, warm_start)
     if settings.mode == "converge":
         code, iters, res, polished = K.converge(

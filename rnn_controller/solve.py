@@ -13,7 +13,8 @@ NaN or inf anywhere         INVALID_INPUT       0 clipped into the box where it 
 J θ̈ = b0 not reachable      INFEASIBLE          nearest point: min ½‖θ̈‖² + ½w‖Jθ̈ − b0‖² over
 inside box ∩ torque rows                        box ∩ torque rows (``relaxed``); λ = 0
 box ∩ torque rows empty     INFEASIBLE          θ̈ = M⁻¹ clip(M θ̈₀, −b2, b1) with θ̈₀ = clip(0, box):
-                                                the torque bounds win over the box (``torque_first``)
+                                                the torque bounds win over the box
+                                                (``torque_first``)
 ==========================  ==================  =================================================
 
 In every row but the first, M θ̈ ∈ [−b2, b1], i.e. τ = Mθ̈ + c + g ∈ [τ⁻, τ⁺].

@@ -48,7 +48,8 @@ ROBOT_PARAMETERS: dict[str, tuple[Any, str]] = {
 
 
 def model_from_params(params: Mapping[str, Any], base_dir: str | Path | None = None) -> RobotModel:
-    """``RobotModel`` from ``robot`` or ``robot_description_file`` (+ ``tip_frame``, ``task``, ``joints``)."""
+    """``RobotModel`` from ``robot`` or ``robot_description_file`` (+ ``tip_frame``, ``task``,
+    ``joints``)."""
     kw: dict[str, Any] = {}
     if params.get("tip_frame"):
         kw["tip_frame"] = str(params["tip_frame"])

@@ -165,8 +165,9 @@ def create_node(
     """A node named ``name`` in ``namespace``; ``args`` (a full argv) may carry ``--ros-args``
     (``-p``, ``--params-file``, ``-r`` incl. ``__node``/``__ns``). Calls :func:`init` if
     needed. ``parameter_overrides`` win over the command line. Log lines also go to /rosout
-    unless ``enable_rosout`` is false or init() got ``--disable-rosout-logs``, and the node offers the six parameter services (and
-    publishes /parameter_events) unless ``start_parameter_services`` is false (as in rclpy)."""
+    unless ``enable_rosout`` is false or init() got ``--disable-rosout-logs``, and the node
+    offers the six parameter services (and publishes /parameter_events) unless
+    ``start_parameter_services`` is false (as in rclpy)."""
     rt = _rt()
     enable_rosout = enable_rosout and (rt.name != "dds" or _rosout_enabled)
     return rt.create_node(

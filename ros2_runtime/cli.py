@@ -226,14 +226,13 @@ def _cmd_topic_info(opts: argparse.Namespace) -> int:
                 print(f"Topic type: {ros_type_name(e.type_name) or e.type_name}")
                 print(f"Endpoint type: {kind.upper()}\nGID: {gid}\nQoS profile:")
                 print(
-                    f"  Reliability: {q.reliability.name}\n  History (Depth): {q.history.name} ({q.depth})"
+                    f"  Reliability: {q.reliability.name}\n"
+                    f"  History (Depth): {q.history.name} ({q.depth})"
                 )
-                print(
-                    f"  Durability: {q.durability.name}\n  Lifespan: {'Infinite' if not q.lifespan_ns else f'{q.lifespan_ns} nanoseconds'}"
-                )
-                print(
-                    f"  Deadline: {'Infinite' if not q.deadline_ns else f'{q.deadline_ns} nanoseconds'}"
-                )
+                lifespan = f"{q.lifespan_ns} nanoseconds" if q.lifespan_ns else "Infinite"
+                print(f"  Durability: {q.durability.name}\n  Lifespan: {lifespan}")
+                deadline = f"{q.deadline_ns} nanoseconds" if q.deadline_ns else "Infinite"
+                print(f"  Deadline: {deadline}")
                 print(f"  Liveliness: {q.liveliness.name}\n")
     ctx.close()
     return 0
@@ -357,7 +356,8 @@ def _cmd_topic_hz(opts: argparse.Namespace) -> int:
             mean = sum(deltas) / len(deltas)
             std = math.sqrt(sum((d - mean) ** 2 for d in deltas) / len(deltas))
             print(f"average rate: {1.0 / mean:.3f}\n\tmin: {min(deltas):.3f}s max: "
-                  f"{max(deltas):.3f}s std dev: {std:.5f}s window: {len(deltas)}", flush=True)  # fmt: skip
+                  f"{max(deltas):.3f}s std dev: {std:.5f}s window: {len(deltas)}",
+                  flush=True)  # fmt: skip
 
         node.create_timer(1.0, report)
         rt.spin(node)
@@ -758,7 +758,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--qos-depth", type=int, default=1)
     p.add_argument("--qos-reliability", default="reliable", choices=["best_effort", "reliable"])
     p.add_argument("-w", "--wait-matching", type=float, default=1.0,
-                   help="wait up to this long [s] for a subscriber before the first message")  # fmt: skip
+                   help="wait up to this long [s] for a subscriber before the first "
+                   "message")  # fmt: skip
     p.set_defaults(fn=_cmd_topic_pub)
 
     p = topic.add_parser("hz")

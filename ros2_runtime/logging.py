@@ -89,7 +89,8 @@ class Logger:
                     message = f"{message} ({skipped} similar messages suppressed)"
         stamp = time.time_ns()
         shown = "WARN" if level == "WARNING" else level
-        line = f"[{shown}] [{stamp // 1_000_000_000}.{stamp % 1_000_000_000:09d}] [{self.name}]: {message}\n"
+        secs = f"{stamp // 1_000_000_000}.{stamp % 1_000_000_000:09d}"
+        line = f"[{shown}] [{secs}] [{self.name}]: {message}\n"
         stream = self._stream or sys.stderr
         with _lock:
             stream.write(line)

@@ -57,7 +57,8 @@ def scenario(
     if not puma:
         lines += [
             "# Planar set-up as read consistently (see README): the printed θ± = ±1 rad excludes",
-            "# θ1(0) = π/2 and leaves the circle unreachable, so θ± = ±2 rad here; gravity is normal",
+            "# θ1(0) = π/2 and leaves the circle unreachable, so θ± = ±2 rad here; gravity is "
+            "normal",
             "# to the plane of motion (robot_model/README.md).",
         ]
     if scheme == "scheme11":

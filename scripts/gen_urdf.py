@@ -156,9 +156,10 @@ PUMA560 = RobotSpec(
 # (7850 kg/m^3, radius 0.02 m: 9.86 kg/m), a cylinder along the link, centre of mass at
 # mid-link; masses 2.96, 2.96, 1.97, 1.97 kg. Heavy enough that the paper's torque bounds
 # tau in [-0.3, 2] Nm are reached while the arm converges onto the circle (Fig. 5), light enough
-# that the circle stays trackable inside them. The arm moves in the horizontal x-y plane with gravity along -z,
-# perpendicular to the plane, so g(theta) = 0: the paper's tau in [-0.3, 2] Nm could not hold
-# a 1 m arm against in-plane gravity (48 Nm at joint 1 with the arm stretched out level).
+# that the circle stays trackable inside them. The arm moves in the horizontal x-y plane with
+# gravity along -z, perpendicular to the plane, so g(theta) = 0: the paper's tau in
+# [-0.3, 2] Nm could not hold a 1 m arm against in-plane gravity (48 Nm at joint 1 with the
+# arm stretched out level).
 _BAR_DENSITY = 7850.0 * math.pi * 0.02**2  # kg/m: solid steel round bar, radius 0.02 m (9.86 kg/m)
 _BAR_RADIUS = 0.02  # m
 
@@ -195,7 +196,8 @@ PLANAR4 = RobotSpec(
     task="xy",
     gravity=(0.0, 0.0, -9.81),
     comment=(
-        "Masses and inertias are our choice: uniform steel bars (9.86 kg/m), radius 0.02 m, COM mid-link.",
+        "Masses and inertias are our choice: uniform steel bars (9.86 kg/m), radius 0.02 m, "
+        "COM mid-link.",
         "Horizontal plane, gravity -z: g(theta) = 0 (tau in [-0.3, 2] Nm cannot lift the arm).",
         "Limits +-pi rad, 4 rad/s, 2 Nm; the paper's scenario bounds override them.",
     ),

@@ -5,8 +5,8 @@
 (Float64MultiArray) and, with ``--config``, the latched ``/rnn_controller/config``; prints
 ``READY``, waits until every publisher has matched one subscription and prints ``MATCHED``.
 Then reads commands from stdin: ``PUB n`` publishes the next n messages on each of the two
-streams (message indices start at ``--first``, default 0), waits for every reader's acknowledgement and prints ``ACKED total``. Ends when stdin
-closes.
+streams (message indices start at ``--first``, default 0), waits for every reader's
+acknowledgement and prints ``ACKED total``. Ends when stdin closes.
 """
 
 from __future__ import annotations

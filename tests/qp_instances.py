@@ -1,4 +1,5 @@
-"""Seeded generators of QP (10) instances shaped like the PUMA's (n = 6, m = 3) and the planar arm's."""
+"""Seeded generators of QP (10) instances shaped like the PUMA's (n = 6, m = 3) and the planar
+arm's."""
 
 from __future__ import annotations
 

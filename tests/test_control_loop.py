@@ -1,5 +1,6 @@
 """The node behaviours driven directly, without middleware (as ros2_controllers tests drive
-``update()``): :class:`rnn_controller.loop.ControlLoop` and :class:`plant_sim.stepper.PlantStepper`."""
+``update()``): :class:`rnn_controller.loop.ControlLoop` and
+:class:`plant_sim.stepper.PlantStepper`."""
 
 from __future__ import annotations
 

@@ -38,7 +38,8 @@ BIN = Path(sys.executable).parent
         (
             "trajectory_publisher",
             ["-p", "path:=spiral"],
-            "parameter 'path' must be one of ['butterfly', 'triangle', 'circle', 'sampled'], got 'spiral'",
+            "parameter 'path' must be one of ['butterfly', 'triangle', 'circle', 'sampled'], "
+            "got 'spiral'",
         ),
         (
             "disturbance_injector",

@@ -733,7 +733,8 @@ def test_core_resume_continues_its_own_bag_and_refuses_any_other_folder(tmp_path
     refused(lambda d: (d / f"{d.name}_7.db3").write_text("x"), "another storage than mcap")
     refused(lambda d: (d / PARTIAL_DIR / "other_0").mkdir(parents=True), "other_0")
     refused(lambda d: (d / "metadata.yaml").write_text(
-        (d / "metadata.yaml").read_text().replace("compression_mode: ''", "compression_mode: file")),
+        (d / "metadata.yaml").read_text().replace("compression_mode: ''",
+                                                  "compression_mode: file")),
         "compression_mode file")  # fmt: skip
     refused(lambda d: (d / "metadata.yaml").write_text(
         (d / "metadata.yaml").read_text().replace(f"- {d.name}_1.mcap", "- elsewhere.mcap")),

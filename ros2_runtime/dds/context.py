@@ -144,4 +144,7 @@ class Context:
             self._domain.__del__()
 
     def __repr__(self) -> str:
-        return f"Context(domain_id={self.domain_id}, range={self.discovery.range.value}, pid={os.getpid()})"
+        return (
+            f"Context(domain_id={self.domain_id}, range={self.discovery.range.value}, "
+            f"pid={os.getpid()})"
+        )

@@ -60,7 +60,8 @@ def test_topic_pub_once() -> None:
         node.create_subscription(String, "/cli_chatter", lambda m: got.append(m.data), 10)
         proc = subprocess.Popen([sys.executable, "-m", "ros2_runtime.cli", "topic", "pub",
                                  "/cli_chatter", "std_msgs/msg/String", "{data: 'hello ✓'}",
-                                 "--once", "-w", "10"], stdout=subprocess.PIPE, text=True)  # fmt: skip
+                                 "--once", "-w", "10"],
+                                stdout=subprocess.PIPE, text=True)  # fmt: skip
         assert rt.spin_until(lambda: got == ["hello ✓"], node, timeout_sec=30.0)
         assert proc.wait(30) == 0
     finally:
@@ -83,7 +84,8 @@ def test_topic_hz() -> None:
         node.create_timer(0.02, lambda: pub.publish(String(data="x")))  # 50 Hz
         proc = subprocess.Popen([sys.executable, "-m", "ros2_runtime.cli", "topic", "hz",
                                  "/cli_hz", "--spin-time", "1.0"],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)  # fmt: skip
         lines: list[str] = []
         reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")))
         reader.start()

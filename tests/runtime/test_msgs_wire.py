@@ -172,8 +172,10 @@ def test_joint_state_bytes_equal_rosbags_for_all_values(sec, nanosec, frame, nam
     ours = JointState(Header(Time(sec, nanosec), frame), names, *arrays)
     R = TS.types
     theirs = R["sensor_msgs/msg/JointState"](
-        header=R["std_msgs/msg/Header"](stamp=R["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), frame_id=frame),
-        name=names, position=np.array(arrays[0]), velocity=np.array(arrays[1]), effort=np.array(arrays[2]),
+        header=R["std_msgs/msg/Header"](
+            stamp=R["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), frame_id=frame),
+        name=names, position=np.array(arrays[0]), velocity=np.array(arrays[1]),
+        effort=np.array(arrays[2]),
     )  # fmt: skip
     assert ours.serialize() == bytes(TS.serialize_cdr(theirs, "sensor_msgs/msg/JointState"))
 

@@ -77,7 +77,8 @@ def test_discovery_options(env: dict, rng: DiscoveryRange, peers: tuple) -> None
 
 def test_cyclone_config_as_rmw() -> None:
     local = cyclone_config(discovery_options_from_env(
-        {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": "192.0.2.11"}), env={})  # fmt: skip
+        {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": "192.0.2.11"}),
+        env={})  # fmt: skip
     assert local == (
         "<CycloneDDS><Domain><General><AllowMulticast>false</AllowMulticast></General>"
         "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
