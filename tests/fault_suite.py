@@ -167,8 +167,11 @@ def capture_raw(node: Any, topics: Sequence[str], timeout: float = 30.0) -> dict
     return got
 
 
-def forgers(node: Any, topics: Sequence[str], domain_id: int) -> dict[str, Forger]:
+def forgers(
+    node: Any, topics: Sequence[str], domain_id: int, participants: int = 32
+) -> dict[str, Forger]:
     return {
-        t: Forger(node, rt.get_message_type(TOPICS[t][0]), t, domain_id, QOS_RELIABLE(TOPICS[t][1]))
+        t: Forger(node, rt.get_message_type(TOPICS[t][0]), t, domain_id,
+                  QOS_RELIABLE(TOPICS[t][1]), participants)
         for t in topics
     }

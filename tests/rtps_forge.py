@@ -63,13 +63,15 @@ class Forger:
     """Forged samples on one topic, from a writer matched like any other.
 
     ``node`` is a ros2_runtime node (DDS backend); ``topic`` its topic name and ``msg_type``
-    the ROS message type the readers expect.
+    the ROS message type the readers expect; ``participants``: how many participant indices
+    of the domain to send to (fewer: faster, when the domain holds only a few).
     """
 
-    def __init__(self, node: Any, msg_type: type, topic: str, domain_id: int, qos: Any) -> None:
+    def __init__(self, node: Any, msg_type: type, topic: str, domain_id: int, qos: Any,
+                 participants: int = 32) -> None:
         self.publisher = node.create_publisher(msg_type, topic, qos)
         self.guid: bytes = self.publisher.gid
-        self.ports = user_unicast_ports(domain_id)
+        self.ports = user_unicast_ports(domain_id, participants)
         self.sn = 0
         self.sent = 0
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
