@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Re-make bags/puma_butterfly_reference: the first 5 s of the PUMA 560 butterfly scenario run as
-# the node suite in lock-step (every topic recorded), stored with zstd file compression.
+# the node suite in lock-step (every topic recorded), stored as one MCAP file with zstd chunk
+# compression (rosbag2's zstd_fast preset: any MCAP reader opens it).
 # tests/test_reference_bag.py checks that `rnn-analyze` on it gives rnn-sim's numbers.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
