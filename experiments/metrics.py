@@ -72,6 +72,7 @@ def compute_metrics(ts: TimeSeries, *, transient: float | None = None) -> dict[s
     res = ts.residual[np.isfinite(ts.residual)]
     st = ts.solve_time_us
     dt = float(meta.get("dt", (ts.t[1] - ts.t[0]) if len(ts) > 1 else 0.0))
+    assert ts.qdd_actual is not None  # TimeSeries.__post_init__ derives it when absent
     actual = ts.qdd_actual[:-1]  # the last step's end state is not in a bag
     finite = np.isfinite(actual)
     peak_actual = (

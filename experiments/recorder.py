@@ -533,9 +533,9 @@ def _foreign_entry(path: Path, storage: str) -> str | None:
             return f"metadata.yaml: storage {storage_id}"
         if compressed:
             return f"metadata.yaml: compression_mode {compressed}"
-        for f in listed:
-            if not own.fullmatch(f.partition(".")[0]):
-                return f"metadata.yaml lists {f!r}"
+        for listed_name in listed:
+            if not own.fullmatch(listed_name.partition(".")[0]):
+                return f"metadata.yaml lists {listed_name!r}"
     return None
 
 
@@ -932,7 +932,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         a in ("-h", "--help")
         for a in args[1 : args.index("--ros-args") if "--ros-args" in args else None]
     ):
-        print("usage: " + " ".join(main.__doc__.split("``")[1].split()))  # starts no DDS
+        print("usage: " + " ".join((main.__doc__ or "").split("``")[1].split()))  # starts no DDS
         print(__doc__.strip().split("\n\n")[0])
         return 0
     try:

@@ -89,7 +89,7 @@ def run_from(
     b = cfg.bounds
     dt_ns = step_ns(setup.dt)
     steps = int(round(duration / setup.dt))
-    t = np.arange(steps) * dt_ns * 1e-9
+    t = np.asarray(np.arange(steps) * dt_ns * 1e-9, dtype=np.float64)
     err = np.empty(steps)
     outside = np.empty(steps, dtype=bool)
     e_int = np.empty(steps)

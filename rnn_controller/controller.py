@@ -241,6 +241,8 @@ class Controller:
 
         t0 = time.perf_counter_ns()
         recovering = False
+        res: QPResult | None  # None until an instance is solved
+        xi: tuple[FloatArray | None, FloatArray | None]  # the box ξ⁻, ξ⁺ [rad/s²] if any
         if cfg.scheme == "scheme11":
             b = cfg.bounds
             lo, hi = velocity_qp_bounds(
@@ -282,6 +284,7 @@ class Controller:
                 self._warm = res
                 if cfg.recovery:
                     self.e_int = e_int
+            assert res is not None  # solved by (10) or by the recovery above
             qdd = res.qdd
         solve_us = (time.perf_counter_ns() - t0) / 1e3
 

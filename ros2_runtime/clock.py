@@ -47,7 +47,9 @@ class Time:
     def to_msg(self, cls: type | None = None) -> Any:
         """builtin_interfaces/Time (the DDS class unless ``cls`` is given)."""
         if cls is None:
-            from .msgs import Time as cls
+            from .msgs import Time as TimeMsg
+
+            cls = TimeMsg
         sec, nsec = self.seconds_nanoseconds()
         return cls(sec=sec, nanosec=nsec)
 

@@ -612,7 +612,8 @@ class ParameterStore:
         reason = self._vet([p for _, p in staged]) if self._on_set else None
         if reason is not None:
             return SetResult(False, reason)
-        new, changed = [], []
+        new: list[Parameter] = []
+        changed: list[Parameter] = []
         for decl, param in staged:
             (changed if decl.value is not None else new).append(param)
             decl.value = param.value

@@ -307,8 +307,8 @@ class RclpyNode:
                 got_name = "empty array" if got_value == [] else type(got_value).__name__
             raise ParameterTypeError(name, type_.name, got_name, got_value) from None
         except InvalidParameterValueException as exc:
-            reason = _invalid_reason(exc, name)
-            raise ParameterValueError(name, f"parameter '{name}': {reason}") from None
+            why = _invalid_reason(exc, name)
+            raise ParameterValueError(name, f"parameter '{name}': {why}") from None
         self._types[name] = type_
         self._validators[name] = tuple(validators)
         current = _plain(param.value)

@@ -95,8 +95,8 @@ class Spec:
                 return self._range_check(value)
 
             # what the parameter store reports as the descriptor's range (see params.in_range)
-            check.bounds = (
-                -math.inf if self.low is None else self.low,  # type: ignore[attr-defined]
+            check.bounds = (  # type: ignore[attr-defined]
+                -math.inf if self.low is None else self.low,
                 math.inf if self.high is None else self.high,
                 self.low_open,
             )

@@ -330,7 +330,7 @@ def _r_strseq(b: bytes, i: int) -> tuple[list[str], int]:
     i += 4
     if n * 5 > len(b) - i:
         raise CdrError(f"string sequence of {n} does not fit")
-    out = []
+    out: list[str] = []
     append = out.append
     for _ in range(n):
         i += -i & 3

@@ -217,7 +217,7 @@ class Subscription:
         )
         ctx.waitset.attach(self.condition)
         self._decode = fastcdr.decoder_for(msg_type)
-        self._deserialize = msg_type.deserialize
+        self._deserialize = msg_type.deserialize  # type: ignore[attr-defined]  # an IdlStruct
         self.malformed_count = 0  # samples neither decoder could decode (dropped)
         self.fallback_count = 0  # samples the fast decoder refused, decoded generically
 
@@ -654,7 +654,8 @@ class DdsNode:
             sub.destroy()
         for pub in list(self.publishers):
             pub.destroy()
-        for endpoint in [*self.services, *self.clients]:
+        endpoints: list[Service | Client] = [*self.services, *self.clients]
+        for endpoint in endpoints:
             endpoint.destroy()
         self.timers.clear()
         if self in self.context.nodes:

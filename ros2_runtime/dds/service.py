@@ -162,7 +162,7 @@ class _Endpoints:
         self.condition = ReadCondition(self._reader, _ANY_STATE)
         ctx.waitset.attach(self.condition)
         wire = srv_type.RequestWire if is_service else srv_type.ResponseWire
-        self._deserialize = wire.deserialize
+        self._deserialize = wire.deserialize  # type: ignore[attr-defined]  # an IdlStruct
         self.malformed_count = 0
 
     def _take(self) -> list[tuple[Any, Any]]:
@@ -344,7 +344,12 @@ class Client(_Endpoints):
             seq = next(_SEQ)
         with self._lock:
             self._pending[seq] = future
-        future.add_done_callback(lambda f, s=seq: self._forget(s) if f.cancelled() else None)
+
+        def forget_if_cancelled(f: Future, s: int = seq) -> None:
+            if f.cancelled():
+                self._forget(s)
+
+        future.add_done_callback(forget_if_cancelled)
         self._writer.write(self.srv_type.request_to_wire(request, self.guid, seq))
         return future
 
