@@ -27,6 +27,7 @@ import ros2_runtime as rt
 from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
 
 __all__ = [
+    "Awaits",
     "run_node",
     "start_nodes",
     "robot_description_from_graph",
@@ -84,6 +85,21 @@ def declare(
             p = node.declare_parameter(name, default)
         out[name] = p.value
     return out
+
+
+class Awaits:
+    """The start-up side of :func:`start_nodes`: a node object lists what it needs before it
+    may start (``needs() -> {"subscriber on /x": True, ...}``) and gets ``matched()`` (all of
+    it there) and ``unmatched()`` (what is missing, as "no ..." lines for the time-out error)."""
+
+    def needs(self) -> dict[str, bool]:
+        raise NotImplementedError
+
+    def matched(self) -> bool:
+        return all(self.needs().values())
+
+    def unmatched(self) -> list[str]:
+        return [f"no {what}" for what, ok in self.needs().items() if not ok]
 
 
 class Ready:
@@ -154,7 +170,7 @@ class ClockTicks:
             k += self.period_ns
 
 
-class GridPublisher:
+class GridPublisher(Awaits):
     """Publishing one sample per instant of a ``period_ns`` grid: in lock-step mode per ``/clock``
     value (:class:`ClockTicks`, one period ahead; its /clock subscription exists from the start so
     that it is matched before the plant's first tick), otherwise on a timer of the node's clock.
@@ -187,14 +203,11 @@ class GridPublisher:
     def _at(self, stamp_ns: int) -> None:
         self.publish_at(stamp_ns, (stamp_ns - self.origin_ns) * 1e-9)
 
-    def matched(self) -> bool:
-        return not self.unmatched()
-
-    def unmatched(self) -> list[str]:
-        out = [] if self.pub.get_subscription_count() >= 1 else [f"no subscriber on {self.topic}"]
-        if self.ticks is not None and self.ticks.sub.get_publisher_count() < 1:
-            out.append("no publisher on /clock")
-        return out
+    def needs(self) -> dict[str, bool]:
+        need = {f"subscriber on {self.topic}": self.pub.get_subscription_count() >= 1}
+        if self.ticks is not None:
+            need["publisher on /clock"] = self.ticks.sub.get_publisher_count() >= 1
+        return need
 
     def start(self) -> None:
         if self.ticks is not None:

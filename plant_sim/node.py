@@ -28,22 +28,23 @@ from typing import Any
 import numpy as np
 
 import ros2_runtime as rt
-from robot_model import ROBOT_PARAMETERS, model_from_params, robot_given
-from ros2_runtime.convert import float64_multi_array_to_numpy, joint_state_from_numpy
-from ros2_runtime.interfaces import Node
-from ros2_runtime.schema import Schema, Spec
 from node_suite import (
     QOS_CLOCK_PUB,
     QOS_LATCHED,
     QOS_RELIABLE,
     READY_TOPIC,
     ROBOT_DESCRIPTION_TOPIC,
+    Awaits,
     ReadyWatch,
     robot_description_from_graph,
     run_node,
     set_stamp,
     stamp_ns,
 )
+from robot_model import ROBOT_PARAMETERS, model_from_params, robot_given
+from ros2_runtime.convert import float64_multi_array_to_numpy, joint_state_from_numpy
+from ros2_runtime.interfaces import Node
+from ros2_runtime.schema import Schema, Spec
 
 from .plant import INTEGRATORS, Plant, PlantError
 from .schedule import ParameterChange, parse_parameter_changes
@@ -187,7 +188,7 @@ SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "s
 PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA if s.name not in ROBOT_PARAMETERS}
 
 
-class PlantSimNode:
+class PlantSimNode(Awaits):
     """The shell around one :class:`PlantStepper` (see the module doc)."""
 
     def __init__(self, node: Node) -> None:
@@ -315,7 +316,7 @@ class PlantSimNode:
         return self.stepper.ignored
 
     # -- start-up ----------------------------------------------------------------------------
-    def _needed(self) -> dict[str, bool]:
+    def needs(self) -> dict[str, bool]:
         res = self.node.resolve_topic_name
         need = {
             f"subscriber on {res('joint_states')}": self.state_pub.get_subscription_count() >= 1,
@@ -328,12 +329,6 @@ class PlantSimNode:
         for name in self.ready.missing(self.expected):
             need[f"ready from node {name!r} on {res(READY_TOPIC)}"] = False
         return need
-
-    def matched(self) -> bool:
-        return all(self._needed().values())
-
-    def unmatched(self) -> list[str]:
-        return [f"no {k}" for k, ok in self._needed().items() if not ok]
 
     def start(self) -> None:
         self.t_start = time.monotonic()

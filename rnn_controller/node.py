@@ -20,19 +20,20 @@ from typing import Any
 import numpy as np
 
 import ros2_runtime as rt
-from robot_model import ROBOT_PARAMETERS, model_from_params, robot_given
-from ros2_runtime.convert import byte_value, float64_multi_array_from_numpy
-from ros2_runtime.interfaces import Node
-from ros2_runtime.schema import Schema, Spec
 from node_suite import (
     QOS_LATCHED,
     QOS_RELIABLE,
+    Awaits,
     Ready,
     robot_description_from_graph,
     run_node,
     set_stamp,
     stamp_ns,
 )
+from robot_model import ROBOT_PARAMETERS, model_from_params, robot_given
+from ros2_runtime.convert import byte_value, float64_multi_array_from_numpy
+from ros2_runtime.interfaces import Node
+from ros2_runtime.schema import Schema, Spec
 
 from .config import PARAMETERS as CONTROL_PARAMETERS
 from .config import PER_JOINT, ControllerConfig, run_meta
@@ -165,7 +166,7 @@ SCHEMA = (
 )
 
 
-class RnnControllerNode:
+class RnnControllerNode(Awaits):
     """The shell around one :class:`ControlLoop` (see the module doc)."""
 
     def __init__(self, node: Node) -> None:
@@ -346,7 +347,7 @@ class RnnControllerNode:
         return self.loop.controller
 
     # -- start-up ----------------------------------------------------------------------------
-    def _needed(self) -> dict[str, bool]:
+    def needs(self) -> dict[str, bool]:
         need = {f"subscriber on {self.command_topic}": self.cmd_pub.get_subscription_count() >= 1}
         for key, sub in self.subs.items():
             if key != "disturbance" or self.need_omega:
@@ -354,12 +355,6 @@ class RnnControllerNode:
                     sub.get_publisher_count() >= 1
                 )
         return need
-
-    def matched(self) -> bool:
-        return all(self._needed().values())
-
-    def unmatched(self) -> list[str]:
-        return [f"no {k}" for k, ok in self._needed().items() if not ok]
 
     def start(self) -> None:
         msg = self.String()
