@@ -80,8 +80,9 @@ def absurd_values(r: random.Random, _raw: bytes, msg: Any) -> bytes:
         setattr(msg, field, vals)
     elif hasattr(msg, "points"):  # MultiDOFJointTrajectory
         pt = msg.points[0]
-        target = r.choice((pt.transforms[0].translation, pt.velocities[0].linear,
-                           pt.accelerations[0].linear))
+        target = r.choice(
+            (pt.transforms[0].translation, pt.velocities[0].linear, pt.accelerations[0].linear)
+        )
         setattr(target, r.choice("xyz"), v)
     elif hasattr(msg, "accel"):  # AccelStamped
         setattr(msg.accel.linear, r.choice("xyz"), v)
@@ -134,9 +135,13 @@ def stamps(r: random.Random, _raw: bytes, msg: Any) -> bytes:
 
 
 MUTATORS: dict[str, Mutator] = {
-    "bit_flips": bit_flips, "truncation": truncation, "length_field": length_field,
-    "nan_inf_1e308": absurd_values, "wrong_counts": wrong_counts,
-    "duplicate_names": duplicate_names, "stamps": stamps,
+    "bit_flips": bit_flips,
+    "truncation": truncation,
+    "length_field": length_field,
+    "nan_inf_1e308": absurd_values,
+    "wrong_counts": wrong_counts,
+    "duplicate_names": duplicate_names,
+    "stamps": stamps,
 }
 
 
@@ -159,13 +164,23 @@ def _last_diag(node: Any, store: dict[str, str]) -> Any:
             if "rnn_controller" in st.name:
                 store.update({kv.key: kv.value for kv in st.values})
 
-    return node.create_subscription(rt.get_message_type("diagnostic_msgs/msg/DiagnosticArray"),
-                                    "/diagnostics", on_diag, QOS_RELIABLE(10))
+    return node.create_subscription(
+        rt.get_message_type("diagnostic_msgs/msg/DiagnosticArray"),
+        "/diagnostics",
+        on_diag,
+        QOS_RELIABLE(10),
+    )
 
 
-def run_fuzz(samples: int, out: Path, seed: int = 1, warmup: float = 40.0,
-             recovery_timeout: float = 20.0, rate_hz: float = 20000.0,
-             topics: tuple[str, ...] = (*FUZZ_TOPICS, READY)) -> dict[str, Any]:
+def run_fuzz(
+    samples: int,
+    out: Path,
+    seed: int = 1,
+    warmup: float = 40.0,
+    recovery_timeout: float = 20.0,
+    rate_hz: float = 20000.0,
+    topics: tuple[str, ...] = (*FUZZ_TOPICS, READY),
+) -> dict[str, Any]:
     """Run the campaign on ``topics``; a summary (counts per topic and kind, crashes, bad
     commands, recovery time [s], drop counters and log-line counts). ``rate_hz``: malformed
     samples per second at most; ``warmup`` / ``recovery_timeout`` [s]."""
@@ -192,11 +207,13 @@ def run_fuzz(samples: int, out: Path, seed: int = 1, warmup: float = 40.0,
         for topic, f in fg.items():
             if not f.wait_matched(1, 10.0):
                 raise SystemExit(f"forger not matched on {topic}")
+
         # Past the start transient: |e| under 2 mm for 1 s (or the warm-up timeout).
         def settled() -> bool:
             now = time.monotonic()
             last = [e for t, e in errors if t > now - 1.0]
             return bool(last) and errors[0][0] < now - 1.0 and max(last) < 2e-3
+
         wait_until(settled, [node], warmup)
         t_pre = time.monotonic()
         base = sorted(e for t, e in errors if t > t_pre - 1.0)
@@ -210,10 +227,10 @@ def run_fuzz(samples: int, out: Path, seed: int = 1, warmup: float = 40.0,
             topic = topics[i % len(topics)]
             kind = r.choice(list(MUTATORS))
             src = ready_raw if topic == READY else raw[topic]
-            msg = (S.deserialize(src) if topic == READY else types[topic].deserialize(src))
+            msg = S.deserialize(src) if topic == READY else types[topic].deserialize(src)
             try:
                 data = MUTATORS[kind](r, src, msg)
-            except Exception:  # noqa: BLE001 - a value the serializer refuses: send bytes
+            except Exception:  # a value the serializer refuses: send bytes
                 data = bit_flips(r, src, msg)
             fg[topic].send(data)
             counts[(topic, kind)] = counts.get((topic, kind), 0) + 1
@@ -241,9 +258,15 @@ def run_fuzz(samples: int, out: Path, seed: int = 1, warmup: float = 40.0,
         wait_until(lambda: recovered() is not None, [node], recovery_timeout)
         wait_until(lambda: False, [node], 1.2)  # one more /diagnostics
         result = {
-            "sent": sum(counts.values()), "counts": counts, "fuzz_s": t_end - t0,
-            "alive": suite.alive(), "bad_commands": list(mon.bad), "commands": mon.count,
-            "baseline_e": baseline, "level_e": level, "recovery_s": recovered(),
+            "sent": sum(counts.values()),
+            "counts": counts,
+            "fuzz_s": t_end - t0,
+            "alive": suite.alive(),
+            "bad_commands": list(mon.bad),
+            "commands": mon.count,
+            "baseline_e": baseline,
+            "level_e": level,
+            "recovery_s": recovered(),
             "max_e_during": max((e for t, e in errors if t0 <= t <= t_end), default=math.nan),
             "diag": dict(diag),
         }
@@ -272,18 +295,27 @@ def print_report(res: dict[str, Any]) -> None:
         row = [res["counts"].get((t, k), 0) for k in kinds]
         print(f"{t:{w}s} " + " ".join(f"{c:15d}" for c in row) + f" {sum(row):8d}")
     crashes = sum(1 for v in res["alive"].values() if v is not None)
-    print(f"\nsent {res['sent']} malformed samples in {res['fuzz_s']:.1f} s "
-          f"({res['sent'] / max(res['fuzz_s'], 1e-9):.0f}/s)")
+    print(
+        f"\nsent {res['sent']} malformed samples in {res['fuzz_s']:.1f} s "
+        f"({res['sent'] / max(res['fuzz_s'], 1e-9):.0f}/s)"
+    )
     print(f"crashes (nodes that exited during the fuzz): {crashes} {res['alive']}")
-    print(f"controller commands checked: {res['commands']}; outside limits / non-finite / wrong "
-          f"length: {len(res['bad_commands'])} {res['bad_commands'][:3]}")
+    print(
+        f"controller commands checked: {res['commands']}; outside limits / non-finite / wrong "
+        f"length: {len(res['bad_commands'])} {res['bad_commands'][:3]}"
+    )
     print(f"|e| p99 before: {res['baseline_e']:.3g} m; max during: {res['max_e_during']:.3g} m")
     rec = res["recovery_s"]
-    print("time to normal tracking after the fuzz: "
-          + (f"{rec:.3f} s" if rec is not None else "not within the timeout")
-          + f" (|e| <= {res['level_e']:.3g} m for 0.5 s)")
-    keys = [k for k in res["diag"] if k.startswith(("dropped", "implausible", "stale", "safe",
-                                                   "rejected", "malformed"))]
+    print(
+        "time to normal tracking after the fuzz: "
+        + (f"{rec:.3f} s" if rec is not None else "not within the timeout")
+        + f" (|e| <= {res['level_e']:.3g} m for 0.5 s)"
+    )
+    keys = [
+        k
+        for k in res["diag"]
+        if k.startswith(("dropped", "implausible", "stale", "safe", "rejected", "malformed"))
+    ]
     print("controller /diagnostics: " + ", ".join(f"{k}={res['diag'][k]}" for k in keys))
     print("log lines per node:")
     for n, c in res["logs"].items():
@@ -297,15 +329,17 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--rate", type=float, default=20000.0, help="malformed samples per second")
     ap.add_argument("--out", type=Path, default=None, help="node logs (default: a temp folder)")
-    ap.add_argument("--topics", default=",".join((*FUZZ_TOPICS, READY)),
-                    help="comma-separated topics to fuzz (default: all of them)")
+    ap.add_argument(
+        "--topics",
+        default=",".join((*FUZZ_TOPICS, READY)),
+        help="comma-separated topics to fuzz (default: all of them)",
+    )
     args = ap.parse_args()
     topics = tuple(t for t in args.topics.split(",") if t)
     unknown = [t for t in topics if t not in (*FUZZ_TOPICS, READY)]
     if args.samples < 1 or unknown or not topics:
         why = f"unknown topics {unknown}" if unknown else "--samples must be ≥ 1"
-        print(f"fuzz.py: error: {why}; topics: {', '.join((*FUZZ_TOPICS, READY))}",
-              file=sys.stderr)
+        print(f"fuzz.py: error: {why}; topics: {', '.join((*FUZZ_TOPICS, READY))}", file=sys.stderr)
         return 2
     out = args.out or Path(tempfile.mkdtemp(prefix="fuzz_"))
     out.mkdir(parents=True, exist_ok=True)

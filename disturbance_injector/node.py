@@ -11,10 +11,10 @@ from __future__ import annotations
 from typing import Any
 
 import ros2_runtime as rt
+from node_suite import QOS_RELIABLE, GridPublisher, run_node, set_stamp
 from robot_model import ROBOT_PARAMETERS, model_from_params
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
-from node_suite import QOS_RELIABLE, GridPublisher, run_node, set_stamp
 
 from .disturbances import DISTURBANCES, Disturbance, disturbance_from_params
 

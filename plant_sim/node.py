@@ -357,7 +357,7 @@ class PlantSimNode(Awaits):
             a = msg.accel.linear
             w = np.array([a.x, a.y, a.z], dtype=np.float64)
             stamp = stamp_ns(msg.header.stamp)
-        except Exception as exc:  # noqa: BLE001 - malformed sample: dropped
+        except Exception as exc:  # malformed sample: dropped
             self.log.warning(f"ignored /disturbance sample: {exc}", throttle_duration_sec=1.0)
             return
         self._after(self.stepper.on_disturbance(stamp, w))
@@ -432,7 +432,7 @@ class PlantSimNode(Awaits):
         self._changing = None
         try:
             result = future.result().results[0]
-        except Exception as exc:  # noqa: BLE001 - no reply at all
+        except Exception as exc:  # no reply at all
             result, reason = None, str(exc)
         if result is None or not result.successful:
             reason = reason if result is None else result.reason

@@ -295,7 +295,7 @@ class RnnControllerNode(Awaits):
         changes = {p.name: p.value for p in params if p.name in CONTROL_PARAMETERS}
         try:
             cfg, merged = retune(self.model, self.values, changes, self._wide)
-        except Exception as exc:  # noqa: BLE001 - the reason goes back to the caller
+        except Exception as exc:  # the reason goes back to the caller
             return _Verdict(False, str(exc))
         merged.update({p.name: p.value for p in params})
         self._staged = (cfg, merged)
@@ -383,7 +383,7 @@ class RnnControllerNode(Awaits):
                 msg.position,
                 msg.velocity,
             )
-        except Exception as exc:  # noqa: BLE001 - not a JointState at all
+        except Exception as exc:  # not a JointState at all
             self.loop.counts["dropped_states"] += 1
             self.log.error(f"dropped joint state: {exc}", throttle_duration_sec=1.0)
             if self.lockstep:
@@ -400,7 +400,7 @@ class RnnControllerNode(Awaits):
             rd = _vec(pt.velocities[0].linear, m)
             rdd = _vec(pt.accelerations[0].linear, m)
             stamp = stamp_ns(msg.header.stamp)
-        except Exception as exc:  # noqa: BLE001 - malformed sample: dropped, never raised
+        except Exception as exc:  # malformed sample: dropped, never raised
             self.loop.dropped_sample("/reference", exc)
             return
         for cmd in self.loop.on_reference(stamp, r, rd, rdd):
@@ -410,7 +410,7 @@ class RnnControllerNode(Awaits):
         try:
             w = _vec(msg.accel.linear, self.model.m)
             stamp = stamp_ns(msg.header.stamp)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             self.loop.dropped_sample("/disturbance", exc)
             return
         for cmd in self.loop.on_disturbance(stamp, w):

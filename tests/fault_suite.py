@@ -171,7 +171,13 @@ def forgers(
     node: Any, topics: Sequence[str], domain_id: int, participants: int = 32
 ) -> dict[str, Forger]:
     return {
-        t: Forger(node, rt.get_message_type(TOPICS[t][0]), t, domain_id,
-                  QOS_RELIABLE(TOPICS[t][1]), participants)
+        t: Forger(
+            node,
+            rt.get_message_type(TOPICS[t][0]),
+            t,
+            domain_id,
+            QOS_RELIABLE(TOPICS[t][1]),
+            participants,
+        )
         for t in topics
     }

@@ -24,12 +24,18 @@ def main() -> int:
     def line(topic: str, values: Any) -> None:
         out.write(f"{topic} {time.time():.6f} " + " ".join(f"{v:.17g}" for v in values) + "\n")
 
-    node.create_subscription(rt.get_message_type("sensor_msgs/msg/JointState"), "/joint_states",
-                             lambda m: line("/joint_states", m.velocity), QOS_RELIABLE(100))
-    node.create_subscription(rt.get_message_type("std_msgs/msg/Float64MultiArray"),
-                             "/effort_controller/commands",
-                             lambda m: line("/effort_controller/commands", m.data),
-                             QOS_RELIABLE(100))
+    node.create_subscription(
+        rt.get_message_type("sensor_msgs/msg/JointState"),
+        "/joint_states",
+        lambda m: line("/joint_states", m.velocity),
+        QOS_RELIABLE(100),
+    )
+    node.create_subscription(
+        rt.get_message_type("std_msgs/msg/Float64MultiArray"),
+        "/effort_controller/commands",
+        lambda m: line("/effort_controller/commands", m.data),
+        QOS_RELIABLE(100),
+    )
     print("READY", flush=True)
     try:
         while rt.ok():

@@ -57,7 +57,7 @@ def make_suite(
 class Collector:
     """Subscribes to a topic and keeps every message (reliable, deep queue)."""
 
-    def __init__(self, node: Any, type_name: str, topic: str, qos=None) -> None:  # noqa: ANN001
+    def __init__(self, node: Any, type_name: str, topic: str, qos=None) -> None:
         self.msgs: list[Any] = []
         self.sub = node.create_subscription(
             rt.get_message_type(type_name), topic, self.msgs.append, qos or QOS_RELIABLE(1000)

@@ -67,8 +67,15 @@ class Forger:
     of the domain to send to (fewer: faster, when the domain holds only a few).
     """
 
-    def __init__(self, node: Any, msg_type: type, topic: str, domain_id: int, qos: Any,
-                 participants: int = 32) -> None:
+    def __init__(
+        self,
+        node: Any,
+        msg_type: type,
+        topic: str,
+        domain_id: int,
+        qos: Any,
+        participants: int = 32,
+    ) -> None:
         self.publisher = node.create_publisher(msg_type, topic, qos)
         self.guid: bytes = self.publisher.gid
         self.ports = user_unicast_ports(domain_id, participants)

@@ -18,7 +18,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 
-from fuzz import FUZZ_TOPICS, READY, print_report, run_fuzz  # noqa: E402
+from fuzz import FUZZ_TOPICS, READY, print_report, run_fuzz
 
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
 
@@ -45,6 +45,8 @@ def test_fuzz_every_input_of_controller_and_plant(tmp_path: Path) -> None:
     if res["alive"]["plant_sim"] is not None:
         log = (tmp_path / "plant_sim.log").read_text(errors="replace")
         if "simulation failed" in log and "expected finite values" in log:
-            pytest.xfail("plant_sim accepts finite absurd torques (1e308) and its state "
-                         "overflows (plant_sim/plant.py check_command)")
+            pytest.xfail(
+                "plant_sim accepts finite absurd torques (1e308) and its state "
+                "overflows (plant_sim/plant.py check_command)"
+            )
     assert res["alive"]["plant_sim"] is None, res["alive"]

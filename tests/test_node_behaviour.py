@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from node_harness import Collector, make_suite, runtime, scenario_args, start_nodes, wait_until
 
 import ros2_runtime as rt
-from node_harness import Collector, make_suite, runtime, scenario_args, start_nodes, wait_until
-from ros2_runtime.convert import joint_state_from_numpy
 from node_suite import QOS_RELIABLE, Ready, set_stamp
+from ros2_runtime.convert import joint_state_from_numpy
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
@@ -27,7 +27,7 @@ NAMES = [f"joint{i}" for i in range(1, 7)]
 class Arm:
     """Joint states, references and (optionally) disturbances in; commands and diagnostics out."""
 
-    def __init__(self, node, with_disturbance: bool) -> None:  # noqa: ANN001
+    def __init__(self, node, with_disturbance: bool) -> None:
         T = rt.get_message_type
         self.node = node
         self.JS = T("sensor_msgs/msg/JointState")
@@ -365,7 +365,7 @@ def test_a_failing_control_instant_still_sends_the_safe_command() -> None:
         start_nodes([ctrl, arm], nodes + [arm_node], timeout=20)
         nodes = nodes + [arm_node]
 
-        def boom(*_a, **_k):  # noqa: ANN002, ANN003, ANN202
+        def boom(*_a, **_k):
             raise RuntimeError("injected")
 
         ctrl.controller.step = boom
@@ -452,7 +452,7 @@ def test_parameter_tables_in_msgs_conventions_are_current() -> None:
     assert p.returncode == 0, p.stderr
 
 
-def _set(client_node, target: str, *params) -> list:  # noqa: ANN001
+def _set(client_node, target: str, *params) -> list:
     """``set_parameters`` on ``target`` over its service: the results, one per parameter."""
     from ros2_runtime.msgs import rcl_interfaces as rcl
 

@@ -7,8 +7,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-import ros2_runtime as rt
 from node_harness import (
     ROOT,
     Collector,
@@ -19,11 +17,13 @@ from node_harness import (
     start_nodes,
     wait_until,
 )
-from ros2_runtime.convert import joint_state_from_numpy
+
+import ros2_runtime as rt
 from node_suite import QOS_RELIABLE, Ready, set_stamp
+from ros2_runtime.convert import joint_state_from_numpy
 
 
-def sim_run(name: str, duration: float):  # noqa: ANN201
+def sim_run(name: str, duration: float):
     from experiments.scenario import load_scenario
     from experiments.sim import build_setup, run
 
@@ -63,7 +63,7 @@ class FakeArm:
     """Publishes joint states (names shuffled, an extra joint) and references, like a real arm's
     joint_state_broadcaster next to the trajectory publisher; collects the commands."""
 
-    def __init__(self, node, n_extra: int = 1) -> None:  # noqa: ANN001
+    def __init__(self, node, n_extra: int = 1) -> None:
         T = rt.get_message_type
         self.node = node
         self.JS = T("sensor_msgs/msg/JointState")
@@ -93,7 +93,7 @@ class FakeArm:
     def start(self) -> None:
         self.ready.announce()
 
-    def send_reference(self, t_ns: int, r, rd, rdd) -> None:  # noqa: ANN001
+    def send_reference(self, t_ns: int, r, rd, rdd) -> None:
         from trajectory_publisher.node import fill_reference
 
         T = rt.get_message_type
@@ -108,19 +108,19 @@ class FakeArm:
             )
         )
 
-    def send_disturbance(self, t_ns: int, w) -> None:  # noqa: ANN001
+    def send_disturbance(self, t_ns: int, w) -> None:
         msg = rt.get_message_type("geometry_msgs/msg/AccelStamped")()
         set_stamp(msg.header.stamp, t_ns)
         msg.accel.linear.x, msg.accel.linear.y, msg.accel.linear.z = (float(x) for x in w)
         self.dist_pub.publish(msg)
 
-    def send_state(self, t_ns: int, names, q, v) -> None:  # noqa: ANN001
+    def send_state(self, t_ns: int, names, q, v) -> None:
         self.state_pub.publish(
             joint_state_from_numpy(self.JS, names, q, v, np.zeros(len(names)), stamp_ns=t_ns)
         )
 
 
-def _controller_and_arm(extra: tuple[str, ...] = ()):  # noqa: ANN202
+def _controller_and_arm(extra: tuple[str, ...] = ()):
     nodes, objs = make_suite(
         scenario_args("puma_butterfly_sine", *extra), which=("rnn_controller",)
     )
@@ -133,8 +133,8 @@ def _controller_and_arm(extra: tuple[str, ...] = ()):  # noqa: ANN202
 def test_joint_states_with_shuffled_names_and_an_extra_joint_give_the_right_effort_per_joint() -> (
     None
 ):
-    from robot_model import RobotModel
     from rnn_controller.controller import Controller, Reference
+    from robot_model import RobotModel
 
     rng = np.random.default_rng(3)
     with runtime():
@@ -300,7 +300,7 @@ def test_two_suites_in_namespaces_share_a_domain_without_crossing() -> None:
 
 def test_scheduled_parameter_changes_apply_at_the_same_instant_in_process_and_over_services(
     tmp_path,
-) -> None:  # noqa: ANN001
+) -> None:
     """parameter_changes: rnn-sim applies them to its controller, the lock-step plant sets them
     over the controller's ~/set_parameters before the state of that instant: same numbers."""
     text = (ROOT / "scenarios" / "puma_butterfly.yaml").read_text()

@@ -4,14 +4,14 @@ torque, a lock-step run without a controller stops with a clear message."""
 from __future__ import annotations
 
 import numpy as np
+from node_harness import Collector, make_suite, runtime, scenario_args, start_nodes, wait_until
 
 import ros2_runtime as rt
-from node_harness import Collector, make_suite, runtime, scenario_args, start_nodes, wait_until
 from node_suite import QOS_RELIABLE, Ready
 
 
 class FakeController:
-    def __init__(self, node, realtime: bool) -> None:  # noqa: ANN001
+    def __init__(self, node, realtime: bool) -> None:
         self.F = rt.get_message_type("std_msgs/msg/Float64MultiArray")
         self.pub = node.create_publisher(self.F, "/effort_controller/commands", QOS_RELIABLE(10))
         self.states = Collector(node, "sensor_msgs/msg/JointState", "/joint_states")
@@ -27,13 +27,13 @@ class FakeController:
     def start(self) -> None:
         self.ready.announce()
 
-    def send(self, values) -> None:  # noqa: ANN001
+    def send(self, values) -> None:
         msg = self.F()
         msg.data = [float(x) for x in values]
         self.pub.publish(msg)
 
 
-def _plant(*extra: str):  # noqa: ANN202
+def _plant(*extra: str):
     nodes, objs = make_suite(
         scenario_args("planar_circle", "-p", "expected_nodes:=[fake_controller]", *extra),
         which=("plant_sim",),

@@ -15,13 +15,19 @@ BAG = ROOT / "bags" / "puma_butterfly_reference"
 
 
 def test_rnn_analyze_on_the_reference_bag_reproduces_rnn_sim(tmp_path: Path) -> None:
+    from test_suite_processes import comparable
+
     from experiments.metrics import compute_metrics
     from experiments.scenario import load_scenario
     from experiments.sim import build_setup, run
-    from test_suite_processes import comparable
 
-    r = subprocess.run([str(Path(sys.executable).parent / "rnn-analyze"), str(BAG), "--out", str(tmp_path)],
-                       capture_output=True, text=True, timeout=300, check=False)
+    r = subprocess.run(
+        [str(Path(sys.executable).parent / "rnn-analyze"), str(BAG), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert r.returncode == 0, r.stderr
     from_bag = json.loads((tmp_path / "metrics.json").read_text())
     sc = load_scenario(ROOT / "scenarios" / "puma_butterfly.yaml")
@@ -36,11 +42,17 @@ def test_reference_bag_metadata_is_rosbag2_jazzy() -> None:
     import yaml
 
     info = yaml.safe_load((BAG / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    assert info["version"] == 9 and info["storage_identifier"] == "mcap" and info["ros_distro"] == "jazzy"
+    assert (
+        info["version"] == 9
+        and info["storage_identifier"] == "mcap"
+        and info["ros_distro"] == "jazzy"
+    )
     # Chunk compression lives inside the MCAP file: rosbag2's own compression fields stay empty.
     assert (info["compression_mode"], info["compression_format"]) == ("", "")
     assert all(f.endswith(".mcap") for f in info["relative_file_paths"])
-    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]
+    }
     assert counts["/rnn_controller/state"] == 5000 and counts["/joint_states"] == 5000
     assert sum((BAG / f).stat().st_size for f in info["relative_file_paths"]) < 4_000_000
 
@@ -59,7 +71,8 @@ def test_reference_bag_opens_in_plain_mcap_with_zstd_chunks() -> None:
         with (BAG / name).open("rb") as fh:
             reader = make_reader(fh)
             summary = reader.get_summary()
-            assert summary is not None and {c.compression for c in summary.chunk_indexes} == {"zstd"}
+            assert summary is not None
+            assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
             for channel in summary.channels.values():
                 schema = summary.schemas[channel.schema_id]
                 assert channel.metadata["topic_type_hash"] == ts.hash_rihs01(schema.name)

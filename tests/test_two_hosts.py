@@ -45,8 +45,10 @@ NS = {"a": "rnnfault90a", "b": "rnnfault90b"}
 VETH = {"a": "rf90a", "b": "rf90b"}
 ADDR = {"a": "10.231.90.1", "b": "10.231.90.2"}
 DOMAIN = "90"
-TOPICS = ("[/joint_states,/effort_controller/commands,/reference,/disturbance,"
-          "/rnn_controller/state,/rnn_controller/config,/clock]")
+TOPICS = (
+    "[/joint_states,/effort_controller/commands,/reference,/disturbance,"
+    "/rnn_controller/state,/rnn_controller/config,/clock]"
+)
 
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
 
@@ -84,8 +86,20 @@ def two_hosts() -> Iterator[None]:
         pytest.skip(f"cannot create network namespaces: {exc.stderr.decode().strip()}")
     try:
         # The veth pair is created inside namespace a, so it never exists in the host's.
-        _ip("-n", NS["a"], "link", "add", VETH["a"], "type", "veth", "peer", "name", VETH["b"],
-            "netns", NS["b"])
+        _ip(
+            "-n",
+            NS["a"],
+            "link",
+            "add",
+            VETH["a"],
+            "type",
+            "veth",
+            "peer",
+            "name",
+            VETH["b"],
+            "netns",
+            NS["b"],
+        )
         for h in ("a", "b"):
             _ip("-n", NS[h], "addr", "add", f"{ADDR[h]}/30", "dev", VETH[h])
             _ip("-n", NS[h], "link", "set", VETH[h], "up")
@@ -97,15 +111,19 @@ def two_hosts() -> Iterator[None]:
 
 def host_env(h: str) -> dict[str, str]:
     env = dict(os.environ)
-    env.update({
-        "ROS_DOMAIN_ID": DOMAIN,
-        "ROS_STATIC_PEERS": f"{ADDR['a']};{ADDR['b']}",
-        "CYCLONEDDS_URI": (f'<CycloneDDS><Domain Id="any"><General><Interfaces>'
-                           f'<NetworkInterface name="{VETH[h]}"/></Interfaces>'
-                           "<AllowMulticast>false</AllowMulticast></General></Domain>"
-                           "</CycloneDDS>"),
-        "RNN_ROS_BACKEND": "dds",
-    })
+    env.update(
+        {
+            "ROS_DOMAIN_ID": DOMAIN,
+            "ROS_STATIC_PEERS": f"{ADDR['a']};{ADDR['b']}",
+            "CYCLONEDDS_URI": (
+                f'<CycloneDDS><Domain Id="any"><General><Interfaces>'
+                f'<NetworkInterface name="{VETH[h]}"/></Interfaces>'
+                "<AllowMulticast>false</AllowMulticast></General></Domain>"
+                "</CycloneDDS>"
+            ),
+            "RNN_ROS_BACKEND": "dds",
+        }
+    )
     env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)  # ROS 2's default: SUBNET
     env.pop("ROS_LOCALHOST_ONLY", None)
     return env
@@ -119,10 +137,14 @@ class Host:
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
 
     def start(self, name: str, argv: list[str], stdout: Path | None = None) -> None:
-        log = open(stdout or self.out / f"{name}.log", "wb")  # noqa: SIM115
-        self.procs[name] = subprocess.Popen(["ip", "netns", "exec", NS[self.h], *argv],
-                                            env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                            start_new_session=True)
+        log = open(stdout or self.out / f"{name}.log", "wb")
+        self.procs[name] = subprocess.Popen(
+            ["ip", "netns", "exec", NS[self.h], *argv],
+            env=self.env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
 
     def stop(self, *names: str) -> None:
         for n in names or list(self.procs):
@@ -152,8 +174,7 @@ def _scenario(tmp: Path, duration: float) -> Path:
 
 
 def _common(f: Path, *extra: str) -> list[str]:
-    return ["--ros-args", "--params-file", str(f), "-p", f"base_dir:={ROOT / 'scenarios'}",
-            *extra]
+    return ["--ros-args", "--params-file", str(f), "-p", f"base_dir:={ROOT / 'scenarios'}", *extra]
 
 
 def test_lockstep_over_two_hosts_gives_rnn_sims_metrics(two_hosts: None, tmp_path: Path) -> None:
@@ -166,22 +187,42 @@ def test_lockstep_over_two_hosts_gives_rnn_sims_metrics(two_hosts: None, tmp_pat
     a, b = Host("a", tmp_path), Host("b", tmp_path)
     with Capture(_interfaces()) as cap:
         try:
-            a.start("bag_recorder", [str(BIN / "rnn-record"), *_common(
-                f, "-p", f"output:={tmp_path / 'bag'}", "-p", f"ready_topics:={TOPICS}")])
+            a.start(
+                "bag_recorder",
+                [
+                    str(BIN / "rnn-record"),
+                    *_common(
+                        f, "-p", f"output:={tmp_path / 'bag'}", "-p", f"ready_topics:={TOPICS}"
+                    ),
+                ],
+            )
             for exe in ("rnn_controller", "trajectory_publisher", "disturbance_injector"):
                 b.start(exe, [str(BIN / exe), *_common(f)])
-            a.start("plant_sim", [str(BIN / "plant_sim"), *_common(
-                f, "-p", "expected_nodes:=[trajectory_publisher,disturbance_injector,"
-                "rnn_controller,bag_recorder]")])
+            a.start(
+                "plant_sim",
+                [
+                    str(BIN / "plant_sim"),
+                    *_common(
+                        f,
+                        "-p",
+                        "expected_nodes:=[trajectory_publisher,disturbance_injector,"
+                        "rnn_controller,bag_recorder]",
+                    ),
+                ],
+            )
             rc = a.procs["plant_sim"].wait(timeout=300)
             assert rc == 0, a.log("plant_sim")[-3000:] + b.log("rnn_controller")[-2000:]
         finally:
             b.stop()
             a.stop()
     assert a.procs["bag_recorder"].returncode == 0, a.log("bag_recorder")[-2000:]
-    r = subprocess.run([str(BIN / "rnn-analyze"), str(tmp_path / "bag"), "--out",
-                        str(tmp_path / "report")], capture_output=True, text=True, timeout=300,
-                       check=False)
+    r = subprocess.run(
+        [str(BIN / "rnn-analyze"), str(tmp_path / "bag"), "--out", str(tmp_path / "report")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     live = json.loads((tmp_path / "report" / "metrics.json").read_text())
     ref = compute_metrics(run_scenario(f))
@@ -214,8 +255,10 @@ def test_partition_safe_hold_and_recovery(two_hosts: None, tmp_path: Path) -> No
             b.start("rnn_controller", [str(BIN / "rnn_controller"), *_common(f, *rt_args)])
             for exe in ("trajectory_publisher", "disturbance_injector"):
                 b.start(exe, [str(BIN / exe), *_common(f, *rt_args, *sim)])
-            a.start("plant_sim", [str(BIN / "plant_sim"), *_common(
-                f, *rt_args, "-p", "stale_command:=brake")])
+            a.start(
+                "plant_sim",
+                [str(BIN / "plant_sim"), *_common(f, *rt_args, "-p", "stale_command:=brake")],
+            )
             deadline = time.monotonic() + 120
             while time.monotonic() < deadline:  # commands flowing across the link for 3 s
                 cmds = _samples(tmp_path / "probe_a.log", "/effort_controller/commands")
@@ -238,19 +281,26 @@ def test_partition_safe_hold_and_recovery(two_hosts: None, tmp_path: Path) -> No
     assert all(v is None for v in alive.values()), alive
 
     # The cut, as host B saw it: the longest pause of the joint states around it.
-    states_b = [t for t, _ in _samples(tmp_path / "probe_b.log", "/joint_states")
-                if t_down - 0.5 < t < t_up + 2.5]
+    states_b = [
+        t
+        for t, _ in _samples(tmp_path / "probe_b.log", "/joint_states")
+        if t_down - 0.5 < t < t_up + 2.5
+    ]
     last_state, first_back = max(zip(states_b, states_b[1:]), key=lambda p: p[1] - p[0])
-    print(f"joint states at host B: last {(last_state - t_down) * 1e3:+.0f} ms from the cut, "
-          f"back {(first_back - t_up) * 1e3:+.0f} ms from the link's return")
+    print(
+        f"joint states at host B: last {(last_state - t_down) * 1e3:+.0f} ms from the cut, "
+        f"back {(first_back - t_up) * 1e3:+.0f} ms from the link's return"
+    )
     assert t_down - 0.05 < last_state < t_down + 0.1 and first_back > t_up - 0.1
     ctrl = [(float(t), m) for t, m in _LOG_TIME.findall(b.log("rnn_controller"))]
     safe = [t for t, m in ctrl if "sending the safe command" in m and t > t_down - 0.2]
     assert safe, b.log("rnn_controller")[-2000:]
     state_timeout = 0.1  # the controller's default
     hold_after = safe[0] - last_state
-    print(f"safe command {hold_after * 1e3:.0f} ms after the last state "
-          f"(state_timeout {state_timeout * 1e3:.0f} ms)")
+    print(
+        f"safe command {hold_after * 1e3:.0f} ms after the last state "
+        f"(state_timeout {state_timeout * 1e3:.0f} ms)"
+    )
     assert hold_after <= state_timeout + 0.05  # one timeout, plus a few control periods
     cmds_b = _samples(tmp_path / "probe_b.log", "/effort_controller/commands")
     held = [v for t, v in cmds_b if safe[0] <= t < t_up]

@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 
 import ros2_runtime as rt
+from node_suite import QOS_LATCHED, QOS_RELIABLE, GridPublisher, run_node, set_stamp
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
-from node_suite import QOS_LATCHED, QOS_RELIABLE, GridPublisher, run_node, set_stamp
 
 from .paths import PATHS, Path, path_from_params
 
@@ -83,10 +83,10 @@ SCHEMA = Schema(
 PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA}
 
 
-def fill_reference(msg: Any, t_ns: int, r, rd, rdd, types: dict[str, type]) -> Any:  # noqa: ANN001
+def fill_reference(msg: Any, t_ns: int, r, rd, rdd, types: dict[str, type]) -> Any:
     """Fill a MultiDOFJointTrajectory with one sample (planar paths: z = 0)."""
 
-    def vec(v, x):  # noqa: ANN001, ANN202
+    def vec(v, x):
         v.x = float(x[0])
         v.y = float(x[1])
         v.z = float(x[2]) if len(x) > 2 else 0.0

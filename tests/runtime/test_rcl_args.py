@@ -94,7 +94,7 @@ def test_str_tag_keeps_a_string(text: str, expected: object) -> None:
     assert value == expected and type(value) is type(expected)
 
 
-def test_str_tag_in_a_params_file(tmp_path) -> None:  # noqa: ANN001
+def test_str_tag_in_a_params_file(tmp_path) -> None:
     from ros2_runtime.params import ParameterStore, resolve_overrides
 
     f = tmp_path / "p.yaml"

@@ -550,7 +550,7 @@ def test_stand_in_refuses_what_rclpy_refuses(fake: dict) -> None:
 
 
 # -- start-up, selection, signals -----------------------------------------------------------
-def test_auto_stays_on_dds_where_rclpy_imports(monkeypatch, capfd) -> None:  # noqa: ANN001
+def test_auto_stays_on_dds_where_rclpy_imports(monkeypatch, capfd) -> None:
     _install_fake_rclpy(monkeypatch)
     monkeypatch.delenv("RNN_ROS_BACKEND", raising=False)
     assert rt.init(["prog"], install_signal_handlers=False) == "dds"
@@ -561,7 +561,7 @@ def test_auto_stays_on_dds_where_rclpy_imports(monkeypatch, capfd) -> None:  # n
         rt.shutdown()
 
 
-def test_same_node_code_runs_on_the_rclpy_adapter(fake: dict, capfd) -> None:  # noqa: ANN001
+def test_same_node_code_runs_on_the_rclpy_adapter(fake: dict, capfd) -> None:
     argv = ["prog", "--ros-args", "-p", "rate_hz:=500.0"]
     assert rt.init(argv, install_signal_handlers=False) == "rclpy"
     assert fake["init"]["args"] == argv
