@@ -852,17 +852,11 @@ def _write_split(
 
 # -- the node ------------------------------------------------------------------------------
 def _serialize(msg: Any) -> bytes:
-    from ros2_runtime.dds.node import RawSample
+    """CDR bytes (with the 4-byte encapsulation header) of a received message: on either
+    backend, a raw subscription's bytes as they came off the wire."""
+    import ros2_runtime as rt
 
-    if isinstance(msg, RawSample):  # dds backend, raw subscription: the bytes off the wire
-        return bytes(msg.data)
-    """CDR bytes (with the 4-byte encapsulation header) of a received message."""
-    serialize = getattr(msg, "serialize", None)
-    if serialize is not None:  # dds backend: cyclonedds IdlStruct, XCDR1 = rosbags' CDR
-        return bytes(serialize())
-    from rclpy.serialization import serialize_message  # rclpy backend (never run here)
-
-    return bytes(serialize_message(msg))
+    return rt.serialized(msg)
 
 
 class _WriterThread:
@@ -1035,10 +1029,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 if writer.error is not None:  # the disk side failed: stop rather than hoard
                     rt.request_shutdown()
 
-            # On the dds backend the samples are taken as the CDR bytes that came off the wire:
-            # nothing is decoded or re-encoded, so recording keeps up with a 1 kHz run.
-            kw = {"raw": True} if rt.backend_name() == "dds" else {}
-            subs.append(node.create_subscription(cls, topic, on_msg, qos, **kw))
+            # Samples are taken as the CDR bytes that came off the wire (raw subscriptions, on
+            # either backend): nothing is decoded or re-encoded, so recording keeps up at 1 kHz.
+            subs.append(node.create_subscription(cls, topic, on_msg, qos, raw=True))
         log.info(f"recording {len(specs)} topics into '{recorder.path}' ({storage})")
         from node_suite import Ready
 

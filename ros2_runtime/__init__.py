@@ -82,6 +82,7 @@ __all__ = [
     "create_node",
     "get_message_type",
     "get_service_type",
+    "serialized",
     "in_range",
     "init",
     "not_empty",
@@ -215,6 +216,13 @@ def get_service_type(ros_type: str) -> Any:
     """The backend's service type for ``"pkg/srv/Name"`` (``.Request``, ``.Response``):
     ros2_runtime.msgs.SERVICE_TYPES on dds, the ROS package's own class on rclpy."""
     return _rt().service_type(ros_type)
+
+
+def serialized(msg: Any) -> bytes:
+    """The CDR bytes (4-byte encapsulation header first) of a message as a subscription
+    callback got it: a message object, or what a ``raw=True`` subscription delivers (on either
+    backend). What a bag stores."""
+    return bytes(_rt().serialized(msg))
 
 
 def ok() -> bool:

@@ -613,6 +613,14 @@ class RclpyRuntime:
     def service_type(self, ros_type: str) -> type:
         return message_type(ros_type)  # "pkg/srv/Name" -> pkg.srv.Name
 
+    def serialized(self, msg: Any) -> bytes:
+        """A raw subscription's bytes as rclpy hands them, or rclpy's serialization."""
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            return bytes(msg)
+        from rclpy.serialization import serialize_message
+
+        return bytes(serialize_message(msg))
+
     def close(self) -> None:
         self.request_shutdown()
         if self._executor is not None:

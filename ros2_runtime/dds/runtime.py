@@ -75,6 +75,16 @@ class DdsRuntime:
 
             return message_class(ros_type)
 
+    def serialized(self, msg: Any) -> bytes:
+        """A raw sample's bytes off the wire, or a cyclonedds IdlStruct as XCDR1 (rosbags' CDR)."""
+        from .node import RawSample
+
+        if isinstance(msg, RawSample):
+            return bytes(msg.data)
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            return bytes(msg)
+        return bytes(msg.serialize())
+
     def service_type(self, ros_type: str) -> Any:
         from ..msgs import SERVICE_TYPES
 
