@@ -99,7 +99,7 @@ CONFIG_TOPIC = "/rnn_controller/config"
 _STATE_TYPE = "std_msgs/msg/Float64MultiArray"
 _CONFIG_TYPE = "std_msgs/msg/String"
 _RECOVER_HINT = (
-    "if the recorder was killed, run experiments.recorder.recover_bag(path) "
+    "if the recorder was killed, run bag_recorder.recover_bag(path) "
     "(or restart rnn-record on it, or `ros2 bag reindex`) first"
 )
 
@@ -476,7 +476,7 @@ def compress_bag(src: str | Path, dst: str | Path) -> Path:
     Raises:
         BagError: ``dst`` exists, or ``src`` is not a readable bag.
     """
-    from .recorder import BagRecorder, TopicSpec, offered_qos
+    from bag_recorder import BagRecorder, TopicSpec, offered_qos
 
     dst = Path(dst)
     if dst.exists():

@@ -13,7 +13,7 @@ import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
 from experiments.bag import config_json, state_record
-from experiments.recorder import CONVENTION_TOPICS, BagRecorder
+from bag_recorder import CONVENTION_TOPICS, BagRecorder
 from experiments.timeseries import TimeSeries
 
 TS = get_typestore(Stores.ROS2_JAZZY)

@@ -28,7 +28,7 @@ from experiments.bag import (
     state_record,
 )
 from experiments.metrics import compute_metrics
-from experiments.recorder import recover_bag
+from bag_recorder import recover_bag
 from experiments.timeseries import FIELDS, TimeSeries
 
 
@@ -253,7 +253,7 @@ def _realtime_bag(path: Path, lockstep: bool | None = False) -> tuple[Path, Time
     the controller's last diagnostics say 5 of 40 periods were late."""
     from bag_synth import STRING, TS, state_message_cdr
 
-    from experiments.recorder import CONVENTION_TOPICS, BagRecorder
+    from bag_recorder import CONVENTION_TOPICS, BagRecorder
 
     ts = synthetic_run(40)
     for k in (2, 12):  # the rows with repeated ticks: commands inside the ±1 bounds
@@ -400,7 +400,7 @@ def test_lockstep_bag_with_missing_instants_reports_them(
     assert metrics["recording"]["missing_instants"] == 4 and "realtime" not in metrics
     assert "4 control instants missing from the bag" in capsys.readouterr().out
     # A recorder resumed on the bag (the same command line after a kill): counted.
-    from experiments.recorder import CONVENTION_TOPICS, BagRecorder
+    from bag_recorder import CONVENTION_TOPICS, BagRecorder
 
     with BagRecorder(bag, {"/clock": CONVENTION_TOPICS["/clock"]}, resume=True) as rec:
         assert rec.resumed is not None and rec.resumed.restarts == 1

@@ -23,7 +23,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from experiments.bag import BagError
-from experiments.recorder import (
+from bag_recorder import (
     CONVENTION_TOPICS,
     PARTIAL_DIR,
     BagRecorder,
@@ -236,7 +236,7 @@ def test_core_split_by_duration_keeps_closed_files_readable(tmp_path: Path) -> N
 def _start_recorder(bag: Path, *params: str) -> subprocess.Popen[str]:
     topics = "['/joint_states', '/rnn_controller/state', '/rnn_controller/config']"
     return subprocess.Popen(
-        [sys.executable, "-m", "experiments.recorder", "--ros-args",
+        [sys.executable, "-m", "bag_recorder.node", "--ros-args",
          "-p", f"output:={bag}", "-p", f"topics:={topics}", *params],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env=dict(os.environ),

@@ -67,14 +67,9 @@ CDR) and writes.
 
 from __future__ import annotations
 
-import contextlib
-import datetime as _dt
 import os
-import queue
 import re
 import shutil
-import sys
-import threading
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -90,8 +85,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.rosbag2.errors import WriterError
-from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
+from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys import Stores, get_typestore
 
 from experiments.bag import BagError
@@ -106,10 +100,9 @@ __all__ = [
     "RecorderError",
     "Resumed",
     "TopicSpec",
-    "main",
     "offered_qos",
     "parse_topic_specs",
-    "recover_bag",
+    "namespaced",
 ]
 
 #: rmw's RMW_DURATION_INFINITE as ROS reports it for unset deadline/lifespan/lease.
@@ -641,6 +634,8 @@ class BagRecorder:
                 f"bag_recorder with storage {self.storage} ({foreign}); choose a new directory"
             )
             raise RecorderError(msg)
+        from .recovery import recover_bag  # noqa: PLC0415 - recovery builds on this module
+
         recovered = recover_bag(self.path)
         self._index = _BagIndex.load(self.path)
         clash = {
@@ -749,333 +744,3 @@ class BagRecorder:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-# -- recovery ----------------------------------------------------------------------------
-def recover_bag(path: str | Path) -> dict[str, int]:
-    """Make a killed recorder's bag whole again; returns messages recovered per topic.
-
-    Each cut file in ``BAG/.partial/`` is read with PyPI ``mcap``'s stream reader up to the
-    cut (the records of every chunk written before the kill), written as one more complete
-    file of the bag (same schemas, channel metadata and chunk compression), and
-    ``metadata.yaml`` is rewritten to list every file. A bag without cut files is left as it
-    is (and returns ``{}``).
-
-    Raises:
-        BagError: ``path`` is not a bag directory of this recorder.
-    """
-    bag = Path(path)
-    partial = bag / PARTIAL_DIR
-    meta_path = bag / "metadata.yaml"
-    if not bag.is_dir() or not (partial.is_dir() or meta_path.is_file()):
-        msg = f"recover_bag: {str(bag)!r} is not a bag directory written by bag_recorder"
-        raise BagError(msg)
-    index = _BagIndex.load(bag)
-    listed = {f["path"] for f in index.files}
-    # Cut files of open splits, and closed files a kill left unlisted (killed between moving
-    # a closed file into the bag and rewriting metadata.yaml).
-    cut_files = sorted(partial.glob("*/*.mcap")) if partial.is_dir() else []
-    cut_files += sorted(f for f in bag.glob("*.mcap") if f.name not in listed)
-    next_index = index.next_split_index()
-    recovered: dict[str, int] = {}
-    for cut in cut_files:
-        channels, messages, compression = _salvage_mcap(cut)
-        if messages:
-            split_dir = index.split_dir(next_index)
-            counts = _write_split(split_dir, channels, messages, compression)
-            index.add_closed_split(split_dir)
-            next_index += 1
-            for topic, count in counts.items():
-                recovered[topic] = recovered.get(topic, 0) + count
-        if cut.parent == bag:
-            cut.unlink()
-        else:
-            shutil.rmtree(cut.parent)
-    # sqlite3 splits are committed only when closed (rosbags): an open one holds nothing.
-    if partial.is_dir() and not any(partial.glob("*/*.db3")):
-        shutil.rmtree(partial)
-    return recovered
-
-
-def _salvage_mcap(path: Path) -> tuple[dict[int, ChannelSpec], list[tuple[int, int, bytes]], str]:
-    """Channels (id → spec, schema and type hash as the file has them), messages (channel id,
-    log time [ns], CDR) and chunk compression (``""`` or ``"zstd"``) of an MCAP file, read in
-    file order up to where it is cut."""
-    from mcap.records import Channel, Chunk, Message, Schema
-    from mcap.stream_reader import StreamReader
-
-    compression = ""
-    with path.open("rb") as fh:
-        try:
-            for record in StreamReader(fh, skip_magic=False, emit_chunks=True).records:
-                if isinstance(record, Chunk):
-                    compression = record.compression
-                    break
-        except Exception:  # the file is cut: keep what was read
-            pass
-    schemas: dict[int, tuple[str, str]] = {}
-    channels: dict[int, ChannelSpec] = {}
-    messages: list[tuple[int, int, bytes]] = []
-    with path.open("rb") as fh:
-        try:
-            for record in StreamReader(fh, skip_magic=False).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = (record.name, record.data.decode())
-                elif isinstance(record, Channel):
-                    msgtype, msgdef = schemas[record.schema_id]
-                    qos = parse_qos(record.metadata.get("offered_qos_profiles", ""))
-                    digest = record.metadata.get("topic_type_hash") or type_hash(msgtype) or ""
-                    channels[record.id] = ChannelSpec(record.topic, msgtype, qos, msgdef, digest)
-                elif isinstance(record, Message):
-                    messages.append((record.channel_id, record.log_time, record.data))
-        except Exception:  # the file ends inside a record: keep what was read
-            pass
-    return channels, messages, compression if compression in ("", "zstd") else "zstd"
-
-
-def _write_split(
-    split_dir: Path,
-    channels: Mapping[int, ChannelSpec],
-    messages: Sequence[tuple[int, int, bytes]],
-    compression: str,
-) -> dict[str, int]:
-    """Write salvaged messages ``(channel id, log time [ns], CDR)`` as one MCAP split."""
-    counts: dict[str, int] = {}
-    out = _McapFile(split_dir, list(channels.values()), compression)
-    for cid, t_ns, data in messages:
-        if cid in channels:
-            out.write(channels[cid].topic, t_ns, data)
-            counts[channels[cid].topic] = counts.get(channels[cid].topic, 0) + 1
-    out.close()
-    return counts
-
-
-# -- the node ------------------------------------------------------------------------------
-def _serialize(msg: Any) -> bytes:
-    """CDR bytes (with the 4-byte encapsulation header) of a received message: on either
-    backend, a raw subscription's bytes as they came off the wire."""
-    import ros2_runtime as rt
-
-    return rt.serialized(msg)
-
-
-class _WriterThread:
-    """Owns the :class:`BagRecorder`; the subscription callbacks only enqueue."""
-
-    def __init__(self, recorder: BagRecorder) -> None:
-        self.recorder = recorder
-        self.queue: queue.SimpleQueue[tuple[str, int, Any] | None] = queue.SimpleQueue()
-        self.error: BaseException | None = None
-        self._thread = threading.Thread(target=self._run, name="bag_writer", daemon=True)
-        self._thread.start()
-
-    def put(self, topic: str, t_ns: int, msg: Any) -> None:
-        self.queue.put((topic, t_ns, msg))
-
-    def _run(self) -> None:
-        rec = self.recorder
-        poll = min(0.1, rec.split_duration / 4) if rec.split_duration else 0.1
-        try:
-            while True:
-                try:
-                    item = self.queue.get(timeout=poll)
-                except queue.Empty:
-                    rec.maybe_split()
-                    continue
-                if item is None:
-                    return
-                topic, t_ns, msg = item
-                rec.write(topic, _serialize(msg), t_ns)
-        except BaseException as exc:  # reported by stop()
-            self.error = exc
-
-    def stop(self) -> dict[str, int]:
-        """Write everything queued, then finalise the bag."""
-        self.queue.put(None)
-        self._thread.join()
-        if self.error is None:
-            return self.recorder.close()
-        with contextlib.suppress(Exception):  # keep the closed splits; report the first error
-            self.recorder.close()
-        msg = f"bag recorder: writing failed: {self.error}"
-        raise RecorderError(msg) from self.error
-
-
-def _default_output() -> str:
-    return _dt.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
-
-
-def _fail(exc: object, code: int = 2) -> int:
-    """One error line on stderr (``rnn-record: error: ...``), no traceback; returns ``code``."""
-    text = " ".join(str(exc).removeprefix("bag recorder: ").split())  # one line
-    sys.stderr.write(f"rnn-record: error: {text}\n")
-    sys.stderr.flush()
-    return code
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``rnn-record [--ros-args -p topics:="[...]" -p output:=DIR -p storage:=mcap
-    -p storage_preset_profile:=zstd_fast -p max_duration:=S -p split_duration:=S]``; exit 0
-    after a clean stop (SIGINT/SIGTERM or ``max_duration``), 2 on bad arguments, parameters,
-    parameter file or output directory (one line ``rnn-record: error: ...`` on stderr), 1 when
-    writing failed while recording."""
-    import ros2_runtime as rt
-
-    args = list(sys.argv if argv is None else [sys.argv[0], *argv])
-    if any(
-        a in ("-h", "--help")
-        for a in args[1 : args.index("--ros-args") if "--ros-args" in args else None]
-    ):
-        print("usage: " + " ".join((main.__doc__ or "").split("``")[1].split()))  # starts no DDS
-        print(__doc__.strip().split("\n\n")[0])
-        return 0
-    try:
-        rt.init(args)
-    except Exception as exc:  # one clear line, not a traceback
-        return _fail(exc)
-    try:
-        try:
-            node = rt.create_node("bag_recorder", args=args)
-            ns = node.get_namespace()
-            topics_param = node.declare_parameter(
-                "topics",
-                [namespaced(t, ns) for t in CONVENTION_TOPICS],
-                type_=rt.ParameterType.STRING_ARRAY,
-                validators=[rt.not_empty],
-                description="topics to record; other than the conventions' as topic:=pkg/msg/Type",
-            ).value
-            output = node.declare_parameter(
-                "output",
-                "",
-                description="bag directory (new, empty, or this recorder's bag: resumed); "
-                "default rosbag2_<time>",
-            ).value
-            storage = node.declare_parameter(
-                "storage", "mcap", validators=[rt.one_of("mcap", "sqlite3")]
-            ).value
-            preset = node.declare_parameter(
-                "storage_preset_profile",
-                "none",
-                validators=[rt.one_of(*STORAGE_PRESETS)],
-                description="rosbag2_storage_mcap preset: none, zstd_fast (zstd chunks)",
-            ).value
-            duration = node.declare_parameter(
-                # Not "duration": a scenario's /** section sets that for the run (sim time); the
-                # recorder must not stop on it.
-                "max_duration",
-                0.0,
-                validators=[rt.in_range(0.0, 1e9)],
-                description="stop after this many seconds [s]; 0: until SIGINT/SIGTERM",
-            ).value
-            split_duration = node.declare_parameter(
-                "split_duration",
-                DEFAULT_SPLIT_DURATION_S,
-                validators=[rt.positive],
-                description="seconds per bag file [s]: the most a SIGKILL can lose",
-            ).value
-            ready_topics = node.declare_parameter(
-                "ready_topics",
-                [],
-                type_=rt.ParameterType.STRING_ARRAY,
-                description="announce on /sim/ready once each of these topics has a publisher",
-            ).value
-            specs = parse_topic_specs(topics_param, ns)
-            not_recorded = [t for t in ready_topics if t not in specs]
-            if not_recorded:
-                msg = f"parameter 'ready_topics': {not_recorded} are not among the recorded topics"
-                raise RecorderError(msg)
-            recorder = BagRecorder(
-                output or _default_output(),
-                specs,
-                storage=storage,
-                split_duration=split_duration,
-                storage_preset_profile=preset,
-                resume=True,
-            )
-        except (rt.Ros2RuntimeError, BagError, WriterError, OSError) as exc:
-            return _fail(exc)
-        log = node.get_logger()
-        if recorder.resumed is not None:
-            r = recorder.resumed
-            last = "no message" if r.last_ns is None else f"the last at {r.last_ns * 1e-9:.3f} s"
-            sys.stdout.write(
-                f"bag_recorder: resuming {str(recorder.path)!r} (restart {r.restarts}): kept "
-                f"{r.messages} messages in {r.files} files ({last}); recovered "
-                f"{sum(r.recovered.values())} from the cut file; lost: what the killed recorder "
-                f"received in its last ≤ {split_duration:g} s and held in memory\n"
-            )
-            sys.stdout.flush()
-        writer = _WriterThread(recorder)
-        clock = node.get_clock()
-        stats: dict[str, Any] = {"received": 0, "last": None}
-        subs = []
-        for topic, spec in specs.items():
-            cls = rt.get_message_type(spec.msgtype)
-            qos = rt.QoSProfile(
-                history=rt.HistoryPolicy.KEEP_ALL,
-                depth=0,
-                reliability=rt.ReliabilityPolicy.RELIABLE,
-                durability=(
-                    rt.DurabilityPolicy.TRANSIENT_LOCAL
-                    if spec.transient_local
-                    else rt.DurabilityPolicy.VOLATILE
-                ),
-            )
-
-            def on_msg(msg: Any, _topic: str = topic) -> None:
-                stats["received"] += 1
-                stats["last"] = time.monotonic()
-                writer.put(_topic, clock.now_ns(), msg)
-                if writer.error is not None:  # the disk side failed: stop rather than hoard
-                    rt.request_shutdown()
-
-            # Samples are taken as the CDR bytes that came off the wire (raw subscriptions, on
-            # either backend): nothing is decoded or re-encoded, so recording keeps up at 1 kHz.
-            subs.append(node.create_subscription(cls, topic, on_msg, qos, raw=True))
-        log.info(f"recording {len(specs)} topics into '{recorder.path}' ({storage})")
-        from node_suite import Ready
-
-        by_topic = dict(zip(specs, subs))
-        ready = Ready(node) if ready_topics else None
-        since: float | None = None
-        deadline = time.monotonic() + duration if duration > 0 else None
-        while rt.ok():
-            rt.spin_once(node, timeout_sec=0.05)
-            now = time.monotonic()
-            if ready is not None and not ready.sent:
-                # Part of a run's start-up handshake: the plant waits for this before step 0.
-                if all(by_topic[t].get_publisher_count() >= 1 for t in ready_topics):
-                    since = since or now
-                    if now - since >= 0.15:
-                        ready.announce()
-                        log.info(f"matched publishers on {len(ready_topics)} topics: ready")
-                else:
-                    since = None
-            if deadline is not None and now >= deadline:
-                break
-        stopped = time.monotonic()
-        idle = (
-            ""
-            if stats["last"] is None
-            else f", the last {stopped - stats['last']:.2f} s before the stop"
-        )
-        log.info(f"stopping: {stats['received']} messages received{idle}")
-        # Deliver what DDS already holds before finalising (dds backend: Subscription.take).
-        for sub, topic in zip(subs, specs):
-            while hasattr(sub, "take") and (batch := sub.take()):
-                for msg in batch:
-                    writer.put(topic, clock.now_ns(), msg)
-        try:
-            counts = writer.stop()
-        except RecorderError as exc:
-            return _fail(exc, 1)
-        summary = ", ".join(f"{t}: {n}" for t, n in counts.items())
-        sys.stdout.write(f"bag_recorder: wrote {recorder.path} ({summary})\n")
-        sys.stdout.flush()
-        return 0
-    finally:
-        rt.shutdown()
-
-
-if __name__ == "__main__":
-    sys.exit(main())
