@@ -382,8 +382,8 @@ def test_events_on_declaration_and_change_and_atomic_sets(runtime) -> None:
             assert (node.get_parameter("alpha").value, node.get_parameter("beta").value) == (1.0, 2)
     assert (node.get_parameter("alpha").value, node.get_parameter("beta").value) == (0.5, 4)
     assert rt.spin_until(lambda: len(events) >= 1, timeout_sec=10.0)
-    rt.spin_until(lambda: False, timeout_sec=0.2)
-    assert len(events) == 1  # one event for the atomic set; none for the rejected one
+    # events[0] is the atomic set (checked next); an event of the rejected set would have come
+    # first, and the local set below must be events[1]: no sleep needed to see there is none.
     changed = {p.name: p.value for p in events[0].changed_parameters}
     assert changed["alpha"].type == 3 and changed["alpha"].double_value == 0.5
     assert changed["beta"].type == 2 and changed["beta"].integer_value == 4
@@ -391,7 +391,7 @@ def test_events_on_declaration_and_change_and_atomic_sets(runtime) -> None:
     # a local set is announced too
     node.set_parameter("alpha", 3.0)
     assert rt.spin_until(lambda: len(events) >= 2, timeout_sec=10.0)
-    assert events[1].changed_parameters[0].value.double_value == 3.0
+    assert len(events) == 2 and events[1].changed_parameters[0].value.double_value == 3.0
     # the other read services
     types = _call(listener, "/arm/tuned/get_parameter_types",
                   "rcl_interfaces/srv/GetParameterTypes", names=["alpha", "names"])  # fmt: skip
