@@ -270,6 +270,7 @@ def test_partition_safe_hold_and_recovery(two_hosts: None, tmp_path: Path) -> No
                 pytest.fail("no commands reached the plant:\n" + a.log("plant_sim")[-3000:])
             t_down = time.time()
             _ip("-n", NS["a"], "link", "set", VETH["a"], "down")
+            t_cut = time.time()  # the link is down from here at the latest
             time.sleep(1.0)
             _ip("-n", NS["a"], "link", "set", VETH["a"], "up")
             t_up = time.time()
@@ -291,7 +292,7 @@ def test_partition_safe_hold_and_recovery(two_hosts: None, tmp_path: Path) -> No
         f"joint states at host B: last {(last_state - t_down) * 1e3:+.0f} ms from the cut, "
         f"back {(first_back - t_up) * 1e3:+.0f} ms from the link's return"
     )
-    assert t_down - 0.05 < last_state < t_down + 0.1 and first_back > t_up - 0.1
+    assert t_down - 0.05 < last_state < t_cut + 0.05 and first_back > t_up - 0.1
     ctrl = [(float(t), m) for t, m in _LOG_TIME.findall(b.log("rnn_controller"))]
     safe = [t for t, m in ctrl if "sending the safe command" in m and t > t_down - 0.2]
     assert safe, b.log("rnn_controller")[-2000:]
@@ -311,12 +312,15 @@ def test_partition_safe_hold_and_recovery(two_hosts: None, tmp_path: Path) -> No
     pause = max(q - p for p, q in zip(tb, tb[1:]))
     print(f"commands at host B: {len(held)} safe commands, longest pause {pause * 1e3:.0f} ms")
 
+    # The cut, as the plant saw it: the longest pause of the commands reaching host A. Once
+    # its last command is older than stale_command_timeout (50 ms) the plant brakes.
+    cmds_a = _samples(tmp_path / "probe_a.log", "/effort_controller/commands")
+    ta = [t for t, _ in cmds_a if t_down - 0.5 < t < t_up + 2.5]
+    last_cmd, _ = max(zip(ta, ta[1:]), key=lambda p: p[1] - p[0])
     states_a = _samples(tmp_path / "probe_a.log", "/joint_states")
-    during = [v for t, v in states_a if t_down + 0.2 < t < t_up]
+    during = [v for t, v in states_a if last_cmd + 0.2 < t < t_up]
     assert during, "the plant stopped publishing during the cut"
     assert all(x == 0.0 for v in during for x in v), "the plant did not brake on stale commands"
-
-    cmds_a = _samples(tmp_path / "probe_a.log", "/effort_controller/commands")
     # Commands computed from the states that crossed the link again (not the queued ones).
     resumed = [t for t, _ in cmds_a if t > first_back]
     assert resumed, "commands never resumed"
