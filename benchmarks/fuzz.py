@@ -220,7 +220,7 @@ def run_fuzz(
         baseline = base[int(0.99 * (len(base) - 1))] if base else math.nan
 
         r = random.Random(seed)
-        types = {t: rt.get_message_type(TOPICS[t][0]) for t in FUZZ_TOPICS}
+        types: dict[str, Any] = {t: rt.get_message_type(TOPICS[t][0]) for t in FUZZ_TOPICS}
         counts: dict[tuple[str, str], int] = {}
         t0 = time.monotonic()
         for i in range(samples):
