@@ -201,7 +201,7 @@ def run_fuzz(
         mon.learning = False
         # The domain holds the four nodes and this process: the first 12 participant indices.
         fg = forgers(node, FUZZ_TOPICS, domain, participants=12)
-        S = rt.get_message_type("std_msgs/msg/String")
+        S: Any = rt.get_message_type("std_msgs/msg/String")
         fg[READY] = Forger(node, S, READY, domain, QOS_LATCHED.with_(depth=32), 12)
         ready_raw = S(data="/rnn_controller").serialize()
         for topic, f in fg.items():
