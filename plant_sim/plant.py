@@ -73,9 +73,23 @@ class Plant:
             raise PlantError(f"{name}: values must be finite, got {a.tolist()}")
         return a.copy()
 
+    #: A command beyond this many times the robot file's effort limit is no torque any drive
+    #: could apply, but a corrupted message: it is refused (the velocity-level baseline (11)
+    #: commands up to ~250× the limit on purpose, so the bound is far above that).
+    IMPLAUSIBLE_TORQUE_FACTOR = 1e4
+
     def check_command(self, tau: Any) -> FloatArray:
-        """The command as an (n,) array, or :class:`PlantError` saying why it is unusable."""
-        return self._vec("effort command", tau, self.model.n)
+        """The command as an (n,) array, or :class:`PlantError` saying why it is unusable
+        (wrong length, not finite, or beyond :attr:`IMPLAUSIBLE_TORQUE_FACTOR` × the effort
+        limits, where the simulation would overflow)."""
+        t = self._vec("effort command", tau, self.model.n)
+        bound = self.IMPLAUSIBLE_TORQUE_FACTOR * np.maximum(self.model.limits.effort, 1.0)
+        bad = np.flatnonzero(np.abs(t) > bound)
+        if bad.size:
+            i = int(bad[0])
+            raise PlantError(f"effort command: joint {i + 1} torque {t[i]:.4g} Nm is beyond "
+                             f"{self.IMPLAUSIBLE_TORQUE_FACTOR:g} × its effort limit")
+        return t
 
     def acceleration(
         self, q: FloatArray, v: FloatArray, tau: FloatArray, omega: FloatArray | None = None

@@ -374,3 +374,14 @@ def test_entering_and_leaving_the_safe_command_is_blended_with_hysteresis(puma: 
     assert not np.allclose(taus[-1], safe)  # back to control
     for tau in taus:
         assert np.all(np.abs(tau) <= 40.0)
+
+
+def test_the_plant_refuses_an_absurd_but_finite_torque_and_keeps_its_state() -> None:
+    """A corrupted command (1e308 N·m, a bit flip in an exponent) would overflow the
+    simulation: it is refused like a NaN, counted, and the state is untouched."""
+    st = _stepper(True)
+    st.published()
+    with pytest.raises(PlantError, match="beyond 10000 × its effort limit"):
+        st.on_command([1e308, 0, 0, 0])
+    assert st.ignored == 1 and st.k == 0 and np.all(np.isfinite(st.plant.q))
+    assert st.on_command([150.0, 0, 0, 0]) is Step.STEPPED  # 75× the limit: a baseline's command

@@ -42,11 +42,4 @@ def test_fuzz_the_controllers_inputs_and_it_tracks_again(tmp_path: Path) -> None
 
 def test_fuzz_every_input_of_controller_and_plant(tmp_path: Path) -> None:
     res = _campaign(tmp_path, (*FUZZ_TOPICS, READY))
-    if res["alive"]["plant_sim"] is not None:
-        log = (tmp_path / "plant_sim.log").read_text(errors="replace")
-        if "simulation failed" in log and "expected finite values" in log:
-            pytest.xfail(
-                "plant_sim accepts finite absurd torques (1e308) and its state "
-                "overflows (plant_sim/plant.py check_command)"
-            )
     assert res["alive"]["plant_sim"] is None, res["alive"]
