@@ -187,7 +187,10 @@ start_node trajectory_publisher "${cmd_traj[@]}" "${common[@]}" "${mode[@]}" \
     ${simtime[@]+"${simtime[@]}"}
 start_node disturbance_injector "${cmd_dist[@]}" "${common[@]}" "${mode[@]}" \
     ${simtime[@]+"${simtime[@]}"}
-start_node plant_sim "${cmd_plant[@]}" "${common[@]}" "${mode[@]}" -p "expected_nodes:=$expected"
+# The plant waits for every node's ready: on a loaded machine loading and compiling may take
+# longer than a node's default 30 s, and a node that fails ends the run at once anyway.
+start_node plant_sim "${cmd_plant[@]}" "${common[@]}" "${mode[@]}" -p "expected_nodes:=$expected" \
+    -p match_timeout:=120.0
 plant_pid=$rnn_pid
 # The plant's progress on the terminal, as it writes it.
 rnn_spawn tail - tail -n +1 -s 0.1 --pid="$plant_pid" -f "$out/plant_sim.log"

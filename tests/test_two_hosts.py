@@ -316,7 +316,9 @@ def test_partition_safe_hold_and_recovery(two_hosts: None, tmp_path: Path) -> No
     # its last command is older than stale_command_timeout (50 ms) the plant brakes.
     cmds_a = _samples(tmp_path / "probe_a.log", "/effort_controller/commands")
     ta = [t for t, _ in cmds_a if t_down - 0.5 < t < t_up + 2.5]
-    last_cmd, _ = max(zip(ta, ta[1:]), key=lambda p: p[1] - p[0])
+    # The last command that reached host A before the link came back (nothing crosses a link
+    # that is down): not the longest gap, which on a loaded machine can be another one.
+    last_cmd = max(t for t in ta if t < t_up)
     states_a = _samples(tmp_path / "probe_a.log", "/joint_states")
     during = [v for t, v in states_a if last_cmd + 0.2 < t < t_up]
     assert during, "the plant stopped publishing during the cut"
