@@ -634,7 +634,7 @@ class BagRecorder:
                 f"bag_recorder with storage {self.storage} ({foreign}); choose a new directory"
             )
             raise RecorderError(msg)
-        from .recovery import recover_bag  # noqa: PLC0415 - recovery builds on this module
+        from .recovery import recover_bag  # recovery builds on this module
 
         recovered = recover_bag(self.path)
         self._index = _BagIndex.load(self.path)

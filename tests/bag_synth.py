@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-from experiments.bag import config_json, state_record
 from bag_recorder import CONVENTION_TOPICS, BagRecorder
+from experiments.bag import config_json, state_record
 from experiments.timeseries import TimeSeries
 
 TS = get_typestore(Stores.ROS2_JAZZY)

@@ -14,6 +14,7 @@ from bag_synth import record_fields, synthetic_run, write_run_bag
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bag_recorder import recover_bag
 from experiments import analyze
 from experiments.bag import (
     STATE_FIELDS,
@@ -28,7 +29,6 @@ from experiments.bag import (
     state_record,
 )
 from experiments.metrics import compute_metrics
-from bag_recorder import recover_bag
 from experiments.timeseries import FIELDS, TimeSeries
 
 

@@ -22,7 +22,6 @@ from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from experiments.bag import BagError
 from bag_recorder import (
     CONVENTION_TOPICS,
     PARTIAL_DIR,
@@ -31,6 +30,7 @@ from bag_recorder import (
     parse_topic_specs,
     recover_bag,
 )
+from experiments.bag import BagError
 from ros2_runtime.msgs import (
     Accel,
     AccelStamped,
