@@ -87,8 +87,10 @@ class Plant:
         bad = np.flatnonzero(np.abs(t) > bound)
         if bad.size:
             i = int(bad[0])
-            raise PlantError(f"effort command: joint {i + 1} torque {t[i]:.4g} Nm is beyond "
-                             f"{self.IMPLAUSIBLE_TORQUE_FACTOR:g} × its effort limit")
+            raise PlantError(
+                f"effort command: joint {i + 1} torque {t[i]:.4g} Nm is beyond "
+                f"{self.IMPLAUSIBLE_TORQUE_FACTOR:g} × its effort limit"
+            )
         return t
 
     def acceleration(
