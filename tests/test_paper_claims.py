@@ -12,6 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+
+# Every scenario of the paper runs once per session (about 2-10 minutes on 2 cores).
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parent.parent
 SC = ROOT / "scenarios"
 

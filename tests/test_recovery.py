@@ -63,6 +63,7 @@ def test_recovery_box_is_inside_the_hard_box(q: float, v: float) -> None:
     assert -4.0 <= lo[0] <= hi[0] <= 4.0
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(q0=st.floats(1.0, 3.0), v0=st.floats(-4.0, 4.0), lazy=st.booleans())
 def test_a_joint_beyond_its_limit_comes_back_damped(q0: float, v0: float, lazy: bool) -> None:
@@ -186,6 +187,7 @@ def _bounds_held(run) -> None:
     assert run.torque_excess <= TOL, where
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("joint2", [0.0, 5.08])
 def test_the_reported_puma_start_recovers(joint2: float) -> None:
     v0 = np.zeros(6)

@@ -10,6 +10,10 @@ from pathlib import Path
 
 import pytest
 
+
+# Full-length scenarios as separate processes (about a minute each).
+pytestmark = [pytest.mark.slow, pytest.mark.integration]
+
 ROOT = Path(__file__).resolve().parent.parent
 
 # Keys whose values are wall-clock measurements of the machine, not results of the run.
