@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-
 # Every scenario of the paper runs once per session (about 2-10 minutes on 2 cores).
 pytestmark = pytest.mark.slow
 

@@ -10,7 +10,6 @@ from pathlib import Path
 
 import pytest
 
-
 # Full-length scenarios as separate processes (about a minute each).
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
 
