@@ -42,7 +42,11 @@ from node_suite import (
     stamp_ns,
 )
 from robot_model import ROBOT_PARAMETERS, model_from_params, robot_given
-from ros2_runtime.convert import float64_multi_array_to_numpy, joint_state_from_numpy
+from ros2_runtime.convert import (
+    float64_multi_array_to_numpy,
+    joint_state_from_numpy,
+    parameter_value,
+)
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
 
@@ -420,7 +424,7 @@ class PlantSimNode(Awaits):
         T = rt.get_message_type
         param = T("rcl_interfaces/msg/Parameter")()
         param.name = change.name
-        param.value = _parameter_value(T("rcl_interfaces/msg/ParameterValue")(), change.value)
+        param.value = parameter_value(T("rcl_interfaces/msg/ParameterValue")(), change.value)
         req = self._set_srv.Request()
         req.parameters = [param]
         self._changing = change
@@ -478,29 +482,6 @@ class PlantSimNode(Awaits):
             f"ignored{lat_txt}"
         )
         self.done = True
-
-
-def _parameter_value(msg: Any, value: Any) -> Any:
-    """An rcl_interfaces/ParameterValue for a YAML value (type codes of ParameterType)."""
-    if isinstance(value, bool):
-        msg.type, msg.bool_value = 1, value
-    elif isinstance(value, int):
-        msg.type, msg.integer_value = 2, value
-    elif isinstance(value, float):
-        msg.type, msg.double_value = 3, value
-    elif isinstance(value, str):
-        msg.type, msg.string_value = 4, value
-    elif isinstance(value, list) and value and all(isinstance(v, str) for v in value):
-        msg.type, msg.string_array_value = 9, list(value)
-    elif isinstance(value, list) and value and all(isinstance(v, bool) for v in value):
-        msg.type, msg.bool_array_value = 6, list(value)
-    elif isinstance(value, list) and value and all(isinstance(v, int) for v in value):
-        msg.type, msg.integer_array_value = 7, list(value)
-    elif isinstance(value, list) and value and all(isinstance(v, (int, float)) for v in value):
-        msg.type, msg.double_array_value = 8, [float(v) for v in value]
-    else:
-        raise PlantError(f"parameter_changes: cannot send {value!r} as a parameter value")
-    return msg
 
 
 def main(argv: list[str] | None = None) -> int:

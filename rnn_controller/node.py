@@ -39,7 +39,7 @@ from .config import PARAMETERS as CONTROL_PARAMETERS
 from .config import PER_JOINT, ControllerConfig, run_meta
 from .controller import Controller
 from .loop import Command, ControlLoop, Envelope
-from .tuning import retune, widest_limits
+from .tuning import retune, urdf_limits, widest_limits
 
 __all__ = ["RnnControllerNode", "main", "SCHEMA", "ROBOT_SCHEMA", "NODE_PARAMETERS"]
 
@@ -190,15 +190,7 @@ class RnnControllerNode(Awaits):
             }
         self.model = model_from_params(rp, early["base_dir"])
         n = self.model.n
-        lim = self.model.limits
-        urdf = {
-            "position_lower": lim.position_lower,
-            "position_upper": lim.position_upper,
-            "velocity_lower": -lim.velocity,
-            "velocity_upper": lim.velocity,
-            "torque_lower": -lim.effort,
-            "torque_upper": lim.effort,
-        }
+        urdf = urdf_limits(self.model)
         defaults: dict[str, Any] = {}
         for name in PER_JOINT:  # per-joint lists, n long, defaults from the URDF
             d = urdf.get(name, CONTROL_PARAMETERS[name][0])

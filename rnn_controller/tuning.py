@@ -16,14 +16,14 @@ import numpy as np
 from .config import PARAMETERS, PER_JOINT, ControllerConfig
 from .errors import ConfigError
 
-__all__ = ["widest_limits", "retune"]
+__all__ = ["urdf_limits", "widest_limits", "retune"]
 
 
-def widest_limits(model: Any, start: Mapping[str, Any]) -> dict[str, tuple[str, np.ndarray]]:
-    """Per limit parameter: ("lower"|"upper", the widest value a change may give), from the
-    robot file's limits and the start-up values ``start`` (per-joint lists)."""
+def urdf_limits(model: Any) -> dict[str, np.ndarray]:
+    """The robot file's limits under the controller's parameter names (a URDF has no
+    acceleration limits)."""
     lim = model.limits
-    urdf = {
+    return {
         "position_lower": lim.position_lower,
         "position_upper": lim.position_upper,
         "velocity_lower": -lim.velocity,
@@ -31,6 +31,12 @@ def widest_limits(model: Any, start: Mapping[str, Any]) -> dict[str, tuple[str, 
         "torque_lower": -lim.effort,
         "torque_upper": lim.effort,
     }
+
+
+def widest_limits(model: Any, start: Mapping[str, Any]) -> dict[str, tuple[str, np.ndarray]]:
+    """Per limit parameter: ("lower"|"upper", the widest value a change may give), from the
+    robot file's limits and the start-up values ``start`` (per-joint lists)."""
+    urdf = urdf_limits(model)
     out: dict[str, tuple[str, np.ndarray]] = {}
     for name in PER_JOINT:
         side = "lower" if name.endswith("_lower") else "upper"

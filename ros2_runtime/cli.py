@@ -455,31 +455,14 @@ def _python_value(value_msg: Any) -> Any:
 
 def _parameter_value(text: str) -> Any:
     """rclpy.parameter.get_parameter_value: the type guessed from the YAML of ``text``."""
+    from .convert import parameter_value
     from .msgs import ParameterValue
 
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError:
         value = text
-    msg = ParameterValue()
-    if isinstance(value, bool):
-        msg.type, msg.bool_value = 1, value
-    elif isinstance(value, int):
-        msg.type, msg.integer_value = 2, value
-    elif isinstance(value, float):
-        msg.type, msg.double_value = 3, value
-    elif isinstance(value, list) and all(isinstance(v, bool) for v in value):
-        msg.type, msg.bool_array_value = 6, value
-    elif isinstance(value, list) and all(isinstance(v, int) for v in value):
-        msg.type, msg.integer_array_value = 7, value
-    elif isinstance(value, list) and all(isinstance(v, float) for v in value):
-        msg.type, msg.double_array_value = 8, value
-    elif isinstance(value, list) and all(isinstance(v, str) for v in value):
-        msg.type, msg.string_array_value = 9, value
-    else:
-        msg.type = 4
-        msg.string_value = value if isinstance(value, str) else text
-    return msg
+    return parameter_value(ParameterValue(), value, text)
 
 
 def _param_target(opts: argparse.Namespace) -> tuple[Any, Any, str]:

@@ -14,6 +14,7 @@ __all__ = [
     "float64_multi_array_from_numpy",
     "float64_multi_array_to_numpy",
     "byte_value",
+    "parameter_value",
     "joint_state_from_numpy",
     "joint_state_to_numpy",
     "stamp_from_ns",
@@ -41,6 +42,30 @@ def byte_value(msg: Any, value: int) -> Any:
     """A ROS ``byte`` field's value (e.g. DiagnosticStatus.level) as ``msg``'s class takes it:
     an int on the dds backend's types, one-byte ``bytes`` on rclpy's."""
     return int(value) if _is_dds_class(msg) else bytes([int(value)])
+
+
+def parameter_value(msg: Any, value: Any, text: str | None = None) -> Any:
+    """Fill an rcl_interfaces/ParameterValue ``msg`` from a Python value with the type rclpy's
+    ``get_parameter_value`` gives it (bool, integer, double, the homogeneous arrays; anything
+    else a string: ``text`` if given, as ``ros2 param set`` sends what it could not type)."""
+    if isinstance(value, bool):
+        msg.type, msg.bool_value = 1, value
+    elif isinstance(value, int):
+        msg.type, msg.integer_value = 2, value
+    elif isinstance(value, float):
+        msg.type, msg.double_value = 3, value
+    elif isinstance(value, list) and all(isinstance(v, bool) for v in value):
+        msg.type, msg.bool_array_value = 6, value
+    elif isinstance(value, list) and all(isinstance(v, int) for v in value):
+        msg.type, msg.integer_array_value = 7, value
+    elif isinstance(value, list) and all(isinstance(v, float) for v in value):
+        msg.type, msg.double_array_value = 8, value
+    elif isinstance(value, list) and all(isinstance(v, str) for v in value):
+        msg.type, msg.string_array_value = 9, value
+    else:
+        msg.type = 4
+        msg.string_value = value if isinstance(value, str) else (text or str(value))
+    return msg
 
 
 def stamp_to_ns(stamp: Any) -> int:
