@@ -88,7 +88,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "recovery": (
         True,
         "recovery command while (10) is infeasible or a joint is outside [θ⁻, θ⁺] "
-        "(off: the solver's fallbacks alone, as the paper leaves it)",
+        "(off: the solver's fallbacks alone, as the paper leaves it; scheme (10) only)",
     ),
     "recovery_rate": (
         2.0,
@@ -267,7 +267,9 @@ class ControllerConfig:
             clip_torque=_bool("clip_torque", get("clip_torque")),
             fallback_to_exact=_bool("fallback_to_exact", get("fallback_to_exact")),
             safe_damping=float(per_joint("safe_damping", get("safe_damping"), 1)[0]),
-            recovery=_bool("recovery", get("recovery")),
+            # The recovery command completes scheme (10); the baselines (11) and (22) run as the
+            # paper has them (with it, (22) under ω on the robot spun the PUMA's joints away).
+            recovery=_bool("recovery", get("recovery")) and get("scheme") == "scheme10",
             recovery_rate=_positive("recovery_rate", get("recovery_rate")),
             recovery_stall_time=_positive("recovery_stall_time", get("recovery_stall_time")),
         )
