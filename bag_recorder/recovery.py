@@ -11,7 +11,7 @@ from pathlib import Path
 from rosbags.rosbag2.metadata import parse_qos
 
 from experiments.bag import BagError
-from ros2_runtime.dds.typehash import type_hash
+from ros2_runtime import type_hash
 
 from .writer import PARTIAL_DIR, ChannelSpec, _BagIndex, _McapFile
 

@@ -89,7 +89,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys import Stores, get_typestore
 
 from experiments.bag import BagError
-from ros2_runtime.dds.typehash import type_hash
+from ros2_runtime import type_hash
 
 __all__ = [
     "CONVENTION_TOPICS",

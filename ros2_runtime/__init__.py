@@ -83,6 +83,7 @@ __all__ = [
     "get_message_type",
     "get_service_type",
     "serialized",
+    "type_hash",
     "in_range",
     "init",
     "not_empty",
@@ -216,6 +217,14 @@ def get_service_type(ros_type: str) -> Any:
     """The backend's service type for ``"pkg/srv/Name"`` (``.Request``, ``.Response``):
     ros2_runtime.msgs.SERVICE_TYPES on dds, the ROS package's own class on rclpy."""
     return _rt().service_type(ros_type)
+
+
+def type_hash(ros_type: str) -> str | None:
+    """The RIHS01 type hash of ``"pkg/msg/Name"`` (REP 2011, as Jazzy announces it for each
+    endpoint and rosbag2 records it per topic); None for a type rosbags does not know."""
+    from .dds.typehash import type_hash as _hash  # pure computation, no DDS
+
+    return _hash(ros_type)
 
 
 def serialized(msg: Any) -> bytes:

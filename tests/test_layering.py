@@ -62,3 +62,18 @@ def test_the_generic_runtime_knows_nothing_of_the_suite() -> None:
             if m.split(".")[0] in ("node_suite", "experiments") or m.split(".")[0] in DOMAIN
         }
         assert not bad, f"{f.relative_to(ROOT)} imports {sorted(bad)}"
+
+
+def test_clients_of_the_runtime_never_reach_into_a_backend() -> None:
+    """Node shells, the suite protocol, the recorder and the composition root use the runtime's
+    interface only (no ros2_runtime.dds / rclpy_backend module), so no client branches on the
+    backend."""
+    clients = [ROOT / p for p in ("node_suite", "bag_recorder", "experiments", *DOMAIN)]
+    for d in clients:
+        for f in d.rglob("*.py"):
+            bad = {
+                m
+                for m in imports(f)
+                if m.startswith(("ros2_runtime.dds", "ros2_runtime.rclpy_backend"))
+            }
+            assert not bad, f"{f.relative_to(ROOT)} imports {sorted(bad)}"
