@@ -218,9 +218,8 @@ class Envelope:
 
     def reference(self, r: FloatArray, rd: FloatArray, rdd: FloatArray) -> str:
         if float(np.max(np.abs(r))) > self.reach or float(np.linalg.norm(r)) > self.reach:
-            return (
-                f"r_d {np.round(r, 4).tolist()} m is beyond the robot's reach ({self.reach:.3g} m)"
-            )
+            where = ", ".join(f"{x:.4g}" for x in r)
+            return f"r_d [{where}] m is beyond the robot's reach ({self.reach:.3g} m)"
         if max(float(np.max(np.abs(rd))), float(np.max(np.abs(rdd)))) > self.max_rate:
             return f"ṙ_d or r̈_d beyond ±{self.max_rate:g}"
         return ""
