@@ -51,7 +51,7 @@ from ros2_runtime.msgs import (
 TS = get_typestore(Stores.ROS2_JAZZY)
 REPO = Path(__file__).resolve().parents[1]
 PEER = str(Path(__file__).with_name("bag_peer.py"))
-N = 2000  # messages per topic in the DDS test (the brief's figure)
+N = 2000  # messages per topic in the DDS test
 TIMEOUT = 30.0  # [s] upper bound on any wait for a condition; never a fixed sleep
 
 
