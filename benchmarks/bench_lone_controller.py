@@ -77,6 +77,15 @@ class Run:
         """Largest change of any joint's torque between consecutive commands [N m]."""
         return float(np.max(np.abs(np.diff(self.commands, axis=0))))
 
+    def max_step_split_nm(self) -> tuple[float, float]:
+        """Largest step [N m] between two controlled commands (the control's own), and largest
+        step with a safe or blended command on either side (0 if there is none)."""
+        steps = np.max(np.abs(np.diff(self.commands, axis=0)), axis=1)
+        both = self.paired[1:] & self.paired[:-1]
+        own = float(steps[both].max()) if both.any() else 0.0
+        safe = float(steps[~both].max()) if (~both).any() else 0.0
+        return own, safe
+
     @property
     def late(self) -> int:
         return int(np.sum(self.periods > LATE_S))
@@ -220,6 +229,8 @@ def report(run: Run) -> list[tuple[str, str]]:
         ("safe-command share", f"{100 * run.safe_share:.2f} %"),
         ("safe-command episodes", f"{run.safe_episodes}"),
         ("largest step between commands", f"{run.max_step_nm:.3f} N m"),
+        ("  of which control → control", f"{run.max_step_split_nm()[0]:.3f} N m"),
+        ("  of which at a safe/blended command", f"{run.max_step_split_nm()[1]:.3f} N m"),
         ("load average before", " / ".join(f"{x:.2f}" for x in run.load_before)),
         ("load average after", " / ".join(f"{x:.2f}" for x in run.load_after)),
     ]
