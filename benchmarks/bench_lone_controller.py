@@ -136,6 +136,15 @@ def stop(proc: subprocess.Popen) -> None:
         proc.wait(timeout=10)
 
 
+def last_lines(procs: list[subprocess.Popen], logs: list[Path]) -> str:
+    """Each node's exit code (None: running) and the last line of its log, on one line."""
+    out = []
+    for proc, log in zip(procs, logs):
+        tail = [t for t in log.read_text(errors="replace").splitlines() if t.strip()][-1:]
+        out.append(f"{log.stem}: exit {proc.poll()}, {' '.join(tail) or 'no output'}")
+    return "; ".join(out)
+
+
 def run_once(duration: float, domain_id: int, log_dir: Path) -> Run:
     """Start the arm stand-in, the controller and the publisher; measure ``duration`` s [s]
     from the first command paired with a state record."""
@@ -155,36 +164,40 @@ def run_once(duration: float, domain_id: int, log_dir: Path) -> Run:
     ]
     load_before = os.getloadavg()
     procs: list[subprocess.Popen] = []
+    logs = [log_dir / f"{Path(line[0]).name}.log" for line in lines]
     try:
-        for line in lines:
-            log = (log_dir / f"{Path(line[0]).name}.log").open("w")
-            procs.append(
-                subprocess.Popen(
-                    line,
-                    cwd=ROOT,
-                    env=dds_env(domain_id),
-                    stdout=log,
-                    stderr=subprocess.STDOUT,
-                    stdin=subprocess.DEVNULL,
+        for line, log_path in zip(lines, logs):
+            with log_path.open("w") as log:
+                procs.append(
+                    subprocess.Popen(
+                        line,
+                        cwd=ROOT,
+                        env=dds_env(domain_id),
+                        stdout=log,
+                        stderr=subprocess.STDOUT,
+                        stdin=subprocess.DEVNULL,
+                    )
                 )
-            )
         with records.cond:
             ok = records.cond.wait_for(
                 lambda: records.samples or any(p.poll() is not None for p in procs),
                 timeout=START_TIMEOUT_S,
             )
         if not ok or not records.samples:
-            logs = {p.name: p.read_text()[-1500:] for p in log_dir.glob("*.log")}
-            raise RuntimeError(f"no controller record within {START_TIMEOUT_S:g} s: {logs}")
+            raise RuntimeError(
+                f"no controller record within {START_TIMEOUT_S:g} s ({last_lines(procs, logs)})"
+            )
         t_start = time.monotonic()
         with commands.cond:
             commands.cond.wait_for(
-                lambda: any(p.poll() is not None for p in procs)
-                or time.monotonic() >= t_start + duration,
+                lambda: (
+                    any(p.poll() is not None for p in procs)
+                    or time.monotonic() >= t_start + duration
+                ),
                 timeout=duration + 5,
             )
         if any(p.poll() is not None for p in procs):
-            raise RuntimeError(f"a node exited during the run; logs in {log_dir}")
+            raise RuntimeError(f"a node exited during the run ({last_lines(procs, logs)})")
     finally:
         for p in procs:
             stop(p)
@@ -200,13 +213,8 @@ def run_once(duration: float, domain_id: int, log_dir: Path) -> Run:
     arrivals = np.array([t for t, _ in window])
     data = np.array([d for _, d in window])
     paired = np.array([tuple(d) in stamp_of for d in data])
-    latency = np.array(
-        [
-            t + wall_minus_mono - stamp_of[tuple(d)] * 1e-9
-            for t, d in window
-            if tuple(d) in stamp_of
-        ]
-    )
+    answered = [(t, stamp_of[tuple(d)]) for t, d in window if tuple(d) in stamp_of]
+    latency = np.array([t + wall_minus_mono - stamp * 1e-9 for t, stamp in answered])
     return Run(arrivals, data, paired, latency, load_before, load_after)
 
 
