@@ -102,10 +102,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     import ros2_runtime as rt
 
     args = list(sys.argv if argv is None else [sys.argv[0], *argv])
-    if any(
-        a in ("-h", "--help")
-        for a in args[1 : args.index("--ros-args") if "--ros-args" in args else None]
-    ):
+    from node_suite import wants_help
+
+    if wants_help(args):
         print("usage: " + " ".join((main.__doc__ or "").split("``")[1].split()))  # starts no DDS
         print(__doc__.strip().split("\n\n")[0])
         return 0

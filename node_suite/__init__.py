@@ -3,7 +3,7 @@ runtime): what the node shells of this product share.
 
 - :func:`run_node`: the ``main()`` of a node: init, build, spin until done or SIGINT/SIGTERM,
   clean shutdown; a start-up error is one line on stderr and exit code 2.
-- :func:`declare`: declare a table of parameters (name → default) and return their values.
+- :func:`wants_help`: ``NODE --help`` asked for (nodes print their schema and start nothing).
 - :class:`Ready` / :class:`ReadyWatch`: the start-up handshake (``/sim/ready``, latched
   std_msgs/String with the node's name) by which the plant starts a run only once every node
   has matched its own publishers and subscriptions.
@@ -21,7 +21,7 @@ import signal
 import sys
 import threading
 import time
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 import ros2_runtime as rt
 from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
@@ -34,7 +34,7 @@ __all__ = [
     "wait_until",
     "flush",
     "GridPublisher",
-    "declare",
+    "wants_help",
     "Ready",
     "ReadyWatch",
     "ClockTicks",
@@ -65,26 +65,6 @@ def stamp_ns(header_stamp: Any) -> int:
 
 def set_stamp(header_stamp: Any, ns: int) -> None:
     stamp_from_ns(header_stamp, int(ns))
-
-
-def declare(
-    node: Any, table: Mapping[str, Any], types: Mapping[str, Any] | None = None
-) -> dict[str, Any]:
-    """Declare every ``name: default`` of ``table`` (``types[name]`` where the default is None or
-    an empty list) and return ``{name: value}`` after overrides."""
-    out: dict[str, Any] = {}
-    types = types or {}
-    for name, default in table.items():
-        if node.has_parameter(name):
-            out[name] = node.get_parameter(name).value
-            continue
-        t = types.get(name)
-        if t is not None:
-            p = node.declare_parameter(name, default, type_=t)
-        else:
-            p = node.declare_parameter(name, default)
-        out[name] = p.value
-    return out
 
 
 class Awaits:
@@ -338,7 +318,7 @@ def warn_undeclared(node: Any, name: str) -> None:
         )
 
 
-def _wants_help(args: Sequence[str]) -> bool:
+def wants_help(args: Sequence[str]) -> bool:
     """``-h``/``--help`` among the user arguments (before ``--ros-args``)."""
     for a in args[1:]:
         if a == "--ros-args":
@@ -363,7 +343,7 @@ def run_node(
     ``NODE --help`` prints ``usage`` and the ``schema``'s parameters (a
     :class:`ros2_runtime.schema.Schema`) and exits 0 without starting anything."""
     args = list(sys.argv if argv is None else argv)
-    if _wants_help(args):
+    if wants_help(args):
         if schema is None:
             print(f"usage: {name} [--ros-args ...]")
         else:
