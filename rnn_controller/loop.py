@@ -14,9 +14,10 @@ ros2_controllers' tests drive ``update()``: call ``on_state`` / ``on_reference``
   reference, it returns the safe command — blended in over ``blend_s`` and out again once
   control has held for ``resume_ticks`` periods, so that a hiccup is no torque step.
 
-Every command leaves through :meth:`ControlLoop._command`: finite and inside [τ⁻, τ⁺] (unless
-the configuration asks for an unclipped baseline), whatever happened before. Nothing raised
-while computing an instant escapes: that instant gets the safe command.
+Every command is finite and inside [τ⁻, τ⁺] (unless the configuration asks for an unclipped
+baseline): :meth:`Controller.step` and :meth:`Controller.safe_torque` guarantee it for what
+they return, and a blend of the two is clipped again (:meth:`ControlLoop._gate`). Nothing
+raised while computing an instant escapes: that instant gets the safe command.
 """
 
 from __future__ import annotations
@@ -437,7 +438,7 @@ class ControlLoop:
             if self._fresh >= self.resume_ticks:
                 self._safe_weight = max(0.0, self._safe_weight - step)
             base = cmd.tau
-            safe_tau = self._gate(self.controller.safe_torque(*self._last_safe_state()))
+            safe_tau = self.controller.safe_torque(*self._last_safe_state())
         a = self._safe_weight
         if base is None or a >= 1.0:
             return cmd if cmd.safe else Command(safe_tau)
@@ -530,7 +531,7 @@ class ControlLoop:
             self.counts["infeasible"] += 1
         elif out.status == Status.NOT_CONVERGED:
             self.counts["not_converged"] += 1
-        tau = self._gate(out.tau)
+        tau = out.tau  # finite and clipped by the controller itself
         cmd = Command(tau, self._record(stamp, q, v, ref, omega, out, tau))
         self.timing.latency(self._mono() - self._state_rx_ns)
         return cmd
@@ -539,10 +540,11 @@ class ControlLoop:
         """Gravity compensation with damping from the last good state (or at rest)."""
         self.counts["safe"] += 1
         q, v = self.last_good if self.last_good is not None else (None, None)
-        return Command(self._gate(self.controller.safe_torque(q, v)))
+        return Command(self.controller.safe_torque(q, v))  # finite, inside the limits
 
     def _gate(self, tau: FloatArray) -> FloatArray:
-        """The one door every command leaves by: finite, and inside [τ⁻, τ⁺] when clipping."""
+        """A mixed command made finite and inside [τ⁻, τ⁺] again (when clipping): a convex mix
+        of two commands inside the box can leave it by a rounding error."""
         cfg = self.config
         tau = np.where(np.isfinite(tau), tau, 0.0)
         return np.clip(tau, cfg.tau_lower, cfg.tau_upper) if cfg.clip_torque else tau
