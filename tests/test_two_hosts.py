@@ -16,7 +16,9 @@ first three into Cyclone's XML as rmw_cyclonedds does (ros2_runtime/dds/config.p
 2. Real time: the link goes down for 1 s and comes back. The controller sends its safe
    command (logged) once its state timeout has passed without a state; the plant brakes
    (stale_command brake: velocities exactly 0) once its command is stale; commands reach the
-   plant again within 2 s of the link's return.
+   plant again within 2 s of the link's return. On each host the controller's commands and
+   the plant's states go on through the cut (no write blocks on the cut link: longest pause
+   below 100 ms, the stale timeouts' scale).
 
 All the while a raw capture on every interface of the host's own namespace sees no RTPS, no
 multicast, no IGMP: the traffic stays on the veth link and the namespaces' loopback.
@@ -306,22 +308,32 @@ def test_partition_safe_hold_and_recovery(two_hosts: None, tmp_path: Path) -> No
     cmds_b = _samples(tmp_path / "probe_b.log", "/effort_controller/commands")
     held = [v for t, v in cmds_b if safe[0] <= t < t_up]
     assert held and all(abs(x) < 1e3 for v in held for x in v)  # the safe command went out
-    # Not asserted (a known limit, see ros2_runtime/dds/qos.py: reliable writers block without
-    # a bound): how long the command stream paused on host B itself during the cut.
+    # The controller's writes never block on the cut link: on its own host its commands go on
+    # at the control rate through the cut (a blocking transmit socket paused them 0.76-0.81 s
+    # before the runtime asked for a send buffer larger than the kernel's queue for a neighbour
+    # being resolved: ros2_runtime/dds/config.py). The bound is the plant's stale timeout scale.
     tb = [t for t, _ in cmds_b if t_down < t < t_up + 0.5]
     pause = max(q - p for p, q in zip(tb, tb[1:]))
     print(f"commands at host B: {len(held)} safe commands, longest pause {pause * 1e3:.0f} ms")
+    assert pause < 0.1, f"the controller's commands paused {pause * 1e3:.0f} ms on its own host"
 
     # The cut, as the plant saw it: the longest pause of the commands reaching host A. Once
     # its last command is older than stale_command_timeout (50 ms) the plant brakes.
     cmds_a = _samples(tmp_path / "probe_a.log", "/effort_controller/commands")
     ta = [t for t, _ in cmds_a if t_down - 0.5 < t < t_up + 2.5]
-    # The last command that reached host A before the link came back (nothing crosses a link
-    # that is down): not the longest gap, which on a loaded machine can be another one.
-    last_cmd = max(t for t in ta if t < t_up)
+    # The last command that reached host A before the cut: nothing crosses the link while it
+    # is down, and commands may be back before `ip link set up` has returned (t_up), so the
+    # middle of the cut separates them; not the longest gap, which on a loaded machine can be
+    # another one.
+    last_cmd = max(t for t in ta if t < t_cut + 0.5)
     states_a = _samples(tmp_path / "probe_a.log", "/joint_states")
     during = [v for t, v in states_a if last_cmd + 0.2 < t < t_up]
     assert during, "the plant stopped publishing during the cut"
+    # Nor do the plant's: its states go on on host A through the cut.
+    sa = [t for t, _ in states_a if t_down < t < t_up + 0.5]
+    gap_a = max(q - p for p, q in zip(sa, sa[1:]))
+    print(f"joint states at host A: longest pause {gap_a * 1e3:.0f} ms during the cut")
+    assert gap_a < 0.1, f"the plant's states paused {gap_a * 1e3:.0f} ms on its own host"
     assert all(x == 0.0 for v in during for x in v), "the plant did not brake on stale commands"
     # Commands computed from the states that crossed the link again (not the queued ones).
     resumed = [t for t, _ in cmds_a if t > first_back]

@@ -6,6 +6,17 @@
 - ``ROS_STATIC_PEERS``: ``;``-separated; used with SUBNET and LOCALHOST.
 - ``ROS_LOCALHOST_ONLY=1`` (deprecated) still forces LOCALHOST and drops the static peers.
 - the user's ``CYCLONEDDS_URI`` is appended, so it overrides what is generated.
+
+One fragment is this runtime's own, not rmw's, and comes first (:data:`TRANSMIT_XML`): a
+transmit socket buffer large enough that a write never blocks on a cut link. Cyclone's UDP
+sockets are blocking on Linux (ddsi_udp.c, ``ddsi_udp_conn_write``), and the kernel charges the
+datagrams it holds for a neighbour whose address it is resolving again (after a carrier loss)
+to the sending socket, up to ``net.ipv4.neigh.*.unres_qlen_bytes`` (212992 B) per neighbour,
+dropping the oldest beyond that. With the system's default send buffer (``net.core.wmem_default``,
+also 212992 B) that queue fills the buffer and every ``sendmsg`` of the participant, so every
+write of a KEEP_LAST writer too, blocks until the link is back: 0.76 s in a 1 s cut between two
+network namespaces. With 1 MiB requested (Linux doubles it, capped by ``net.core.wmem_max``:
+at least 425984 B on a stock kernel) the buffer outlasts the neighbour's queue.
 """
 
 import enum
@@ -17,6 +28,7 @@ __all__ = [
     "DiscoveryOptions",
     "DiscoveryRange",
     "LOOPBACK_XML",
+    "TRANSMIT_XML",
     "cyclone_config",
     "discovery_options_from_env",
     "domain_id_from_env",
@@ -29,6 +41,14 @@ LOOPBACK_XML = (
     "<AllowMulticast>false</AllowMulticast></General><Discovery>"
     "<ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex>"
     '<Peers><Peer Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
+)
+
+
+#: Prepended to every configuration (see the module doc): request a 1 MiB send buffer, keep
+#: Cyclone's minimum (64 KiB) as the level below which it refuses to start.
+TRANSMIT_XML = (
+    '<CycloneDDS><Domain><Internal><SocketSendBufferSize max="1MiB"/></Internal>'
+    "</Domain></CycloneDDS>"
 )
 
 
@@ -89,15 +109,16 @@ def discovery_options_from_env(env: Mapping[str, str] | None = None) -> Discover
 def cyclone_config(
     options: DiscoveryOptions, env: Mapping[str, str] | None = None, pid: int | None = None
 ) -> str:
-    """The configuration string passed to ``dds_create_domain``: the generated XML, a comma,
-    then ``$CYCLONEDDS_URI`` (later fragments override earlier ones)."""
+    """The configuration string passed to ``dds_create_domain``: :data:`TRANSMIT_XML`, the
+    XML rmw_cyclonedds generates, then ``$CYCLONEDDS_URI``, comma-separated (later fragments
+    override earlier ones)."""
     env = os.environ if env is None else env
     localhost = options.range is DiscoveryRange.LOCALHOST
     static = options.range in (DiscoveryRange.LOCALHOST, DiscoveryRange.SUBNET)
     no_multicast = options.range in (DiscoveryRange.LOCALHOST, DiscoveryRange.OFF)
-    config = ""
+    config = TRANSMIT_XML + ","
     if localhost or static or no_multicast:
-        config = "<CycloneDDS><Domain>"
+        config += "<CycloneDDS><Domain>"
         if no_multicast:
             config += "<General><AllowMulticast>false</AllowMulticast></General>"
         if options.range is DiscoveryRange.OFF:

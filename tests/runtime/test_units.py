@@ -11,6 +11,7 @@ from ros2_runtime import convert
 from ros2_runtime.backend import select_backend
 from ros2_runtime.clock import Clock, TimerSchedule
 from ros2_runtime.dds.config import (
+    TRANSMIT_XML,
     DiscoveryRange,
     cyclone_config,
     discovery_options_from_env,
@@ -79,7 +80,7 @@ def test_cyclone_config_as_rmw() -> None:
     local = cyclone_config(discovery_options_from_env(
         {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": "192.0.2.11"}),
         env={})  # fmt: skip
-    assert local == (
+    assert local == TRANSMIT_XML + "," + (
         "<CycloneDDS><Domain><General><AllowMulticast>false</AllowMulticast></General>"
         "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
         "<MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers>"
@@ -91,12 +92,12 @@ def test_cyclone_config_as_rmw() -> None:
     assert "<ParticipantIndex>none</ParticipantIndex><Tag>ros_discovery_off_42</Tag>" in off
     assert off.endswith(",file://x.xml")  # the user's configuration applies on top
     # SUBNET (the default) still gets rmw's participant-index settings, SYSTEM_DEFAULT nothing
-    assert cyclone_config(discovery_options_from_env({}), env={}) == (
+    assert cyclone_config(discovery_options_from_env({}), env={}) == TRANSMIT_XML + "," + (
         "<CycloneDDS><Domain><Discovery><ParticipantIndex>auto</ParticipantIndex>"
         "<MaxAutoParticipantIndex>32</MaxAutoParticipantIndex></Discovery></Domain></CycloneDDS>,"
     )
     sysdef = discovery_options_from_env({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"})
-    assert cyclone_config(sysdef, env={}) == ""
+    assert cyclone_config(sysdef, env={}) == TRANSMIT_XML + ","
     sub = cyclone_config(discovery_options_from_env({"ROS_STATIC_PEERS": "h"}), env={})
     assert "AllowMulticast" not in sub and '<Peer address="h"/>' in sub
 
