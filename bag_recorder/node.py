@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import json
+import os
 import queue
 import sys
 import threading
@@ -18,6 +20,7 @@ from rosbags.rosbag2.errors import WriterError
 
 from experiments.bag import BagError
 
+from .gaps import STAMPED_TYPES, WINDOW, Gap, StampGaps, cdr_stamp_ns
 from .writer import (
     CONVENTION_TOPICS,
     DEFAULT_SPLIT_DURATION_S,
@@ -28,7 +31,28 @@ from .writer import (
     parse_topic_specs,
 )
 
-__all__ = ["main"]
+__all__ = ["RECEIVE_BUFFER", "main"]
+
+#: Socket receive buffer the recorder asks Cyclone DDS for (rmw's default request is 1 MiB;
+#: Linux caps it at net.core.rmem_max and doubles it). The data of every recorded topic
+#: arrives on one socket; while the recorder is descheduled they queue there, and what
+#: overflows is lost for good on a KEEP_LAST publisher (bag_recorder.gaps). 4 MiB holds about
+#: 1.5 s of the suite's traffic. A ``SocketReceiveBufferSize`` in $CYCLONEDDS_URI wins.
+RECEIVE_BUFFER = "4MiB"
+
+#: metadata.yaml custom_data key: messages missing from the stamped topics (JSON object).
+MISSING_KEY = "bag_recorder.missing_messages"
+
+
+def _ask_for_receive_buffer() -> None:
+    uri = os.environ.get("CYCLONEDDS_URI", "")
+    if "SocketReceiveBufferSize" in uri:
+        return
+    ours = (
+        '<CycloneDDS><Domain Id="any"><Internal><SocketReceiveBufferSize min="default" '
+        f'max="{RECEIVE_BUFFER}"/></Internal></Domain></CycloneDDS>'
+    )
+    os.environ["CYCLONEDDS_URI"] = ours + ("," + uri if uri.strip() else "")
 
 
 def _serialize(msg: Any) -> bytes:
@@ -44,6 +68,14 @@ class _WriterThread:
 
     def __init__(self, recorder: BagRecorder) -> None:
         self.recorder = recorder
+        self.stamped = {t for t, spec in recorder.topics.items() if spec.msgtype in STAMPED_TYPES}
+        self.gaps = StampGaps()
+        self._missing_before = _missing_counts(recorder.custom_data)
+        if recorder.resumed is not None:  # the gap across the restart counts too
+            for topic, raws in recorder.last_messages(sorted(self.stamped), WINDOW + 1).items():
+                stamps = [s for s in map(cdr_stamp_ns, raws) if s is not None]
+                self.gaps.seed(topic, stamps)
+        self._said: dict[str, tuple[float, int]] = {}  # topic → (last line, missing then)
         self.queue: queue.SimpleQueue[tuple[str, int, Any] | None] = queue.SimpleQueue()
         self.error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, name="bag_writer", daemon=True)
@@ -65,20 +97,59 @@ class _WriterThread:
                 if item is None:
                     return
                 topic, t_ns, msg = item
-                rec.write(topic, _serialize(msg), t_ns)
+                raw = _serialize(msg)
+                rec.write(topic, raw, t_ns)
+                if topic in self.stamped and (stamp := cdr_stamp_ns(raw)) is not None:
+                    info = getattr(msg, "sample_info", None)
+                    gap = self.gaps.add(topic, stamp, getattr(info, "publication_handle", None))
+                    if gap is not None:
+                        self._on_gap(gap)
         except BaseException as exc:  # reported by stop()
             self.error = exc
+
+    def missing(self) -> dict[str, int]:
+        """Messages missing per stamped topic over the whole bag (earlier runs included)."""
+        out = dict(self._missing_before)
+        for topic, n in self.gaps.missing.items():
+            out[topic] = out.get(topic, 0) + n
+        return out
+
+    def _on_gap(self, gap: Gap) -> None:
+        """Count it into metadata.yaml; say so (at most one line a second per topic)."""
+        self.recorder.custom_data[MISSING_KEY] = json.dumps(self.missing(), sort_keys=True)
+        now = time.monotonic()
+        last, before = self._said.get(gap.topic, (-1e9, 0))
+        if now - last < 1.0:
+            return
+        total = self.gaps.missing[gap.topic]
+        self._said[gap.topic] = (now, total)
+        sys.stdout.write(
+            f"bag_recorder: LOST {total - before} messages on {gap.topic} (the last gap: "
+            f"{gap.missing} between stamps {gap.after_ns * 1e-9:.3f} s and "
+            f"{gap.before_ns * 1e-9:.3f} s); {total} on it so far\n"
+        )
+        sys.stdout.flush()
 
     def stop(self) -> dict[str, int]:
         """Write everything queued, then finalise the bag."""
         self.queue.put(None)
         self._thread.join()
+        if self.stamped:
+            self.recorder.custom_data[MISSING_KEY] = json.dumps(self.missing(), sort_keys=True)
         if self.error is None:
             return self.recorder.close()
         with contextlib.suppress(Exception):  # keep the closed splits; report the first error
             self.recorder.close()
         msg = f"bag recorder: writing failed: {self.error}"
         raise RecorderError(msg) from self.error
+
+
+def _missing_counts(custom: dict[str, str]) -> dict[str, int]:
+    try:
+        counts = json.loads(custom.get(MISSING_KEY, "{}"))
+        return {str(t): int(n) for t, n in counts.items()}
+    except (ValueError, TypeError, AttributeError):
+        return {}
 
 
 def _default_output() -> str:
@@ -108,6 +179,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("usage: " + " ".join((main.__doc__ or "").split("``")[1].split()))  # starts no DDS
         print(__doc__.strip().split("\n\n")[0])
         return 0
+    _ask_for_receive_buffer()
     try:
         rt.init(args)
     except Exception as exc:  # one clear line, not a traceback
@@ -250,6 +322,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _fail(exc, 1)
         summary = ", ".join(f"{t}: {n}" for t, n in counts.items())
         sys.stdout.write(f"bag_recorder: wrote {recorder.path} ({summary})\n")
+        if writer.stamped:
+            missing = writer.missing()
+            lost = sum(missing.values())
+            detail = ", ".join(f"{t}: {n}" for t, n in sorted(missing.items()))
+            sys.stdout.write(
+                f"bag_recorder: {'LOST' if lost else 'lost'} {lost} messages "
+                f"(gaps in the stamps: {detail or 'no stamped topic received'})\n"
+            )
         sys.stdout.flush()
         return 0
     finally:

@@ -56,8 +56,9 @@ Types: the topics of msgs_conventions.md have a built-in type and publisher QoS
 recorder cannot learn them; such topics are subscribed reliable/volatile and recorded with
 rmw's default profile (KEEP_LAST 10, reliable, volatile) as their offered QoS.
 
-Subscriptions: reliable, KEEP_ALL (nothing dropped on the reader side: every message a
-reliable publisher sends is recorded), volatile — transient local on
+Subscriptions: reliable, KEEP_ALL (nothing dropped on the reader side; but a KEEP_LAST
+publisher drops unacknowledged samples from its history, so a recorder far enough behind
+loses some: :mod:`bag_recorder.gaps` counts them), volatile — transient local on
 ``/rnn_controller/config`` so a recorder started late still gets the latched config.
 ``/clock`` is published reliable (conventions), so a reliable subscription matches. The
 callback only timestamps the message and appends it to an unbounded queue (never blocks);
@@ -725,6 +726,33 @@ class BagRecorder:
         self._split_count += 1
         self.maybe_split()
 
+    @property
+    def custom_data(self) -> dict[str, str]:
+        """``metadata.yaml``'s ``custom_data`` (written with every closed file and at close)."""
+        return self._index.custom_data
+
+    def last_messages(self, topics: Sequence[str], n: int) -> dict[str, list[bytes]]:
+        """The last ``n`` messages (CDR) per topic of the newest closed MCAP file that holds
+        each topic (a resumed bag; sqlite3 bags and empty bags give nothing)."""
+        from mcap.reader import make_reader
+
+        out: dict[str, list[bytes]] = {}
+        if self.storage != "mcap":
+            return out
+        for f in reversed(self._index.files):
+            want = [t for t in topics if t not in out]
+            if not want:
+                break
+            path = self.path / str(f["path"])
+            if not path.is_file():
+                continue
+            found: dict[str, list[bytes]] = {}
+            with path.open("rb") as fh:
+                for _, channel, message in make_reader(fh).iter_messages(topics=want):
+                    found.setdefault(channel.topic, []).append(message.data)
+            out.update({t: v[-n:] for t, v in found.items()})
+        return out
+
     def close(self) -> dict[str, int]:
         """Finalise: close the open file (kept only if it holds messages or is the only one),
         write metadata.yaml, remove the partial directory. Returns messages per topic."""
@@ -733,9 +761,11 @@ class BagRecorder:
         self._closed = True
         if self._split_count > 0 or not self._index.files:
             self._close_split()
-        elif self._writer is not None:
-            self._writer.close()
-            self._writer = None
+        else:
+            if self._writer is not None:
+                self._writer.close()
+                self._writer = None
+            self._index.write_metadata()  # custom_data may have changed since the last file
         shutil.rmtree(self.path / PARTIAL_DIR, ignore_errors=True)
         return dict(self.counts)
 

@@ -6,7 +6,8 @@ Reads the run with :func:`experiments.bag.read_bag_run` and writes, with the sam
 and the figures; prints the metrics table. A real-time run (the config's ``lockstep:
 false``, or ``--mode realtime``) adds the ``realtime`` block to metrics.json
 (:func:`experiments.realtime.realtime_facts`) and ``DIR/timing.png``; a bag whose recorder
-was restarted, or a lock-step run with control instants missing from the bag, adds the
+was restarted or counted messages lost (``recording.missing_messages``, also one warning line
+on stderr), or a lock-step run with control instants missing from the bag, adds the
 ``recording`` block. A lock-step run's metrics.json has exactly rnn-sim's keys otherwise.
 Exit codes: 0 done, 2 missing/unreadable bag or bad arguments (one error line on stderr).
 """
@@ -59,8 +60,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         ts.meta["transient_s"] = opts.transient
     out = Path(opts.out)
     metrics = report(ts, out, figures=not opts.no_figures)
-    rec = run.recording
-    if rec["restarts"] or rec["missing_instants"]:
+    rec = dict(run.recording)
+    missing = _missing_messages(Path(opts.bag))
+    if missing is not None:
+        rec["missing_messages"] = missing
+    lost = sum((missing or {}).values())
+    if rec["restarts"] or rec["missing_instants"] or lost:
         metrics["recording"] = rec
     if run.realtime is not None:
         metrics["realtime"] = run.realtime
@@ -84,7 +89,28 @@ def main(argv: Sequence[str] | None = None) -> int:
                else f", {rec['missing_instants']} control instants missing from the bag")
             + "\n"
         )  # fmt: skip
+    if lost:
+        detail = ", ".join(f"{t}: {n}" for t, n in sorted((missing or {}).items()) if n)
+        sys.stderr.write(
+            f"rnn-analyze: warning: the bag misses {lost} messages the recorder counted as lost "
+            f"({detail}); recording.missing_messages in metrics.json\n"
+        )
     return 0
+
+
+def _missing_messages(bag: Path) -> dict[str, int] | None:
+    """The recorder's count of messages missing per stamped topic (metadata.yaml's
+    ``custom_data`` ``bag_recorder.missing_messages``); None for a bag without it."""
+    import json
+
+    import yaml
+
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))
+        text = info["rosbag2_bagfile_information"]["custom_data"]["bag_recorder.missing_messages"]
+        return {str(t): int(n) for t, n in json.loads(text).items()}
+    except (OSError, KeyError, TypeError, ValueError, AttributeError, yaml.YAMLError):
+        return None
 
 
 def _format_realtime(r: dict) -> str:

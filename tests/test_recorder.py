@@ -743,3 +743,61 @@ def test_core_resume_continues_its_own_bag_and_refuses_any_other_folder(tmp_path
         BagRecorder(bag, {"/clock": "std_msgs/msg/String"}, split_duration=None, resume=True)
     with pytest.raises(RecorderError, match="exists already"):
         BagRecorder(bag, topics, split_duration=None)  # resume is the node's choice
+
+
+# -- a burst from a KEEP_LAST writer at a stalled recorder -------------------------------------
+BURST = 20_000
+
+
+@pytest.mark.slow
+@pytest.mark.integration
+def test_burst_at_a_stalled_recorder_every_message_is_recorded_or_counted_lost(
+    tmp_path: Path,
+) -> None:
+    """A plain Cyclone writer with the suite's /joint_states QoS (reliable, KEEP_LAST 10)
+    writes 20 000 samples as fast as it can while the recorder is stopped (SIGSTOP) for part
+    of the burst: the writer's history cannot cover that, so samples may be lost; whatever
+    the load, the bag holds an in-order subsequence of what was sent, and the recorder's
+    count of missing messages is exactly what the bag lacks (printed, and in metadata.yaml)."""
+    bag = tmp_path / "burst"
+    rec = subprocess.Popen(
+        [sys.executable, "-m", "bag_recorder.node", "--ros-args",
+         "-p", f"output:={bag}", "-p", "topics:=['/joint_states']"],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    writer = subprocess.Popen(
+        [sys.executable, str(Path(__file__).with_name("burst_writer.py")), str(BURST)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    lines: list[str] = []
+    try:
+        assert writer.stdout is not None
+        for line in writer.stdout:
+            lines.append(line.strip())
+            if line.startswith("BURST"):
+                rec.send_signal(signal.SIGSTOP)  # the slowed recorder: nothing drains its socket
+                time.sleep(0.3)  # the stall injected, not a wait for an outcome
+                rec.send_signal(signal.SIGCONT)
+            if line.startswith(("ACKED", "NO_SUBSCRIBER")):
+                break
+        assert writer.wait(TIMEOUT) == 0, (lines, writer.stderr.read() if writer.stderr else "")
+        rec.send_signal(signal.SIGINT)
+        out, err = rec.communicate(timeout=TIMEOUT)
+    finally:
+        for p in (writer, rec):
+            if p.poll() is None:
+                p.send_signal(signal.SIGCONT)
+                p.kill()
+                p.wait()
+    assert rec.returncode == 0, err
+    got = [raw for _, raw in _read_all(bag).get("/joint_states", [])]
+    sent = {bag_peer.joint_state(i).serialize(): i for i in range(BURST)}
+    index = [sent[raw] for raw in got]  # every recorded message is one that was sent ...
+    assert index == sorted(set(index))  # ... once, in order
+    lost_line = [ln for ln in out.splitlines() if "messages (gaps in the stamps" in ln]
+    assert len(lost_line) == 1, out
+    counted = int(lost_line[0].split()[2])
+    assert len(got) + counted == BURST, (len(got), counted, lost_line)
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["custom_data"]["bag_recorder.missing_messages"] == f'{{"/joint_states": {counted}}}'
+    print(f"burst: {lines[-2]}; recorded {len(got)} of {BURST}, counted lost {counted}")
