@@ -58,12 +58,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _instant as I
 from .baselines import solve_scheme11, velocity_qp_bounds
 from .config import ControllerConfig
 from .joint_bounds import recovery_box
 from .qp import QP10, QPResult, Status
 from .scheme import build_qp
-from .solve import fallback_solution, solve, solve_recovery
+from .solve import _WATCHDOG_ITER, fallback_solution, solve, solve_recovery
 from .task import task_errors
 from .torque_bounds import torque_rows
 
@@ -124,8 +125,61 @@ class Controller:
 
             raise ConfigError(f"controller config has {config.n} joints, the robot model {model.n}")
         self.model = model
+        n, m = model.n, model.m
+        self._perm = model.pin_order
+        self._layout = I.layout(n, m)
+        self._size = self._layout["all"].stop
+        self._zeros_m = np.zeros(m)
+        self._cold = np.zeros(0)
         self.config = config
         self.reset()
+
+    @property
+    def config(self) -> ControllerConfig:
+        """The configuration in force; assigning a new one takes effect at the next step."""
+        return self._config
+
+    @config.setter
+    def config(self, config: ControllerConfig) -> None:
+        self._config = config
+        b, g, s = config.bounds, config.gains, config.rnn
+        self._lim = np.ascontiguousarray(
+            np.vstack(
+                (
+                    b.position_lower,
+                    b.position_upper,
+                    b.velocity_lower,
+                    b.velocity_upper,
+                    b.acceleration_lower,
+                    b.acceleration_upper,
+                    config.tau_lower,
+                    config.tau_upper,
+                )
+            ),
+            dtype=np.float64,
+        )
+        par = np.zeros(I.N_PAR)
+        par[I.P_ALPHA], par[I.P_BETA], par[I.P_GAMMA] = g.alpha, g.beta, g.gamma
+        par[I.P_DELTA1], par[I.P_DELTA2] = g.delta1, g.delta2
+        par[I.P_KAPPA1], par[I.P_KAPPA2], par[I.P_MARGIN] = b.kappa1, b.kappa2, b.margin
+        par[I.P_DT], par[I.P_TOL] = b.dt, s.tol
+        self._par = par
+        flags = np.zeros(I.N_FLAGS, dtype=np.int64)
+        flags[I.F_SCHEME22] = config.scheme == "scheme22"
+        flags[I.F_VIABILITY] = b.mode == "viability"
+        flags[I.F_RECOVERY] = config.recovery
+        flags[I.F_POLISH] = s.polish
+        flags[I.F_POLISH_EVERY] = s.polish_every
+        flags[I.F_MAX_ITER] = min(s.max_iter, _WATCHDOG_ITER)  # as solve()'s first chunk
+        flags[I.F_CLIP] = config.clip_torque
+        self._flags = flags
+        # The compiled instant covers scheme (10)/(22) with the network in converge mode.
+        self._compiled = (
+            config.scheme in ("scheme10", "scheme22")
+            and config.solver == "rnn"
+            and s.mode == "converge"
+            and b.mode in ("paper", "viability")
+        )
 
     def reset(self) -> None:
         """Forget the integral, the warm start and the last stamp."""
@@ -133,6 +187,7 @@ class Controller:
         self.e_int = np.zeros(m)
         self._t_prev: float | None = None
         self._warm: QPResult | None = None
+        self._warm_buf: FloatArray | None = None  # self._warm as one (θ̈, λ1, λ2, λ3) vector
         self._homing = False
         self._progress: tuple[float, float] | None = (
             None  # (‖e‖ [m], stamp [s]) of the last progress
@@ -150,6 +205,8 @@ class Controller:
             ref = Reference(terms.r + offset, np.zeros(m), np.zeros(m))
             self.step(0.0, q, np.zeros(n), ref)
             self.step(0.001, q, np.zeros(n), ref)
+            self.reset()
+            self._step_general(0.0, q, np.zeros(n), ref)  # the Python path's kernels too
         self.reset()
 
     # -- helpers -----------------------------------------------------------------------------
@@ -197,7 +254,120 @@ class Controller:
 
         ``omega`` [m/s²] is added into b0 when the configuration places it there; otherwise
         it is ignored (it acts on the robot in the plant).
+
+        The common instant — finite inputs, stamps moving forward, every joint inside its
+        limits, the network converging — runs as one compiled function
+        (:func:`._instant.control_instant`: the same operations as the modules it stands for,
+        equal bit for bit); every other instant, and the baseline, exact-solver and realtime
+        configurations, take the general path below, which applies the fallback policy of the
+        module docstring. ``solve_time_us`` is the compiled function's time (QP assembly,
+        solve and τ) on the first, the solver's alone on the second.
         """
+        cfg = self._config
+        if not self._compiled or self._homing or (self._t_prev is not None and t < self._t_prev):
+            return self._step_general(t, q, v, ref, omega)
+        warm = self._warm_vector()
+        n, m = self.model.n, self.model.m
+        qa = np.asarray(q, dtype=np.float64)
+        va = np.asarray(v, dtype=np.float64)
+        r_d = np.asarray(ref.r, dtype=np.float64)
+        rd_d = np.asarray(ref.rd, dtype=np.float64)
+        rdd_d = np.asarray(ref.rdd, dtype=np.float64)
+        w = self._zeros_m
+        if omega is not None and cfg.omega_placement == "b0":
+            w = np.asarray(omega, dtype=np.float64)
+        if (
+            warm is None
+            or qa.shape != (n,)
+            or va.shape != (n,)
+            or r_d.shape != (m,)
+            or rd_d.shape != (m,)
+            or rdd_d.shape != (m,)
+            or w.shape != (m,)
+        ):
+            return self._step_general(t, q, v, ref, omega)
+        x = np.concatenate((qa, va, r_d, rd_d, rdd_d, w))
+        if not I.all_finite(x):
+            return self._step_general(t, q, v, ref, omega)
+        dt_int = 0.0 if self._t_prev is None else t - self._t_prev
+        r_p, J_p, a_p, M_p, h_p = self.model.pin_terms(qa, va)
+        out = np.empty(self._size)
+        t0 = time.perf_counter_ns()
+        code, iters, residual, polished, adjusted = I.control_instant(
+            x,
+            r_p,
+            J_p,
+            a_p,
+            M_p,
+            h_p,
+            self._perm,
+            self._lim,
+            self._par,
+            self._flags,
+            self.e_int,
+            dt_int,
+            warm,
+            out,
+        )
+        solve_us = (time.perf_counter_ns() - t0) / 1e3
+        if code != I.DONE:
+            return self._step_general(t, q, v, ref, omega)
+        L = self._layout
+        qdd = out[L["qdd"]]
+        res = QPResult(
+            qdd,
+            (out[L["l1"]], out[L["l2"]], out[L["l3"]]),
+            Status.SOLVED,
+            iterations=int(iters),
+            residual=float(residual),
+            solver="rnn",
+            extra={"polished": bool(polished)},
+        )
+        self._warm, self._warm_buf = res, out[L["warm"]]
+        self.e_int = out[L["e_int"]]
+        self._t_prev = t
+        return ControlOutput(
+            out[L["tau"]],
+            qdd,
+            Status.SOLVED,
+            res,
+            out[L["r"]],
+            out[L["e"]],
+            solve_us,
+            box_adjusted=int(adjusted),
+            xi_lower=out[L["xi_lower"]],
+            xi_upper=out[L["xi_upper"]],
+            tau_preclip=out[L["tau_preclip"]],
+        )
+
+    def _warm_vector(self) -> FloatArray | None:
+        """The warm start of the compiled instant: (θ̈, λ1, λ2, λ3) of the last result, an
+        empty vector for a cold start (as :func:`.rnn.solve_rnn`), or None after an infeasible
+        instant (the general path first asks the exact solver, :func:`.solve.solve`)."""
+        if self._warm_buf is not None:
+            return self._warm_buf
+        res = self._warm
+        if res is None or res.status == Status.INVALID_INPUT:
+            return self._cold
+        if res.status == Status.INFEASIBLE:
+            return None
+        n, m = self.model.n, self.model.m
+        l1, l2, l3 = res.lambdas
+        if res.qdd.shape != (n,) or l1.shape != (m,) or l2.shape != (n,) or l3.shape != (n,):
+            return self._cold
+        self._warm_buf = np.concatenate((res.qdd, l1, l2, l3), dtype=np.float64)
+        return self._warm_buf
+
+    def _step_general(
+        self,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        ref: Reference,
+        omega: FloatArray | None = None,
+    ) -> ControlOutput:
+        """:meth:`step` one numpy call at a time, with every fallback of the module docstring."""
+        self._warm_buf = None  # self._warm may change below
         cfg = self.config
         n, m = self.model.n, self.model.m
         q = np.asarray(q, dtype=np.float64)

@@ -250,6 +250,7 @@ class RobotModel:
 
         self._model: pin.Model = model
         self._data: pin.Data = model.createData()
+        self._pin_keep: tuple[Any, ...] = ()  # see pin_terms
         self._zero_a: FloatArray = np.zeros(self.n)
         self._tril = np.tril_indices(self.n, -1)
 
@@ -540,6 +541,42 @@ class RobotModel:
         M = self._mass_matrix(qp)
         h = self._from_pin(np.array(pin.nonLinearEffects(model, data, qp, vp)))
         return ModelTerms(r=r, J=J, Jdot_v=jdot_v, M=M, h=h)
+
+    @property
+    def pin_order(self) -> NDArray[np.intp]:
+        """perm[k] = Pinocchio's index of this model's joint k (see :meth:`pin_terms`)."""
+        return np.arange(self.n, dtype=np.intp) if self._perm is None else self._perm.copy()
+
+    def pin_terms(
+        self, q: FloatArray, v: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The Pinocchio outputs that :meth:`terms` is made of, unchecked and uncopied.
+
+        For a compiled caller that checked ``q`` and ``v`` itself (finite float64 vectors of
+        shape (n,)) and reads the result before the next call on this model. The same
+        Pinocchio calls in the same order as :meth:`terms`, so the values are the same bit
+        for bit.
+
+        Returns:
+            ``(r, J, Jdot_v, M, h)`` in Pinocchio's joint order (:attr:`pin_order`): the tip
+            position (3,) [m], the frame Jacobian (6, n) in world-aligned axes (linear rows
+            first), the classical tip acceleration (3,) [m/s^2], the inertia whose upper
+            triangle is valid (n, n) and c + g (n,) [Nm].
+        """
+        qp = self._q_to_pin(q)
+        vp = self._to_pin(v)
+        model, data, fid = self._model, self._data, self._frame_id
+        pin.forwardKinematics(model, data, qp, vp, self._zero_a)
+        pin.computeJointJacobians(model, data)
+        placement = pin.updateFramePlacement(model, data, fid)
+        J = pin.getFrameJacobian(model, data, fid, _LWA)
+        acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA)
+        M = pin.crba(model, data, qp)
+        h = pin.nonLinearEffects(model, data, qp, vp)
+        # .translation and .linear are views into these objects (no owner reference kept by
+        # the arrays): hold the objects until the next call.
+        self._pin_keep = (placement, acc)
+        return placement.translation, J, acc.linear, M, h
 
     def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
         """Joint torques that produce acceleration ``a``: tau = M(q) a + h(q, v).

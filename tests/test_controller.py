@@ -198,3 +198,71 @@ def test_defaults_come_from_the_urdf(puma: RobotModel) -> None:
     np.testing.assert_array_equal(cfg.bounds.position_lower, puma.limits.position_lower)
     np.testing.assert_array_equal(cfg.tau_upper, puma.limits.effort)
     np.testing.assert_array_equal(cfg.bounds.velocity_lower, -puma.limits.velocity)
+
+
+def _outputs(o) -> list:
+    l1, l2, l3 = o.lambdas
+    res = o.result
+    return [
+        o.tau, o.qdd, o.r, o.e, o.xi_lower, o.xi_upper, o.tau_preclip, l1, l2, l3,
+        int(o.status), o.box_adjusted, o.fallback, o.safe, o.recovering,
+        res.iterations if res else 0, res.residual if res else 0.0,
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("over", "reorder"),
+    [
+        ({}, False),
+        ({"scheme": "scheme22"}, False),
+        ({"position_bound": "viability"}, False),
+        ({"recovery": False, "position_upper": 1.0}, False),
+        ({}, True),
+    ],
+    ids=["scheme10", "scheme22", "viability", "recovery-off-outside", "joints-reordered"],
+)
+def test_compiled_instant_equals_the_general_path_bit_for_bit(
+    puma: RobotModel, over: dict, reorder: bool
+) -> None:
+    """The compiled instant (Controller.step) and the numpy path it stands for
+    (Controller._step_general) give the same outputs and the same next state on a closed loop
+    that starts infeasible (10 cm off the path) and, in one case, crosses an angle limit."""
+    model = puma
+    if reorder:
+        names = list(puma.joint_names)
+        model = RobotModel.from_name("puma560", joint_names=names[3:] + names[:3])
+    fast, slow = make(model, **over), make(model, **over)
+    general_calls = []
+    inner = fast._step_general
+
+    def counted(*args, **kwargs):
+        general_calls.append(1)
+        return inner(*args, **kwargs)
+
+    fast._step_general = counted  # type: ignore[method-assign]
+    rng = np.random.default_rng(7)
+    q, v = rng.uniform(-1.0, 1.0, 6), np.zeros(6)
+    q[0] = 0.95  # close to joint 1's upper bound in the recovery-off case
+    r0 = model.forward_kinematics(q)
+    steps = 400
+    for k in range(steps):
+        t = 0.001 * k
+        s, c = np.sin(2.0 * t), np.cos(2.0 * t)
+        ref = Reference(
+            r0 + np.array([0.1 + 0.05 * s, 0.0, 0.0]),
+            np.array([0.1 * c, 0.0, 0.0]),
+            np.array([-0.2 * s, 0.0, 0.0]),
+        )
+        w = rng.uniform(-0.1, 0.1, 3)
+        a = fast.step(t, q, v, ref, w)
+        b = slow._step_general(t, q, v, ref, w)
+        for x, y in zip(_outputs(a), _outputs(b), strict=True):
+            if isinstance(x, np.ndarray):
+                np.testing.assert_array_equal(x, y)
+            else:
+                assert x == y or (x != x and y != y)
+        np.testing.assert_array_equal(fast.e_int, slow.e_int)
+        v = v + 0.001 * a.qdd
+        q = q + 0.001 * v
+    # Both paths ran, and the loop passed from one to the other (warm starts across them).
+    assert 0 < len(general_calls) < steps - 50
