@@ -43,6 +43,9 @@ RECEIVE_BUFFER = "4MiB"
 #: metadata.yaml custom_data key: messages missing from the stamped topics (JSON object).
 MISSING_KEY = "bag_recorder.missing_messages"
 
+#: [s] default ``flush_interval``.
+DEFAULT_FLUSH_INTERVAL_S = 0.2
+
 
 def _ask_for_receive_buffer() -> None:
     uri = os.environ.get("CYCLONEDDS_URI", "")
@@ -87,6 +90,8 @@ class _WriterThread:
     def _run(self) -> None:
         rec = self.recorder
         poll = min(0.1, rec.split_duration / 4) if rec.split_duration else 0.1
+        if rec.flush_interval:
+            poll = min(poll, rec.flush_interval / 2)
         try:
             while True:
                 try:
@@ -166,7 +171,8 @@ def _fail(exc: object, code: int = 2) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``rnn-record [--ros-args -p topics:="[...]" -p output:=DIR -p storage:=mcap
-    -p storage_preset_profile:=zstd_fast -p max_duration:=S -p split_duration:=S]``; exit 0
+    -p storage_preset_profile:=zstd_fast -p max_duration:=S -p split_duration:=S
+    -p flush_interval:=S]``; exit 0
     after a clean stop (SIGINT/SIGTERM or ``max_duration``), 2 on bad arguments, parameters,
     parameter file or output directory (one line ``rnn-record: error: ...`` on stderr), 1 when
     writing failed while recording."""
@@ -222,7 +228,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "split_duration",
                 DEFAULT_SPLIT_DURATION_S,
                 validators=[rt.positive],
-                description="seconds per bag file [s]: the most a SIGKILL can lose",
+                description="seconds per bag file [s]: a SIGKILL leaves every closed file whole",
+            ).value
+            flush_interval = node.declare_parameter(
+                "flush_interval",
+                DEFAULT_FLUSH_INTERVAL_S,
+                validators=[rt.positive],
+                description="hand the open file's data to the OS this often [s]: what a "
+                "SIGKILL loses at most (recover_bag salvages the rest of the open file)",
             ).value
             ready_topics = node.declare_parameter(
                 "ready_topics",
@@ -242,6 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 split_duration=split_duration,
                 storage_preset_profile=preset,
                 resume=True,
+                flush_interval=flush_interval,
             )
         except (rt.Ros2RuntimeError, BagError, WriterError, OSError) as exc:
             return _fail(exc)
@@ -253,7 +267,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"bag_recorder: resuming {str(recorder.path)!r} (restart {r.restarts}): kept "
                 f"{r.messages} messages in {r.files} files ({last}); recovered "
                 f"{sum(r.recovered.values())} from the cut file; lost: what the killed recorder "
-                f"received in its last ≤ {split_duration:g} s and held in memory\n"
+                f"received in its last ≤ {flush_interval:g} s (its flush interval) and what "
+                "was published while none ran: counted as LOST from the stamps once the first "
+                "new message of a stamped topic arrives\n"
             )
             sys.stdout.flush()
         writer = _WriterThread(recorder)

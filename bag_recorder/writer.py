@@ -33,7 +33,10 @@ rename) to list every closed file. So at any instant the bag directory is a comp
 all closed splits, readable by rosbags, ``mcap`` and ``ros2 bag``, and a kill loses at most
 the open split: **the messages received during the last ``split_duration`` seconds** (plus
 the writer's idle poll, ≤ 0.1 s, and whatever is still queued in memory, normally nothing).
-One exception: a kill in the few milliseconds between moving a closed file into the bag
+With ``flush_interval`` (the node's default 0.2 s) the open file's chunk in progress is ended
+and handed to the OS that often, so the open split loses at most that much on a SIGKILL
+(recover_bag salvages the flushed chunks). One exception: a kill in the few milliseconds
+between moving a closed file into the bag
 and rewriting metadata.yaml leaves that file unlisted (then up to ``2 × split_duration``
 are missing from the bag as left). :func:`recover_bag` repairs both cases: it adds unlisted
 files, and salvages from the cut file of the open split what it holds on disk (its whole
@@ -346,6 +349,11 @@ class _McapFile:
             }
         }
 
+    def flush(self) -> None:
+        """End the chunk in progress and hand the file's bytes to the OS: a SIGKILL from now
+        on loses none of them (:func:`recover_bag` salvages whole chunks)."""
+        self._writer.flush()
+
     def close(self) -> None:
         text = _dump_yaml(self.metadata())
         self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
@@ -372,6 +380,9 @@ class _SqliteFile:
 
     def write(self, topic: str, t_ns: int, raw: bytes | memoryview) -> None:
         self._writer.write(self._conns[topic], t_ns, raw)
+
+    def flush(self) -> None:
+        """Nothing: rosbags commits a sqlite3 file only when it is closed."""
 
     def close(self) -> None:
         self._writer.close()
@@ -548,6 +559,7 @@ class BagRecorder:
         split_duration: float | None = DEFAULT_SPLIT_DURATION_S,
         storage_preset_profile: str = "none",
         resume: bool = False,
+        flush_interval: float | None = None,
     ) -> None:
         """Create the bag directory (or resume the bag in it) and open the first split.
 
@@ -565,6 +577,10 @@ class BagRecorder:
             resume: ``path`` may be an empty directory or a bag this recorder wrote (kept,
                 repaired with :func:`recover_bag`, continued with new split files); the
                 outcome is in :attr:`resumed`.
+            flush_interval: End the open MCAP file's chunk and hand it to the OS after this
+                many seconds [s] (checked like ``split_duration``), so that a SIGKILL loses
+                at most that much of the open file (:func:`recover_bag` salvages the rest);
+                ``None``: chunks end at :data:`MCAP_CHUNK_SIZE` bytes only.
 
         Raises:
             RecorderError: ``path`` exists (without ``resume``) or is not a bag of this
@@ -589,7 +605,13 @@ class BagRecorder:
             raise RecorderError(msg)
         self.storage = storage
         self.compression = STORAGE_PRESETS[storage_preset_profile]
+        if flush_interval is not None and not flush_interval > 0:
+            msg = f"bag recorder: flush_interval must be > 0 s, got {flush_interval!r}"
+            raise RecorderError(msg)
         self.split_duration = split_duration
+        self.flush_interval = flush_interval
+        self._flushed_count = 0  # messages of the open split handed to the OS
+        self._flushed_at = time.monotonic()
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.topics: dict[str, TopicSpec] = {}
         for topic, spec in topics.items():
@@ -674,7 +696,8 @@ class BagRecorder:
         else:
             self._writer = _SqliteFile(split_dir, self._channels)
         self._split_count = 0
-        self._split_opened = time.monotonic()
+        self._flushed_count = 0
+        self._split_opened = self._flushed_at = time.monotonic()
 
     def _close_split(self) -> None:
         """Close the open split, move its file into the bag, rewrite metadata.yaml."""
@@ -698,13 +721,23 @@ class BagRecorder:
 
     def maybe_split(self) -> bool:
         """Split if the open file is older than ``split_duration`` and not empty."""
+        now = time.monotonic()
         if (
             self.split_duration is not None
             and self._split_count > 0
-            and time.monotonic() - self._split_opened >= self.split_duration
+            and now - self._split_opened >= self.split_duration
         ):
             self.split()
             return True
+        if (
+            self.flush_interval is not None
+            and self._writer is not None
+            and self._split_count > self._flushed_count
+            and now - self._flushed_at >= self.flush_interval
+        ):
+            self._writer.flush()
+            self._flushed_count = self._split_count
+            self._flushed_at = now
         return False
 
     # -- writing ----------------------------------------------------------------------

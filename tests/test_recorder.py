@@ -801,3 +801,66 @@ def test_burst_at_a_stalled_recorder_every_message_is_recorded_or_counted_lost(
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["custom_data"]["bag_recorder.missing_messages"] == f'{{"/joint_states": {counted}}}'
     print(f"burst: {lines[-2]}; recorded {len(got)} of {BURST}, counted lost {counted}")
+
+
+@pytest.mark.slow
+@pytest.mark.integration
+def test_sigkill_loses_nothing_flushed_and_the_restart_counts_the_gap(tmp_path: Path) -> None:
+    """One split for the whole first run (split_duration 60 s): only the flush interval makes
+    its messages durable. Once the open file holds everything acknowledged, kill -9 loses
+    none of it (recover_bag on the restart salvages the flushed chunks). The second run starts
+    100 messages later (published while no recorder ran): the restarted recorder counts
+    exactly those 100 as lost on /joint_states, prints it and writes it into metadata.yaml."""
+    from bag_recorder.recovery import _salvage_mcap
+
+    bag = tmp_path / "bag"
+    params = ("-p", "split_duration:=60.0", "-p", "flush_interval:=0.1")
+
+    def on_disk() -> int:
+        """/joint_states messages the open file holds in whole chunks (what a kill keeps)."""
+        n = 0
+        for cut in (bag / PARTIAL_DIR).glob("*/*.mcap"):
+            channels, messages, _ = _salvage_mcap(cut)
+            n += sum(1 for cid, _, _ in messages
+                     if cid in channels and channels[cid].topic == "/joint_states")  # fmt: skip
+        return n
+
+    rec = _start_recorder(bag, *params)
+    pub = _Publisher("{}")
+    try:
+        pub.expect("MATCHED")
+        sent1 = pub.publish(1500)  # < one 768 KiB chunk: without a flush all of it in memory
+        deadline = time.monotonic() + TIMEOUT
+        while on_disk() < sent1:
+            assert time.monotonic() < deadline, "acknowledged messages never reached the disk"
+            time.sleep(0.02)  # polling interval of the condition
+        rec.send_signal(signal.SIGKILL)
+        rec.wait(TIMEOUT)
+    finally:
+        pub.close()
+        if rec.poll() is None:
+            rec.kill()
+    assert rec.returncode == -signal.SIGKILL
+    skipped = 100
+    rec2 = _start_recorder(bag, *params)  # the same command line
+    pub2 = _Publisher("{}", first=sent1 + skipped)
+    try:
+        pub2.expect("MATCHED")
+        sent2 = pub2.publish(500) - sent1 - skipped
+        rec2.send_signal(signal.SIGINT)
+        out, err = rec2.communicate(timeout=TIMEOUT)
+    finally:
+        pub2.close()
+        if rec2.poll() is None:
+            rec2.kill()
+    assert rec2.returncode == 0, err
+    js = [raw for _, raw in _read_all(bag)["/joint_states"]]
+    want = [bag_peer.joint_state(i).serialize() for i in range(sent1)]
+    want += [bag_peer.joint_state(sent1 + skipped + i).serialize() for i in range(sent2)]
+    assert js == want  # nothing acknowledged and flushed before the kill was lost
+    (lost_line,) = [ln for ln in out.splitlines() if "messages (gaps in the stamps" in ln]
+    assert lost_line.startswith(f"bag_recorder: LOST {skipped} messages"), out
+    assert f"LOST {skipped} messages on /joint_states" in out
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["custom_data"]["bag_recorder.missing_messages"] == f'{{"/joint_states": {skipped}}}'
+    print(f"kill -9 after a flush: run 1 {sent1} kept {sent1}; gap of {skipped} counted")
