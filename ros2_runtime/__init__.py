@@ -116,11 +116,17 @@ def init(
     backend: str | None = None,
     domain_id: int | None = None,
     install_signal_handlers: bool = True,
+    intra_process: bool = False,
 ) -> str:
     """Start the runtime; returns the backend's name (``"dds"`` or ``"rclpy"``).
 
     ``args``: the full ``sys.argv`` (its ``--ros-args`` apply to every node). ``domain_id``
     overrides ``$ROS_DOMAIN_ID``. SIGINT/SIGTERM then make :func:`spin` return.
+    ``intra_process``: the nodes created in this process deliver messages to each other
+    without DDS (as rclcpp's ``use_intra_process_comms`` in a component container), while
+    subscribers in other processes still get them over DDS: see ``ros2_runtime/dds/intra.py``.
+    The rclpy backend has no intra-process path (rclpy has none; it is rclcpp's): there the
+    flag is accepted and messages between the process's nodes go through the rmw.
     """
     global _runtime, _rosout_enabled
     if _runtime is not None:
@@ -129,7 +135,7 @@ def init(
     if name == "rclpy":
         from .rclpy_backend import RclpyRuntime
 
-        _runtime = RclpyRuntime(args, domain_id)
+        _runtime = RclpyRuntime(args, domain_id, intra_process=intra_process)
         if install_signal_handlers:
             _runtime.install_signal_handlers()
     else:
@@ -137,7 +143,7 @@ def init(
         from .dds.runtime import DdsRuntime
 
         _rosout_enabled = parse_ros_args(args).rosout_enabled
-        _runtime = DdsRuntime(args, domain_id)
+        _runtime = DdsRuntime(args, domain_id, intra_process=intra_process)
         if install_signal_handlers:
             _runtime.context.install_signal_handlers()
     Logger("ros2_runtime").info(f"{_runtime.describe()}: {reason}")

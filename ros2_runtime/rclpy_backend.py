@@ -455,11 +455,21 @@ class RclpyNode:
 class RclpyRuntime:
     name = "rclpy"
 
-    def __init__(self, args: Sequence[str] | None = None, domain_id: int | None = None) -> None:
+    def __init__(
+        self,
+        args: Sequence[str] | None = None,
+        domain_id: int | None = None,
+        intra_process: bool = False,
+    ) -> None:
         import rclpy
         import rclpy.context
 
         self._rclpy = rclpy
+        # rclpy has no intra-process manager (rclcpp's): nodes composed in one process share
+        # one context and executor, and their messages go through the rmw (rmw_cyclonedds
+        # delivers to readers of the same participant without the network, but serialised and
+        # through the executor's wait set).
+        self.intra_process_requested = bool(intra_process)
         self.context = rclpy.context.Context()
         self._global_args = list(args[1:]) if args else []
         kwargs: dict[str, Any] = {"args": list(args) if args else None, "context": self.context}
@@ -476,7 +486,12 @@ class RclpyRuntime:
         import os
 
         rmw = os.environ.get("RMW_IMPLEMENTATION", "default rmw")
-        return f"backend rclpy ({rmw}, domain {self.context.get_domain_id()})"
+        intra = (
+            "; intra-process delivery asked for: rclpy has none, messages go through the rmw"
+            if self.intra_process_requested
+            else ""
+        )
+        return f"backend rclpy ({rmw}, domain {self.context.get_domain_id()}){intra}"
 
     # -- shutdown and signals -----------------------------------------------------------
     def ok(self) -> bool:

@@ -2,7 +2,7 @@
 # Run one scenario as the node suite: one process per node over DDS, record a bag, analyse it.
 #
 #   scripts/run_scenario.sh SCENARIO.yaml [--out DIR] [--realtime] [--no-bag] [--duration S]
-#                                         [--namespace NS]
+#                                         [--namespace NS] [--composed]
 #
 # Starts bag_recorder, rnn_controller, trajectory_publisher, disturbance_injector and plant_sim
 # with the scenario as their --params-file (`ros2 run PKG EXE` when a ROS 2 install provides the
@@ -16,7 +16,10 @@
 # Refuses to start when nodes of the suite already run on the ROS_DOMAIN_ID you set; without
 # one, it draws a random free one. --namespace NS runs the whole suite under NS (-r __ns:=NS:
 # its topics are NS/joint_states, ..., its recorder records them, rnn-analyze reads them), so
-# several suites can share one domain. Exit code: 0, or the first failing step's.
+# several suites can share one domain. --composed runs the four nodes in one process instead
+# (`rnn-compose`, as a ROS 2 component container: one executor, intra-process delivery between
+# them; log DIR/composed.log); the recorder stays a process of its own and records every topic
+# over DDS as before. Exit code: 0, or the first failing step's.
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 me=run_scenario.sh
@@ -24,7 +27,7 @@ usage() { sed -n '2,/^[^#]/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit "${1:-2}"; }
 source "$root/scripts/common.sh"
 
 [ $# -ge 1 ] || usage
-scenario=""; out=""; realtime=0; bag=1; duration=""; ns=""
+scenario=""; out=""; realtime=0; bag=1; duration=""; ns=""; composed=0
 while [ $# -gt 0 ]; do
     case "$1" in
         --out|--duration|--namespace)
@@ -33,6 +36,7 @@ while [ $# -gt 0 ]; do
             shift 2 ;;
         --realtime) realtime=1; shift ;;
         --no-bag) bag=0; shift ;;
+        --composed) composed=1; shift ;;
         -h|--help) usage 0 ;;
         -*) rnn_die 2 "unknown option '$1' (see --help)" ;;
         *) [ -z "$scenario" ] || rnn_die 2 "one scenario only, got '$scenario' and '$1'"
@@ -58,6 +62,7 @@ rnn_need rnn_controller rnn_controller; cmd_ctrl=("${rnn_cmd[@]}")
 rnn_need trajectory_publisher trajectory_publisher; cmd_traj=("${rnn_cmd[@]}")
 rnn_need disturbance_injector disturbance_injector; cmd_dist=("${rnn_cmd[@]}")
 rnn_need plant_sim plant_sim; cmd_plant=("${rnn_cmd[@]}")
+if [ $composed = 1 ]; then rnn_need node_suite rnn-compose; cmd_compose=("${rnn_cmd[@]}"); fi
 if [ $bag = 1 ]; then
     rnn_need experiments rnn-record; cmd_rec=("${rnn_cmd[@]}")
     rnn_need experiments rnn-analyze; cmd_analyze=("${rnn_cmd[@]}")
@@ -143,7 +148,7 @@ rnn_mark_outputs() {  # the marker lists what this run wrote (what the next run 
     } >"$out/$marker.tmp" && mv -f -- "$out/$marker.tmp" "$out/$marker"
 }
 logs=(bag_recorder.log rnn_controller.log trajectory_publisher.log disturbance_injector.log
-      plant_sim.log)
+      plant_sim.log composed.log)
 finished=1
 rnn_mark_outputs || rnn_die 1 "cannot write into '$out'"
 rnn_pidfile="$out/pids"
@@ -161,7 +166,7 @@ else mode=(-p lockstep:=true); simtime=(); fi
 expected="[trajectory_publisher,disturbance_injector,rnn_controller$([ $bag = 1 ] && echo ,bag_recorder)]"
 
 echo "[run_scenario] $name${ns:+ in $ns}: $([ $realtime = 1 ] && echo real-time || echo lock-step), \
-ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, output $out"
+$([ $composed = 1 ] && echo "four nodes in one process (composed), ")ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, output $out"
 echo "[run_scenario] executables: ${rnn_sources[*]}"
 echo "[run_scenario] to use ros2-dds (or ros2) on this run from another shell: $(rnn_paste_line)"
 echo "[run_scenario] starting the nodes; they load, compile the controller's solver and" \
@@ -182,25 +187,39 @@ if [ $bag = 1 ]; then
     rec_pid=$rnn_pid
 fi
 # The controller runs its own wall-clock timer in real-time mode, as on a real arm.
-start_node rnn_controller "${cmd_ctrl[@]}" "${common[@]}" "${mode[@]}"
-start_node trajectory_publisher "${cmd_traj[@]}" "${common[@]}" "${mode[@]}" \
-    ${simtime[@]+"${simtime[@]}"}
-start_node disturbance_injector "${cmd_dist[@]}" "${common[@]}" "${mode[@]}" \
-    ${simtime[@]+"${simtime[@]}"}
 # The plant waits for every node's ready: on a loaded machine loading and compiling may take
 # longer than a node's default 30 s, and a node that fails ends the run at once anyway.
-start_node plant_sim "${cmd_plant[@]}" "${common[@]}" "${mode[@]}" -p "expected_nodes:=$expected" \
-    -p match_timeout:=120.0
+plant_args=(-p "expected_nodes:=$expected" -p match_timeout:=120.0)
+if [ $composed = 1 ]; then
+    # One process; the arguments after a --node NAME apply to that node alone. It ends when
+    # the plant's run is over (closing and flushing the other three), like plant_sim alone.
+    simnode=()
+    [ $realtime = 0 ] || simnode=(--ros-args "${simtime[@]}")
+    start_node composed "${cmd_compose[@]}" "${common[@]}" "${mode[@]}" \
+        --node rnn_controller \
+        --node trajectory_publisher ${simnode[@]+"${simnode[@]}"} \
+        --node disturbance_injector ${simnode[@]+"${simnode[@]}"} \
+        --node plant_sim --ros-args "${plant_args[@]}"
+    main_name=composed
+else
+    start_node rnn_controller "${cmd_ctrl[@]}" "${common[@]}" "${mode[@]}"
+    start_node trajectory_publisher "${cmd_traj[@]}" "${common[@]}" "${mode[@]}" \
+        ${simtime[@]+"${simtime[@]}"}
+    start_node disturbance_injector "${cmd_dist[@]}" "${common[@]}" "${mode[@]}" \
+        ${simtime[@]+"${simtime[@]}"}
+    start_node plant_sim "${cmd_plant[@]}" "${common[@]}" "${mode[@]}" "${plant_args[@]}"
+    main_name=plant_sim
+fi
 plant_pid=$rnn_pid
 # The plant's progress on the terminal, as it writes it.
-rnn_spawn tail - tail -n +1 -s 0.1 --pid="$plant_pid" -f "$out/plant_sim.log"
+rnn_spawn tail - tail -n +1 -s 0.1 --pid="$plant_pid" -f "$out/$main_name.log"
 tail_pid=$rnn_pid
 
 # Whichever node exits first decides: the plant at the end of the run, or a failure.
 which=""
 wait -n -p which "${nodes[@]}"; rc=$?
 failed="${node_of[$which]:-}"
-if [ "$failed" != plant_sim ] || [ $rc != 0 ]; then
+if [ "$failed" != "$main_name" ] || [ $rc != 0 ]; then
     rnn_stop_all
     [ -n "$failed" ] || rnn_die 1 "lost track of the nodes (exit $rc); logs in $out"
     echo "$me: $failed exited (code $rc) before the run ended: \

@@ -79,3 +79,49 @@ def test_four_process_lockstep_run_gives_rnn_sims_metrics(tmp_path: Path, name: 
             assert reader.get_header().profile == "ros2"
             n += sum(1 for _ in reader.iter_messages(topics=["/rnn_controller/state"]))
     assert n == steps
+
+
+def run_scenario(out: Path, name: str, *extra: str) -> None:
+    r = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "run_scenario.sh"),
+         str(ROOT / "scenarios" / f"{name}.yaml"), "--out", str(out), *extra],
+        capture_output=True, text=True, timeout=600, env=dict(os.environ), check=False,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+
+
+def bag_payloads(bag: Path, topics: list[str]) -> dict[str, list[bytes]]:
+    """The serialised messages of ``topics``, in the order the recorder wrote them."""
+    from mcap.reader import make_reader
+
+    got: dict[str, list[bytes]] = {t: [] for t in topics}
+    for f in sorted(bag.glob("*.mcap")):
+        with f.open("rb") as fh:
+            for _schema, channel, message in make_reader(fh).iter_messages(topics=topics):
+                got[channel.topic].append(bytes(message.data))
+    return got
+
+
+def test_composed_run_equals_the_separate_process_run(tmp_path: Path) -> None:
+    """--composed (the four nodes in one process, intra-process delivery, the recorder in its
+    own process): the same metrics and, message for message, the same bag."""
+    name, duration = "puma_butterfly", "1.5"
+    run_scenario(tmp_path / "apart", name, "--duration", duration)
+    run_scenario(tmp_path / "composed", name, "--duration", duration, "--composed")
+    apart, composed = (
+        json.loads((tmp_path / d / "metrics.json").read_text()) for d in ("apart", "composed")
+    )
+    assert apart["steps"] == 1500
+    assert comparable(composed) == comparable(apart)
+    assert (tmp_path / "composed" / "composed.log").is_file()
+    assert not (tmp_path / "composed" / "plant_sim.log").exists()
+    # Topics whose contents are results of the run (the controller's state records also carry
+    # its compute times, and the diagnostics wall-clock stamps: those are counted only).
+    exact = ["/joint_states", "/effort_controller/commands", "/reference", "/disturbance", "/clock"]
+    a, c = (bag_payloads(tmp_path / d / "bag", exact) for d in ("apart", "composed"))
+    for topic in exact:
+        assert len(c[topic]) == len(a[topic]) > 0, topic
+        assert c[topic] == a[topic], topic
+    counted = ["/rnn_controller/state", "/rnn_controller/config"]
+    a, c = (bag_payloads(tmp_path / d / "bag", counted) for d in ("apart", "composed"))
+    assert [len(c[t]) for t in counted] == [len(a[t]) for t in counted] == [1500, 1]

@@ -1,6 +1,7 @@
 """One DDS participant per process context, as rmw_cyclonedds does since Foxy: every node of
 the context shares it, and its ros_discovery_info sample lists them all."""
 
+import ctypes
 import os
 import signal
 import threading
@@ -18,6 +19,7 @@ from .config import (
     domain_id_from_env,
 )
 from .graph import GraphPublisher, NodeEntities
+from .intra import IntraProcess
 
 if TYPE_CHECKING:
     from .node import DdsNode
@@ -35,6 +37,7 @@ class Context:
         discovery: DiscoveryOptions | None = None,
         enclave: str = "/",
         global_args: list[str] | None = None,
+        intra_process: bool = False,
     ) -> None:
         self.domain_id = domain_id_from_env() if domain_id is None else domain_id
         self.discovery = discovery_options_from_env() if discovery is None else discovery
@@ -50,17 +53,62 @@ class Context:
         )
         self.waitset = WaitSet(self.participant)
         self.guard = GuardCondition(self.participant)
-        self.waitset.attach(self.guard)
+        # attach argument (address cyclonedds' WaitSet.attach gives it) -> entity handle, and
+        # the buffer dds_waitset_wait fills with the arguments of what triggered
+        self._ready_args: dict[int, int] = {}
+        self._ready_buf: Any = None
         self._graph = GraphPublisher(self.participant)
+        #: Deliver between the nodes of this context without DDS (dds/intra.py).
+        self.intra_process = bool(intra_process)
+        self.intra = IntraProcess()
         self._topics: dict[str, Topic] = {}
         self.nodes: list["DdsNode"] = []
         self._lock = threading.RLock()
+        self.attach(self.guard)
         self._shutdown = threading.Event()
         self._closed = False
         self._old_handlers: dict[int, Any] = {}
         self._csid = 0
         #: Thread id of the executor running callbacks right now (None: none is).
         self.callback_thread: int | None = None
+
+    # -- the waitset ------------------------------------------------------------------
+    def attach(self, condition: Any) -> None:
+        """Attach a read or guard condition to the executor's waitset."""
+        with self._lock:
+            self.waitset.attach(condition)
+            self._index_attached()
+
+    def detach(self, condition: Any) -> None:
+        with self._lock:
+            self.waitset.detach(condition)
+            self._index_attached()
+
+    def _index_attached(self) -> None:
+        attached = self.waitset.attached
+        self._ready_args = {ctypes.addressof(arg): int(ent._ref) for ent, arg in attached}
+        self._ready_buf = (ctypes.c_void_p * max(16, len(attached)))()
+
+    def wait_ready(self, timeout_ns: int) -> set[int]:
+        """Block up to ``timeout_ns`` (0: just look) for an attached condition to trigger;
+        the handles of every triggered one (``entity._ref``), so that an executor pass takes
+        only from readers that hold samples instead of asking each of them."""
+        ws = self.waitset
+        buf = self._ready_buf
+        n = len(buf)
+        ret = ws._waitset_wait(
+            ws._ref, ctypes.cast(buf, ctypes.POINTER(ctypes.c_void_p)), n, timeout_ns
+        )
+        if ret < 0:
+            from cyclonedds.core import DDSException
+
+            raise DDSException(ret, f"Occurred while waiting in {ws!r}")
+        if ret == 0:
+            return set()
+        if ret > n:  # more triggered than the buffer holds: report all (take from each)
+            return set(self._ready_args.values())
+        args = self._ready_args
+        return {args.get(buf[i] or 0, 0) for i in range(ret)}
 
     # -- topics and graph -------------------------------------------------------------
     def topic(self, dds_name: str, msg_type: type) -> Topic:

@@ -32,7 +32,7 @@ class Executor:
     def get_nodes(self) -> list[DdsNode]:
         return list(self._nodes)
 
-    def _execute(self) -> int:
+    def _execute(self, ready: set[int] | None) -> int:
         done = 0
         ctx = self.context
         outer = ctx.callback_thread
@@ -40,26 +40,32 @@ class Executor:
         try:
             for node in list(self._nodes):
                 if not node._destroyed:
-                    done += node._execute_ready()
+                    done += node._execute_ready(ready)
         finally:
             ctx.callback_thread = outer
         return done
 
     def spin_once(self, timeout_sec: float | None = None) -> int:
         """Wait for work (at most ``timeout_sec`` [s]) and do all that is ready; returns how
-        many callbacks ran."""
-        done = self._execute()
-        if done or not self.context.ok():
+        many callbacks ran.
+
+        One look at the waitset (``Context.wait_ready``) says which readers hold samples; only
+        those are taken from (a take per reader and pass cost more than the rest of an idle
+        pass), plus subscriptions with in-process messages queued (dds/intra.py), which need
+        no wake-up at all."""
+        ctx = self.context
+        done = self._execute(ctx.wait_ready(0))
+        if done or not ctx.ok():
             return done
         wait_ns = _MAX_WAIT_NS if timeout_sec is None else max(0, round(timeout_sec * 1e9))
         for node in self._nodes:
             left = node._next_wall_deadline_ns()
             if left is not None:
                 wait_ns = min(wait_ns, max(0, left))
-        if wait_ns > 0:
-            self.context.waitset.wait(wait_ns)
-            self.context.guard.take()
-        return self._execute()
+        ready = ctx.wait_ready(wait_ns) if wait_ns > 0 else ctx.wait_ready(0)
+        if ctx.guard._ref in ready:
+            ctx.guard.take()
+        return self._execute(ready)
 
     def spin(self) -> None:
         """Run until shutdown (SIGINT/SIGTERM, :func:`ros2_runtime.shutdown`) or no nodes."""

@@ -1,7 +1,9 @@
 """Node, Publisher, Subscription and Timer of the Cyclone DDS backend."""
 
+import threading
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable
 from typing import Any, Sequence
 
@@ -38,6 +40,8 @@ from ..params import (
     resolve_overrides,
 )
 from ..qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
     QoSProfile,
     as_profile,
     qos_profile_clock,
@@ -46,6 +50,7 @@ from ..qos import (
 )
 from . import fastcdr
 from .context import Context
+from .intra import IntraSampleInfo
 from .qos import reader_qos, writer_qos
 from .service import REPLY_RETRY_S, Client, Service
 from .typehash import user_data_for
@@ -64,6 +69,13 @@ _MATCH_POLL_S = 0.002
 MATCH_SETTLE_S = 0.1
 _TAKE_BATCH = 256
 _ANY_STATE = int(SampleState.Any | ViewState.Any | InstanceState.Any)
+
+
+def _policy_name(status: Any) -> str:
+    name = getattr(status, "last_policy_name", None)  # an in-process match (dds/intra.py)
+    if name is None:
+        name = _POLICY_NAMES.get(status.last_policy_id, f"policy {status.last_policy_id}")
+    return str(name)
 
 
 def _wait_count(
@@ -91,12 +103,26 @@ class Publisher:
         self._node = node
         ros_type = ros_type_of(msg_type)
         ctx = node.context
+        self._ctx = ctx
         dds_topic = ctx.topic(dds_topic_name(self.topic_name), msg_type)
-        listener = Listener(on_offered_incompatible_qos=self._on_incompatible)
+        # In-process delivery (dds/intra.py): the subscriptions of this topic in the context
+        # that this publisher reaches, and (transient local) what it keeps for later ones.
+        self.intra_targets: list[Subscription] = []
+        self.intra_history: deque[Any] | None = None
+        self._remote = 0  # readers matched over DDS (kept by the listener in intra mode)
+        self._skip_unmatched = False
+        hooks: dict[str, Any] = {"on_offered_incompatible_qos": self._on_incompatible}
+        if ctx.intra_process:
+            hooks["on_publication_matched"] = self._on_matched
+        listener = Listener(**hooks)
         self._writer = DataWriter(
-            ctx.participant, dds_topic, writer_qos(qos, user_data_for(ros_type)), listener
+            ctx.participant,
+            dds_topic,
+            writer_qos(qos, user_data_for(ros_type), ignore_local=ctx.intra_process),
+            listener,
         )
         self.gid = self._writer.guid.bytes
+        self.handle = int(self._writer._ref)
         # Hand-written XCDR1 encoder (dds/fastcdr.py) when the type has one and the writer
         # is pinned to XCDR1 (it always is: dds/qos.py); None -> DataWriter.write.
         self._encode = (
@@ -105,9 +131,19 @@ class Publisher:
             else None
         )
 
+        if ctx.intra_process:
+            if qos.durability is DurabilityPolicy.TRANSIENT_LOCAL:
+                self.intra_history = deque(maxlen=max(1, qos.depth))
+            else:  # volatile: no reader elsewhere, nothing to serialise or send
+                self._skip_unmatched = True
+            ctx.intra.add_publisher(self)
+
+    def _on_matched(self, writer: object, status: Any) -> None:
+        self._remote = status.current_count
+
     def _on_incompatible(self, writer: object, status: Any) -> None:
         self.incompatible_qos_count = status.total_count
-        policy = _POLICY_NAMES.get(status.last_policy_id, f"policy {status.last_policy_id}")
+        policy = _policy_name(status)
         self._node.get_logger().warning(
             f"New subscription discovered on topic '{self.topic_name}', requesting incompatible"
             f" QoS. No messages will be sent to it. Last incompatible policy: {policy}",
@@ -121,6 +157,13 @@ class Publisher:
         ``DataWriter.write`` makes (bytes padded to 4); everything else, and any value the
         fast encoder refuses, through ``DataWriter.write`` (which raises its usual errors).
         """
+        targets = self.intra_targets
+        if targets or self.intra_history is not None:
+            self._publish_intra(msg, targets)
+            if self._skip_unmatched and not self._remote:
+                return
+        elif self._skip_unmatched and not self._remote:
+            return
         encode = self._encode
         if encode is not None and type(msg) is self.msg_type:
             try:
@@ -137,9 +180,34 @@ class Publisher:
                 return
         self._writer.write(msg)
 
+    def _publish_intra(self, msg: Any, targets: list["Subscription"]) -> None:
+        if self.intra_history is not None:
+            self.intra_history.append(msg)
+        if not targets:
+            return
+        info = IntraSampleInfo(time.time_ns(), self.handle)
+        for sub in targets:
+            sub.intra_push(msg, self, info)
+        ctx = self._ctx
+        if ctx.callback_thread != threading.get_ident():
+            ctx.guard.set(True)  # the executor may be blocked in the waitset
+
+    def serialize(self, msg: Any) -> bytes:
+        """``msg`` as its writer puts it on the wire (XCDR1 with the encapsulation header)."""
+        encode = self._encode
+        if encode is not None and type(msg) is self.msg_type:
+            try:
+                data = encode(msg)
+            except Exception:
+                data = None
+            if data is not None:
+                return bytes(data)
+        return bytes(msg.serialize())
+
     def get_subscription_count(self) -> int:
-        """Subscriptions currently matched (compatible QoS, same type name)."""
-        return self._writer.get_publication_matched_status().current_count
+        """Subscriptions currently matched (compatible QoS, same type name), in the process
+        (intra-process delivery) and over DDS."""
+        return self._writer.get_publication_matched_status().current_count + len(self.intra_targets)
 
     def wait_for_subscribers(
         self, count: int = 1, timeout: float | None = 5.0, settle: float = MATCH_SETTLE_S
@@ -169,6 +237,8 @@ class Publisher:
 
     def destroy(self) -> None:
         self._node._remove_publisher(self)
+        if self._ctx.intra_process:
+            self._ctx.intra.remove_publisher(self)
         self._writer.__del__()
 
 
@@ -207,23 +277,55 @@ class Subscription:
         ros_type = ros_type_of(msg_type)
         ctx = node.context
         dds_topic = ctx.topic(dds_topic_name(self.topic_name), msg_type)
-        listener = Listener(on_requested_incompatible_qos=self._on_incompatible)
+        # In-process delivery (dds/intra.py): the publishers that reach this subscription in
+        # the context, and what they delivered, oldest first (the reader's history depth).
+        self.intra_sources: list[Publisher] = []
+        self.intra_queue: deque[Any] = deque(
+            maxlen=None if qos.history is HistoryPolicy.KEEP_ALL else max(1, qos.depth)
+        )
+        # Take from DDS only once a writer elsewhere has matched (intra mode): until then no
+        # sample can be there, and a take is a C call per subscription and executor pass.
+        self._dds_idle = ctx.intra_process
+        hooks: dict[str, Any] = {"on_requested_incompatible_qos": self._on_incompatible}
+        if ctx.intra_process:
+            hooks["on_subscription_matched"] = self._on_matched
+        listener = Listener(**hooks)
         self._reader = DataReader(
-            ctx.participant, dds_topic, reader_qos(qos, user_data_for(ros_type)), listener
+            ctx.participant,
+            dds_topic,
+            reader_qos(qos, user_data_for(ros_type), ignore_local=ctx.intra_process),
+            listener,
         )
         self.gid = self._reader.guid.bytes
         self.condition = ReadCondition(
             self._reader, SampleState.Any | ViewState.Any | InstanceState.Any
         )
-        ctx.waitset.attach(self.condition)
+        ctx.attach(self.condition)
         self._decode = fastcdr.decoder_for(msg_type)
         self._deserialize = msg_type.deserialize  # type: ignore[attr-defined]  # an IdlStruct
         self.malformed_count = 0  # samples neither decoder could decode (dropped)
         self.fallback_count = 0  # samples the fast decoder refused, decoded generically
+        if ctx.intra_process:
+            ctx.intra.add_subscription(self)
+
+    def _on_matched(self, reader: object, status: Any) -> None:
+        if status.current_count > 0:
+            self._dds_idle = False  # from now on, always take (samples outlive their writer)
+
+    def intra_push(self, msg: Any, pub: Publisher, info: IntraSampleInfo) -> None:
+        """A message published in the process (raw subscriptions get its serialised bytes)."""
+        if self.raw:
+            self.intra_queue.append(RawSample(pub.serialize(msg), info))
+            return
+        try:
+            msg.sample_info = info
+        except AttributeError:  # a type without a __dict__
+            pass
+        self.intra_queue.append(msg)
 
     def _on_incompatible(self, reader: object, status: Any) -> None:
         self.incompatible_qos_count = status.total_count
-        policy = _POLICY_NAMES.get(status.last_policy_id, f"policy {status.last_policy_id}")
+        policy = _policy_name(status)
         self._node.get_logger().warning(
             f"New publisher discovered on topic '{self.topic_name}', offering incompatible"
             f" QoS. No messages will be received from it. Last incompatible policy: {policy}",
@@ -239,6 +341,13 @@ class Subscription:
         dropped, counted (``malformed_count``) and logged (throttled) -- never raised.
         Each message carries ``sample_info`` as ``DataReader.take`` sets it.
         """
+        queue = self.intra_queue
+        if self._dds_idle:
+            if not queue:
+                return []
+            out = list(queue)
+            queue.clear()
+            return out
         ret = ddspy_take(self._reader._ref, _ANY_STATE, _TAKE_BATCH)
         if type(ret) is int:
             raise DDSException(ret, f"Occurred while taking data in {self._reader!r}")
@@ -265,6 +374,9 @@ class Subscription:
                     continue
             msg.sample_info = info
             out.append(msg)
+        if queue:
+            out.extend(queue)
+            queue.clear()
         return out
 
     def _on_malformed(self, data: bytes, exc: Exception) -> None:
@@ -278,7 +390,10 @@ class Subscription:
         )
 
     def get_publisher_count(self) -> int:
-        return self._reader.get_subscription_matched_status().current_count
+        """Publishers currently matched, in the process and over DDS."""
+        return self._reader.get_subscription_matched_status().current_count + len(
+            self.intra_sources
+        )
 
     def wait_for_publishers(self, count: int = 1, timeout: float | None = 5.0) -> bool:
         """Block until ``count`` publishers are matched; False after ``timeout`` [s]."""
@@ -287,8 +402,10 @@ class Subscription:
     def destroy(self) -> None:
         self._node._remove_subscription(self)
         ctx = self._node.context
+        if ctx.intra_process:
+            ctx.intra.remove_subscription(self)
         try:
-            ctx.waitset.detach(self.condition)
+            ctx.detach(self.condition)
         except Exception:  # the waitset is already gone at shutdown
             pass
         self.condition.__del__()
@@ -613,18 +730,24 @@ class DdsNode:
         )
 
     # -- executor hooks ---------------------------------------------------------------
-    def _execute_ready(self) -> int:
-        """Deliver every waiting message and fire every due timer; returns how many."""
+    def _execute_ready(self, ready: set[int] | None = None) -> int:
+        """Deliver every waiting message and fire every due timer; returns how many.
+        ``ready``: the handles of the read conditions that triggered (the executor's waitset);
+        readers not among them are not asked (None: ask every reader)."""
         done = 0
         guard = self._guard
         for sub in list(self.subscriptions):
+            if ready is not None and not sub.intra_queue and sub.condition._ref not in ready:
+                continue
             for msg in sub.take():
                 guard(f"subscription callback of '{sub.topic_name}'", sub.callback, msg)
                 done += 1
         for service in list(self.services):
-            done += service._serve()
+            if ready is None or service.pending or service.condition._ref in ready:
+                done += service._serve()
         for client in list(self.clients):
-            done += client._receive()
+            if ready is None or client.condition._ref in ready:
+                done += client._receive()
         for timer in list(self.timers):
             if timer.is_ready():
                 timer.schedule.call(timer.clock.now_ns())

@@ -62,8 +62,14 @@ def _common(profile: QoSProfile, user_data: bytes | None) -> list[object]:
     return policies
 
 
-def writer_qos(profile: QoSProfile, user_data: bytes | None = None) -> Qos:
+def writer_qos(
+    profile: QoSProfile, user_data: bytes | None = None, ignore_local: bool = False
+) -> Qos:
+    """``ignore_local``: match no reader of the same participant (intra-process delivery
+    reaches those; rmw_cyclonedds sets the same for rclcpp's ignore_local_publications)."""
     policies = _common(profile, user_data)
+    if ignore_local:
+        policies.append(Policy.IgnoreLocal.Participant)
     if profile.durability is DurabilityPolicy.TRANSIENT_LOCAL:
         history = (
             Policy.History.KeepAll
@@ -82,8 +88,13 @@ def writer_qos(profile: QoSProfile, user_data: bytes | None = None) -> Qos:
     return Qos(*policies)
 
 
-def reader_qos(profile: QoSProfile, user_data: bytes | None = None) -> Qos:
-    return Qos(*_common(profile, user_data))
+def reader_qos(
+    profile: QoSProfile, user_data: bytes | None = None, ignore_local: bool = False
+) -> Qos:
+    policies = _common(profile, user_data)
+    if ignore_local:
+        policies.append(Policy.IgnoreLocal.Participant)
+    return Qos(*policies)
 
 
 def profile_from_dds(qos: Qos) -> QoSProfile:

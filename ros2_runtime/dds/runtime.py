@@ -16,12 +16,18 @@ __all__ = ["DdsRuntime"]
 class DdsRuntime:
     name = "dds"
 
-    def __init__(self, args: Sequence[str] | None = None, domain_id: int | None = None) -> None:
+    def __init__(
+        self,
+        args: Sequence[str] | None = None,
+        domain_id: int | None = None,
+        intra_process: bool = False,
+    ) -> None:
         ros_args = parse_ros_args(args)
         self.context = Context(
             domain_id=domain_id,
             enclave=ros_args.enclave or "/",
             global_args=[a for a in (args or [])[1:]] if args else [],
+            intra_process=intra_process,
         )
 
     def describe(self) -> str:
@@ -30,9 +36,10 @@ class DdsRuntime:
         except importlib.metadata.PackageNotFoundError:
             version = "?"
         ctx = self.context
+        intra = ", intra-process delivery" if ctx.intra_process else ""
         return (
             f"backend dds (cyclonedds {version}, ROS_DOMAIN_ID {ctx.domain_id}, "
-            f"discovery range {ctx.discovery.range.value})"
+            f"discovery range {ctx.discovery.range.value}{intra})"
         )
 
     def create_node(

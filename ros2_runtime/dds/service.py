@@ -160,7 +160,7 @@ class _Endpoints:
         self.reader_gid = self._reader.guid.bytes
         self.writer_gid = self._writer.guid.bytes
         self.condition = ReadCondition(self._reader, _ANY_STATE)
-        ctx.waitset.attach(self.condition)
+        ctx.attach(self.condition)
         wire = srv_type.RequestWire if is_service else srv_type.ResponseWire
         self._deserialize = wire.deserialize  # type: ignore[attr-defined]  # an IdlStruct
         self.malformed_count = 0
@@ -187,7 +187,7 @@ class _Endpoints:
 
     def _close(self) -> None:
         try:
-            self._node.context.waitset.detach(self.condition)
+            self._node.context.detach(self.condition)
         except Exception:  # the waitset is already gone at shutdown
             pass
         self.condition.__del__()
