@@ -75,6 +75,16 @@ SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "s
             read_only=True,
         ),
         Spec(
+            "epoch",
+            0.0,
+            "s",
+            "real-time: ω's t = 0 at this time of the node's clock (e.g. `date +%s.%N` at "
+            "launch), so that a restart with the same command line goes on where ω is; 0: "
+            "the first tick",
+            low=0.0,
+            read_only=True,
+        ),
+        Spec(
             "base_dir", ".", "", "relative robot_description_file paths start here", read_only=True
         ),
         Spec(
@@ -120,6 +130,7 @@ class DisturbanceInjectorNode:
             self.period_ns,
             self.publish_at,
             bool(p["lockstep"]),
+            epoch_ns=int(round(float(p["epoch"]) * 1e9)),
         )
         self.matched, self.unmatched, self.start = (
             self.grid.matched,

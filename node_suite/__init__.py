@@ -160,7 +160,10 @@ class GridPublisher(Awaits):
     ``publish_at(stamp_ns, t)`` gets the sample's stamp and the time ``t`` [s] at which to evaluate
     it: in lock-step the stamp itself; otherwise the time since the first tick of the node's
     clock (wall clock, or /clock with ``use_sim_time``), so that a path started on a real arm
-    begins at t = 0 whatever the clock's epoch."""
+    begins at t = 0 whatever the clock's epoch — or, with ``epoch_ns`` > 0, the time since that
+    instant of the node's clock (t ≥ 0: before it, the start of the path), so that a publisher
+    restarted with the same command line goes on where its path is instead of starting it
+    again."""
 
     def __init__(
         self,
@@ -170,6 +173,7 @@ class GridPublisher(Awaits):
         period_ns: int,
         publish_at: Callable[[int, float], None],
         lockstep: bool,
+        epoch_ns: int = 0,
     ) -> None:
         self.node = node
         self.pub = publisher
@@ -177,11 +181,12 @@ class GridPublisher(Awaits):
         self.period_ns = int(period_ns)
         self.publish_at = publish_at
         self.origin_ns = 0
+        self.epoch_ns = int(epoch_ns)
         self.ticks = ClockTicks(node, self.period_ns, self._at) if lockstep else None
         self.ready = Ready(node)
 
     def _at(self, stamp_ns: int) -> None:
-        self.publish_at(stamp_ns, (stamp_ns - self.origin_ns) * 1e-9)
+        self.publish_at(stamp_ns, max(0, stamp_ns - self.origin_ns) * 1e-9)
 
     def needs(self) -> dict[str, bool]:
         need = {f"subscriber on {self.topic}": self.pub.get_subscription_count() >= 1}
@@ -194,7 +199,8 @@ class GridPublisher(Awaits):
             self.ticks.active = True
         else:
             clock = self.node.get_clock()
-            self._origin_set = False
+            self._origin_set = self.epoch_ns > 0
+            self.origin_ns = self.epoch_ns
 
             def tick() -> None:
                 now = clock.now().nanoseconds

@@ -62,17 +62,40 @@ class Suite:
             *extra,
         ]
         self.logs = {n: out / f"{n}.log" for n in NODES}
+        self.env = env or dict(os.environ)
+        self.argv: dict[str, list[str]] = {}
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self.restarts: dict[str, int] = {n: 0 for n in NODES}
         for name in NODES:
             sim = [] if name in ("rnn_controller", "plant_sim") else ["-p", "use_sim_time:=true"]
-            with open(self.logs[name], "wb") as log:
-                self.procs[name] = subprocess.Popen(
-                    [str(BIN / name), *common, *sim],
-                    env=env or dict(os.environ),
-                    stdout=log,
-                    stderr=subprocess.STDOUT,
-                    start_new_session=True,
-                )
+            self.argv[name] = [str(BIN / name), *common, *sim]
+            self._launch(name, "wb")
+
+    def _launch(self, name: str, mode: str) -> None:
+        with open(self.logs[name], mode) as log:
+            self.procs[name] = subprocess.Popen(
+                self.argv[name],
+                env=self.env,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
+
+    def kill(self, name: str) -> int:
+        """``kill -9`` one node and reap it; its exit code (-9 unless it had already exited)."""
+        p = self.procs[name]
+        if p.poll() is None:
+            p.send_signal(signal.SIGKILL)
+        return p.wait()
+
+    def restart(self, name: str) -> None:
+        """Start a node again with the same command line (its log goes on in the same file)."""
+        if self.procs[name].poll() is None:
+            raise RuntimeError(f"{name} is still running")
+        self.restarts[name] += 1
+        with open(self.logs[name], "ab") as log:
+            log.write(f"\n--- restart {self.restarts[name]} ---\n".encode())
+        self._launch(name, "ab")
 
     def alive(self) -> dict[str, int | None]:
         """Exit code per node (None: still running)."""

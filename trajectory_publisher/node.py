@@ -58,6 +58,16 @@ SCHEMA = Schema(
             "one sample per /clock value, one period ahead; false: a timer on the node's clock",
             read_only=True,
         ),
+        Spec(
+            "epoch",
+            0.0,
+            "s",
+            "real-time: the path's t = 0 at this time of the node's clock (e.g. "
+            "`date +%s.%N` at launch), so that a restart with the same command line goes on "
+            "where the path is; 0: the first tick",
+            low=0.0,
+            read_only=True,
+        ),
         Spec("base_dir", ".", "", "relative path_file paths start here", read_only=True),
         Spec(
             "path_preview",
@@ -131,6 +141,7 @@ class TrajectoryPublisherNode:
             self.period_ns,
             self.publish_at,
             bool(p["lockstep"]),
+            epoch_ns=int(round(float(p["epoch"]) * 1e9)),
         )
         self.matched, self.unmatched = self.grid.matched, self.grid.unmatched
         self.preview_s = float(p["path_preview"])
