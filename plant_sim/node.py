@@ -6,12 +6,14 @@ order, as a JointGroupEffortController would apply it) and, when ω acts on the 
 ``/diagnostics``. Contract: msgs_conventions.md.
 
 Lock-step (``lockstep: true``): per step publish ``/clock`` = t_k and the state stamped t_k,
-wait for one command (``command_timeout`` s of wall time at most, then exit 1 naming what did not
-arrive), integrate to t_{k+1}. Real-time: a wall-clock timer at the step integrates under the
-newest valid command; a command older than ``stale_command_timeout`` is replaced by zero torque
-(``stale_command: zero``) or kept (``hold``). Either way the run starts only once every node of
-``expected_nodes`` has announced on ``/sim/ready`` that it is matched, and ends (exit 0) after
-``duration`` s of sim time.
+wait for one command (``command_timeout`` s of wall time at most, then exit 1 with one line
+naming what did not arrive: the topic, the node that published it when the run started and
+whether it is gone from the graph, and, when that node is still there, which of its own inputs
+lost their publisher), integrate to t_{k+1}. Real-time: a wall-clock timer at the step
+integrates under the newest valid command; a command older than ``stale_command_timeout`` is
+replaced by zero torque (``stale_command: zero``) or kept (``hold``). Either way the run starts
+only once every node of ``expected_nodes`` has announced on ``/sim/ready`` that it is matched,
+and ends (exit 0) after ``duration`` s of sim time.
 
 The stepping is :class:`~plant_sim.stepper.PlantStepper`; this shell declares the parameters
 (:data:`SCHEMA`), converts messages and owns the timers.
@@ -47,6 +49,7 @@ from ros2_runtime.convert import (
     joint_state_from_numpy,
     parameter_value,
 )
+from ros2_runtime.graph import GraphQueries, graph_view
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
 
@@ -285,6 +288,11 @@ class PlantSimNode(Awaits):
             else None
         )
         self.ready = ReadyWatch(node)
+        # Lock-step only (what a time-out line names); created now: the other nodes' graph
+        # information arrives while the peers match.
+        self.graph: GraphQueries | None = _graph_or_none(node) if self.lockstep else None
+        self._feeds: dict[str, list[str]] = {}  # topic waited on -> its publishers at start
+        self._inputs: dict[str, dict[str, list[str]]] = {}  # such a publisher -> its inputs
         self.done = False
         self.exit_code = 0
         self.t_start = 0.0
@@ -335,6 +343,8 @@ class PlantSimNode(Awaits):
         return need
 
     def start(self) -> None:
+        if self.lockstep:
+            self._note_feeders()
         self.t_start = time.monotonic()
         self._next_report = self.t_start + 2.0
         self.watchdog = self.node.create_timer(0.05, self.on_watchdog)
@@ -449,6 +459,68 @@ class PlantSimNode(Awaits):
         self.log.info(f"t = {self.stepper.t_ns * 1e-9:.3f} s: set {change.describe()}")
         self._publish_step()
 
+    # -- lock-step: who feeds the plant, and what to say when a feed stops ----------------------
+    def _waited_topics(self) -> list[str]:
+        topics = [self.command_topic]
+        if self.dist_sub is not None:
+            topics.append(self.node.resolve_topic_name("disturbance"))
+        return topics
+
+    def _note_feeders(self) -> None:
+        """Remember, as the run starts, which nodes publish what the plant waits for and what
+        those nodes subscribe to (with its publishers): a node killed later is gone from the
+        graph, and only this record still knows its name."""
+        if self.graph is None:
+            return
+        me = self.node.get_fully_qualified_name()
+        try:
+            for topic in self._waited_topics():
+                self._feeds[topic] = self.graph.publishers(topic)
+                for pub in self._feeds[topic]:
+                    if pub in self._inputs:
+                        continue
+                    self._inputs[pub] = {
+                        t: [q for q in self.graph.publishers(t) if q != pub]
+                        for t in self.graph.subscribed_topics(pub)
+                        if not t.endswith(_NOT_INPUTS) and me not in self.graph.publishers(t)
+                    }
+        except Exception as exc:  # the graph only adds to the time-out line
+            self.log.debug(f"graph not read: {exc}")
+
+    def _who(self, topic: str) -> str:
+        """Why ``topic`` stays silent, as far as the graph tells ('' if it tells nothing)."""
+        feeders = self._feeds.get(topic)
+        if self.graph is None or feeders is None:
+            return ""
+        if not feeders:
+            return "no node published it when the run started"
+        try:
+            alive = set(self.graph.node_names())
+        except Exception as exc:
+            return f"published by {', '.join(feeders)} when the run started (graph: {exc})"
+        parts = []
+        for pub in feeders:
+            if pub not in alive:
+                parts.append(f"its publisher {pub} is gone from the graph")
+                continue
+            lost = {
+                t: [q for q in pubs if q not in alive]
+                for t, pubs in self._inputs.get(pub, {}).items()
+            }
+            lost = {t: gone for t, gone in lost.items() if gone}
+            if lost:
+                inputs = "; ".join(f"{t} from {', '.join(g)}" for t, g in sorted(lost.items()))
+                parts.append(
+                    f"its publisher {pub} is in the graph but waits for its input {inputs} "
+                    f"(gone from the graph)"
+                )
+            else:
+                parts.append(
+                    f"its publisher {pub} and the publishers of its inputs are still in the "
+                    "graph (a node hangs, or was killed less than a participant lease ago)"
+                )
+        return "; ".join(parts)
+
     def on_watchdog(self) -> None:
         if self.done or not self.lockstep:
             return
@@ -456,12 +528,20 @@ class PlantSimNode(Awaits):
         if self._changing is not None:
             what = f"a reply of {self._changing.node}/set_parameters"
         if what and time.monotonic() - self.wait_since > self.command_timeout:
+            topic = ""
             if what == "an effort command":
-                what = f"an effort command on {self.command_topic}"
+                topic = self.command_topic
+                what = f"effort command on {topic}"
+            elif what.startswith("ω on "):
+                topic = self.node.resolve_topic_name("disturbance")
+                what = f"ω on {topic}"
+            elif what.startswith("a "):
+                what = what[2:]
+            why = self._who(topic) if topic else ""
             self.log.error(
                 f"no {what} for the state at t = {self.stepper.t_ns * 1e-9:.3f} s "
                 f"(step {self.k}) within command_timeout = "
-                f"{self.command_timeout:g} s; stopping"
+                f"{self.command_timeout:g} s{': ' + why if why else ''}; stopping"
             )
             self.exit_code = 1
             self.done = True
@@ -482,6 +562,17 @@ class PlantSimNode(Awaits):
             f"ignored{lat_txt}"
         )
         self.done = True
+
+
+#: Subscriptions of a node that are not inputs it waits for in lock-step.
+_NOT_INPUTS = ("/parameter_events", "/rosout", "/sim/ready", "/robot_description", "/clock")
+
+
+def _graph_or_none(node: Node) -> GraphQueries | None:
+    try:
+        return graph_view(node)
+    except Exception:  # a backend without graph queries: the time-out line names the topic
+        return None
 
 
 def main(argv: list[str] | None = None) -> int:

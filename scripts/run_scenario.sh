@@ -9,8 +9,11 @@
 # packages, else $RNN_VENV/bin (default .venv), else the console scripts on PATH), in lock-step
 # unless --realtime. plant_sim ends the run after the scenario's duration (or S seconds); the
 # others are then stopped with one SIGINT each, the bag is finalised, and `rnn-analyze` writes
-# DIR/metrics.json and the figures. If any node exits early, the others are stopped at once and
-# its own error line is printed. Ctrl-C (exit 130) or SIGTERM (143) stops every process within
+# DIR/metrics.json and the figures. If any node exits early, the others are stopped at once, the
+# recorder last so that the bag stays readable up to the failure, and its own error line (or the
+# signal that killed it) is printed; exit code non-zero. (A node that hangs in lock-step makes
+# plant_sim stop after its command_timeout, naming the silent topic and node.)
+# Ctrl-C (exit 130) or SIGTERM (143) stops every process within
 # about a second. DIR defaults to bags/<scenario>-<time>/; the bag is DIR/bag/. DIR must be new,
 # empty, or an earlier output of this script (marked by DIR/.rnn-run), whose files it replaces.
 # Refuses to start when nodes of the suite already run on the ROS_DOMAIN_ID you set; without
@@ -220,11 +223,20 @@ which=""
 wait -n -p which "${nodes[@]}"; rc=$?
 failed="${node_of[$which]:-}"
 if [ "$failed" != "$main_name" ] || [ $rc != 0 ]; then
-    rnn_stop_all
+    # Every other process at once, then the recorder with the grace of a normal end, so that
+    # it closes the bag: readable (rnn-analyze, any MCAP reader) up to the failure.
+    others=()
+    for p in "${rnn_pids[@]}"; do [ "$p" = "${rec_pid:-}" ] || others+=("$p"); done
+    rnn_stop "$rnn_grace" "${others[@]}"
+    [ -z "${rec_pid:-}" ] || rnn_stop 10 "$rec_pid"
     [ -n "$failed" ] || rnn_die 1 "lost track of the nodes (exit $rc); logs in $out"
-    echo "$me: $failed exited (code $rc) before the run ended: \
-$(rnn_error_line "$out/$failed.log")" >&2
-    echo "$me: stopped the other nodes; logs in $out/*.log" >&2
+    how="exited (code $rc)"
+    if [ "$rc" -gt 128 ]; then
+        how="was killed by SIG$(kill -l $((rc - 128)) 2>/dev/null || echo $((rc - 128))) (code $rc)"
+    fi
+    echo "$me: $failed $how before the run ended: $(rnn_error_line "$out/$failed.log")" >&2
+    echo "$me: stopped every other process; logs in $out/*.log$([ $bag = 1 ] && \
+        echo ", the bag (up to the failure) in $out/bag")" >&2
     [ $rc != 0 ] || rc=1
     exit "$rc"
 fi
