@@ -9,12 +9,15 @@ was descheduled therefore loses those samples for good, and DDS tells the reader
 can see is the stamps: the suite's stamped streams are periodic, so a missing sample is a hole
 in the sequence of ``header.stamp`` values of one publisher.
 
-:class:`StampGaps` counts those holes per topic and publisher: the period is the median of the
-last :data:`WINDOW` stamp differences (a fixed-size ring: memory does not grow with the run);
-a difference longer than :data:`GAP_FACTOR` periods counts ``round(Δ / period) − 1`` missing
-messages. On a stamp grid (lock-step runs, ``/clock``) the count is exact; in real-time runs a
-publisher's timer tick that came so late that it skipped a period (ROS timers skip missed
-periods) counts too, so there it is an upper bound of what was lost.
+:class:`StampGaps` counts those holes per topic and publisher on streams whose stamps are on a
+grid: the period is the median of the last :data:`WINDOW` stamp differences (a fixed-size
+ring: memory does not grow with the run), the stream is on a grid while most of them are
+exactly the period (lock-step stamps k·Δt, integer ns), and a difference of m periods exactly
+counts m − 1 missing messages: exact. Wall-clock stamps (real-time runs) are never on a grid
+and their gaps are not counted (:attr:`StampGaps.off_grid`): a timer tick that came late skips
+a period (ROS timers skip missed periods) without losing anything, which stamps alone cannot
+tell from a loss; there the publisher's own count is the reference (benchmarks/soak.py
+compares the plant's steps with the joint states recorded).
 """
 
 from __future__ import annotations
@@ -40,6 +43,9 @@ WINDOW = 64
 GAP_FACTOR = 1.5
 #: Differences needed before gaps are judged (the period must be known first).
 _MIN_DELTAS = 8
+#: A stream is on a stamp grid when this share of its remembered differences are exactly
+#: the period (integer ns): lock-step stamps k·Δt are; wall-clock stamps never are.
+_GRID_SHARE = 0.75
 
 _LE = struct.Struct("<iI")
 _BE = struct.Struct(">iI")
@@ -77,6 +83,9 @@ class StampGaps:
 
     def __init__(self) -> None:
         self.missing: dict[str, int] = {}
+        #: Topics whose stamps are not on a grid (wall-clock stamps of a real-time run): their
+        #: gaps are not counted (a late timer tick skips a period without losing anything).
+        self.off_grid: set[str] = set()
         self._streams: dict[tuple[str, object], _Stream] = {}
 
     def seed(self, topic: str, stamps_ns: list[int], writer: object = None) -> None:
@@ -109,10 +118,14 @@ class StampGaps:
         if len(st.deltas) >= _MIN_DELTAS:
             period = sorted(st.deltas)[len(st.deltas) // 2]
             if delta > GAP_FACTOR * period:
-                missing = max(round(delta / period) - 1, 1)
-                if count:
-                    self.missing[topic] += missing
-                    gap = Gap(topic, missing, last, stamp, period)
+                on_grid = sum(d == period for d in st.deltas) >= _GRID_SHARE * len(st.deltas)
+                if on_grid and delta % period == 0:
+                    missing = delta // period - 1
+                    if count:
+                        self.missing[topic] += missing
+                        gap = Gap(topic, missing, last, stamp, period)
+                elif not on_grid:
+                    self.off_grid.add(topic)
                 return gap  # a gap's difference is not a period
         st.deltas.append(delta)
         return gap

@@ -341,10 +341,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         if writer.stamped:
             missing = writer.missing()
             lost = sum(missing.values())
-            detail = ", ".join(f"{t}: {n}" for t, n in sorted(missing.items()))
+            counted = {t: n for t, n in missing.items() if t not in writer.gaps.off_grid}
+            detail = ", ".join(f"{t}: {n}" for t, n in sorted(counted.items()))
+            off = ", ".join(sorted(writer.gaps.off_grid))
             sys.stdout.write(
                 f"bag_recorder: {'LOST' if lost else 'lost'} {lost} messages "
-                f"(gaps in the stamps: {detail or 'no stamped topic received'})\n"
+                f"(gaps in the stamps: {detail or 'no stamp grid received'}"
+                + (f"; not on a stamp grid, not counted: {off}" if off else "")
+                + ")\n"
             )
         sys.stdout.flush()
         return 0

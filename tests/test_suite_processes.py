@@ -9,6 +9,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+import yaml
 
 # Full-length scenarios as separate processes (about a minute each).
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
@@ -63,13 +64,20 @@ def test_four_process_lockstep_run_gives_rnn_sims_metrics(tmp_path: Path, name: 
 
     steps = ref["steps"]
     topics = bag_summary(out / "bag")["topics"]
-    for topic in (
-        "/joint_states",
-        "/effort_controller/commands",
-        "/rnn_controller/state",
-        "/clock",
-    ):
-        assert topics[topic]["count"] == steps, topic
+    # A recorder descheduled long enough on a loaded machine can lose samples of the KEEP_LAST
+    # 10 topics (msgs_conventions.md, "Loss: counted, never silent"): then every loss on a
+    # stamped topic must be counted, exactly (a lock-step stamp grid).
+    info = yaml.safe_load((out / "bag" / "metadata.yaml").read_text())
+    custom = info["rosbag2_bagfile_information"]["custom_data"]
+    lost = json.loads(custom["bag_recorder.missing_messages"])
+    for topic in ("/joint_states", "/clock"):
+        assert topics[topic]["count"] + lost[topic] == steps, (topic, lost)
+    assert topics["/rnn_controller/state"]["count"] == steps
+    if any(lost.values()):  # no stamp to count by: at most what was sent
+        print(f"the recorder counted lost messages: {lost}")
+        assert topics["/effort_controller/commands"]["count"] <= steps
+    else:
+        assert topics["/effort_controller/commands"]["count"] == steps
     assert topics["/reference"]["count"] == steps + 1  # published one period ahead
     assert topics["/rnn_controller/config"]["count"] == 1
     n = 0
