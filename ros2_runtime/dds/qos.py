@@ -8,6 +8,11 @@ durability is VOLATILE; SYSTEM_DEFAULT liveliness is AUTOMATIC, and the lease du
 (infinite when unspecified) whatever the liveliness kind. TRANSIENT_LOCAL writers keep
 ``durability_service.history`` = the history, so late joiners get ``depth`` samples;
 autodispose off; XCDR1 pinned; the type hash in USER_DATA.
+
+The infinite ``max_blocking_time`` never stalls a KEEP_LAST writer: Cyclone throttles only
+writers whose history cache exceeds its high-water mark, and gives KEEP_LAST writers marks of
+INT32_MAX (ddsi_endpoint.c). What stalled writes during a network cut was the blocking UDP
+socket, which dds/config.py (TRANSMIT_XML) sizes; ros2_runtime/README.md has the details.
 """
 
 from cyclonedds.core import Policy, Qos
