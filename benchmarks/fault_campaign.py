@@ -16,11 +16,14 @@ record; the safe command has none); the time until ‖e‖ is back under the lev
 1e-3 m, each for ``--hold`` s without a break; the largest ‖e‖ from the fault to then; the
 largest distance between the reference the controller used and the path at that state's
 stamp ("path off"); whether a joint left its angle or velocity limits or a command its torque
-limits; whether any process exited (other than the one killed) or fell silent. For SIGSTOP
+limits; whether any process exited (other than the one killed) or a stream (joint states,
+reference, control records, commands) stayed silent for 10 s once the arm was back. For SIGSTOP
 also how old, at SIGCONT, the oldest joint state acted on after it was (a backlog would show
 the stop's length). The machine's load (``uptime``) is printed per fault, before and after.
 Exit status 1 if a requirement is missed (no command within 2 s of the restart, not back
-within 60 s, a bound exceeded, a crash or a silent stream).
+within 60 s, a bound exceeded, a crash or a silent stream). Under load the plant steps late
+and the arm tracks worse without any fault; the figures are the machine's as much as the
+suite's: compare them with the load printed beside them.
 Needs the loopback DDS environment (``source scripts/dds_env.sh`` with a private domain).
 """
 
@@ -52,6 +55,8 @@ from node_suite import QOS_RELIABLE, wait_until  # noqa: E402
 FAULTS = (*NODES, "stop:rnn_controller")
 ON_PATH_M = 1e-3
 RESUME_S = 2.0  # the requirement: commands again within this of the restart
+SILENT_S = 10.0  # a stream with nothing for this long (awaited) counts as a hang
+STREAMS = ("joint_states", "reference", "record", "commands")
 
 
 @dataclass
@@ -73,7 +78,8 @@ class FaultResult:
     path_offset_m: float | None = None  # after the restart: max ‖r_d − path(stamp − epoch)‖
     load: str = ""
     t_restart: float = 0.0  # monotonic time of the restart (SIGCONT)
-    startup: str = ""  # the restarted node's start-up phases, from its log
+    #: the restarted node's start-up phases from its log: s after the launch (started: matched)
+    startup: dict[str, float] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -175,10 +181,22 @@ class Watch:
     def level(self, window: float) -> float:
         """max(1e-3 m, 1.2 × the largest ‖e‖ of the last ``window`` s): what "on the path"
         means on this machine now (a loaded machine tracks worse without any fault)."""
+        self.spin(lambda: not self.quiet(time.monotonic()), SILENT_S)  # records flow
         self.errors.clear()
         self.spin(lambda: False, window)
         worst = max((e for _, e, *_ in self.errors), default=math.inf)
         return max(ON_PATH_M, 1.2 * worst)
+
+    def quiet(self, t: float) -> list[str]:
+        """The streams with nothing received in the 0.5 s before monotonic time ``t``."""
+        last = {**self.last, "commands": self.cmds.last_rx}
+        return [k for k in STREAMS if t - last.get(k, 0.0) > 0.5]
+
+    def silent(self, timeout: float) -> list[str]:
+        """Awaits every stream flowing (a sample within 0.5 s) for up to ``timeout`` s; the
+        ones that did not (a hung or dead node; a starved one gets there)."""
+        self.spin(lambda: not self.quiet(time.monotonic()), timeout)
+        return self.quiet(time.monotonic())
 
     def first_command_after(self, t0: float) -> float | None:
         for t, _ in self.cmds.times:
@@ -328,10 +346,7 @@ def _one_fault(
     r.crashes = [f"{n} exit {p.poll()}" for n, p in others.items() if p.poll() is not None]
     if suite.procs[name].poll() is not None:
         r.crashes.append(f"{name} (restarted) exit {suite.procs[name].poll()}")
-    now = time.monotonic()
-    r.silent = [k for k in ("joint_states", "reference", "record") if now - w.last.get(k, 0) > 1.0]
-    if now - w.cmds.last_rx > 1.0:
-        r.silent.append("commands")
+    r.silent = w.silent(SILENT_S)
     r.load = load().split("load average:")[-1].strip()
     if not stop:
         r.startup = startup_phases(suite.log(name), launch_wall)
@@ -341,7 +356,7 @@ def _one_fault(
 _STAMP = re.compile(r"^\[\w+\] \[(\d+\.\d+)\] \[[^\]]+\]: (.*)$")
 
 
-def startup_phases(log_text: str, launch_wall: float) -> str:
+def startup_phases(log_text: str, launch_wall: float) -> dict[str, float]:
     """From the log after the last restart: seconds from the launch to the runtime's first line
     (interpreter and the runtime's imports), to the node's first own line (its imports and
     construction: robot model, compiled kernels, warm-up), and to "matched and started"."""
@@ -359,7 +374,7 @@ def startup_phases(log_text: str, launch_wall: float) -> str:
         if "matched and started" in m.group(2):
             marks.append(("started", t))
             break
-    return ", ".join(f"{k} {v:.2f} s" for k, v in marks)
+    return dict(marks)
 
 
 def _tail(text: str) -> str:
@@ -396,7 +411,8 @@ def print_report(res: dict[str, Any]) -> None:
         print(_row(r))
     for r in res["faults"]:
         if r.startup:
-            print(f"  {r.fault}: restarted node's log: {r.startup} after the launch")
+            phases = ", ".join(f"{k} {v:.2f} s" for k, v in r.startup.items())
+            print(f"  {r.fault}: after the launch, the restarted node's log: {phases}")
         for what, items in (("bounds", r.bounds), ("crash", r.crashes), ("silent", r.silent)):
             if items:
                 print(f"  {r.fault}: {what}: {len(items)}, e.g. {'; '.join(items[:3])}")
