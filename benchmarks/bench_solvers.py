@@ -12,7 +12,8 @@ Replays, in order and side by side in one run, the QP (10) of every control inst
 
 each through the public entry point :func:`rnn_controller.solve` (instance checks, fallbacks and
 result objects included) and, for the RNN and daqp, as the bare compiled call; and the time of
-one whole control instant (model terms + QP assembly + solve + τ) of ``Controller.step``.
+one whole control instant (model terms + QP assembly + solve + τ) of ``Controller.step``, with
+a bare daqp call on each of the same instants' QP beside it and the ratio instant / bare daqp.
 Times are wall-clock medians/p99 over instants, in µs, on whatever machine runs it; compare the
 ratios within one run, not the absolute figures across machines.
 """
@@ -50,6 +51,7 @@ def main() -> int:
     from rnn_controller import RNNSettings, Status, solve
     from rnn_controller import _kernels as K
     from rnn_controller.controller import Reference
+    from rnn_controller.scheme import build_qp
 
     print(
         f"recording the QP instances of {Path(args.scenario).name} ({args.duration:g} s) ...",
@@ -136,18 +138,50 @@ def main() -> int:
                 best = us
         bare[label] = best
 
-    # One whole control instant of the controller (the loop's real cost).
+    # One whole control instant of the controller (the loop's real cost), and beside it, on
+    # the same instants, a bare daqp call on that instant's QP (10): the ratio of the two is
+    # what the model terms, the assembly and the Python around them add to a bare solve.
     setup = build_setup(load_scenario(args.scenario))
-    ctrl, plant = setup.controller, setup.plant
+    ctrl, plant, model, cfg = setup.controller, setup.plant, setup.model, setup.controller.config
+    ctrl.warm_up()  # as the node does: compiled code loads before the first instant
     steps = min(setup.steps, int(args.duration / setup.dt))
     step_us = np.empty(steps)
+    same_us = np.full(steps, np.nan)  # bare daqp on instant k's QP (NaN: recovery instant)
     for k in range(steps):
         t = k * setup.dt
         ps = setup.path(t)
+        q, v = plant.q.copy(), plant.v.copy()
         t0 = time.perf_counter_ns()
-        o = ctrl.step(t, plant.q, plant.v, Reference(ps.r, ps.rd, ps.rdd))
+        o = ctrl.step(t, q, v, Reference(ps.r, ps.rd, ps.rdd))
         step_us[k] = (time.perf_counter_ns() - t0) / 1e3
         plant.step(o.tau, setup.dt)
+        if o.recovering:
+            continue
+        qp, _ = build_qp(
+            cfg.scheme,
+            model.terms(q, v),
+            v,
+            q,
+            ps.r,
+            ps.rd,
+            ps.rdd,
+            ctrl.e_int,  # the integral this instant's (10) used
+            np.zeros(model.m),
+            cfg.gains,
+            cfg.bounds,
+            cfg.tau_lower,
+            cfg.tau_upper,
+        )
+        n, m = qp.n, qp.m
+        A = np.vstack((qp.J, qp.M))
+        bu = np.concatenate((qp.upper, qp.b0, qp.b1))
+        bl = np.concatenate((qp.lower, qp.b0, -qp.b2))
+        sense = np.zeros(2 * n + m, dtype=np.int32)
+        sense[n : n + m] = 5
+        H, f = np.eye(n), np.zeros(n)
+        t0 = time.perf_counter_ns()
+        daqp.solve(H, f, A, bu, bl, sense)
+        same_us[k] = (time.perf_counter_ns() - t0) / 1e3
 
     daqp_med = _stats(rows["exact: daqp"][0])[0]
     print(
@@ -172,6 +206,17 @@ def main() -> int:
     print(
         f"{'whole control instant (Controller.step)':40s} {med:10.1f} {p99:9.1f}   "
         f"(terms + QP + solve + τ; {steps} instants)"
+    )
+    done = np.isfinite(same_us)
+    dmed, dp99 = _stats(same_us[done])
+    print(
+        f"{'bare daqp.solve on the same instants':40s} {dmed:10.1f} {dp99:9.1f}   "
+        f"({int(done.sum())} instants that sent (10)'s solution)"
+    )
+    smed, sp99 = _stats(step_us[done])
+    print(
+        f"{'instant / bare daqp (same instants)':40s} {smed / dmed:10.2f} {sp99 / dp99:9.2f}   "
+        f"(ratio of the medians and of the p99s)"
     )
     return 0
 

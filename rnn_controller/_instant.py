@@ -34,14 +34,48 @@ DECLINED_INSTANCE = 2  # non-finite data or a crossed box: solve()'s fallbacks d
 DECLINED_UNCONVERGED = 3  # the network did not settle within the watchdog's steps
 DECLINED_NON_FINITE = 4  # θ̈ or τ not finite
 
-# Rows of the limits array ``lim`` (8, n).
+# The configuration is one float64 vector (fewer arguments: each costs at every call):
+# ``lim`` (8, n) row by row, then ``par``, then ``perm`` (n) — see :func:`pack_config`.
+# Rows of ``lim``:
 POS_LO, POS_HI, VEL_LO, VEL_HI, ACC_LO, ACC_HI, TAU_LO, TAU_HI = range(8)
-# Entries of the float parameters ``par``.
-P_ALPHA, P_BETA, P_GAMMA, P_DELTA1, P_DELTA2, P_KAPPA1, P_KAPPA2, P_MARGIN, P_DT, P_TOL = range(10)
-N_PAR = 10
-# Entries of the integer flags ``flags``.
-F_SCHEME22, F_VIABILITY, F_RECOVERY, F_POLISH, F_POLISH_EVERY, F_MAX_ITER, F_CLIP = range(7)
-N_FLAGS = 7
+N_LIM = 8
+# Entries of ``par`` (flags and counts as exact small integers):
+(
+    P_ALPHA,
+    P_BETA,
+    P_GAMMA,
+    P_DELTA1,
+    P_DELTA2,
+    P_KAPPA1,
+    P_KAPPA2,
+    P_MARGIN,
+    P_DT,
+    P_TOL,
+    F_SCHEME22,
+    F_VIABILITY,
+    F_RECOVERY,
+    F_POLISH,
+    F_POLISH_EVERY,
+    F_MAX_ITER,
+    F_CLIP,
+) = range(17)
+N_PAR = 17
+
+
+def pack_config(lim: np.ndarray, par: np.ndarray, perm: np.ndarray) -> np.ndarray:
+    """The configuration vector of :func:`control_instant` from ``lim`` (8, n), ``par``
+    (``N_PAR``) and ``perm`` (n,)."""
+    return np.concatenate((np.ravel(lim), par, perm)).astype(np.float64)
+
+
+@njit(cache=True)
+def _unpack_config(cfg, n):
+    lim = cfg[: N_LIM * n].reshape((N_LIM, n))
+    par = cfg[N_LIM * n : N_LIM * n + N_PAR]
+    perm = np.empty(n, np.int64)
+    for k in range(n):
+        perm[k] = int(cfg[N_LIM * n + N_PAR + k])
+    return lim, par, perm
 
 
 def layout(n: int, m: int) -> dict[str, slice]:
@@ -109,22 +143,22 @@ def _viability_box(lim, par, q, v, up, lo):
 
 
 @njit(cache=True)
-def control_instant(
-    x, r_pin, J_pin, a_pin, M_pin, h_pin, perm, lim, par, flags, e_int_prev, dt_int, warm, out
-):
+def control_instant(x, r_pin, J_pin, a_pin, M_pin, h_pin, cfg, e_int_prev, dt_int, warm, out):
     """One instant of scheme (10)/(22) on finite inputs (see the module docstring).
 
     ``x``: (θ [rad], θ̇ [rad/s], r_d [m], ṙ_d [m/s], r̈_d [m/s²], ω [m/s²]) concatenated;
     ``r_pin``, ``J_pin``, ``a_pin``, ``M_pin``, ``h_pin``: Pinocchio's tip position, frame
     Jacobian (6, n), classical tip acceleration, inertia (upper triangle) and c + g, in
-    Pinocchio's joint order ``perm`` (perm[k] = Pinocchio's index of joint k); ``lim``, ``par``,
-    ``flags``: the configuration (``POS_LO``..., ``P_*``, ``F_*``); ``e_int_prev`` ∫e dt so
+    Pinocchio's joint order; ``cfg``: the configuration (:func:`pack_config`: the limits
+    ``POS_LO``..., the parameters ``P_*``, ``F_*``, and perm[k] = Pinocchio's index of joint
+    k); ``e_int_prev`` ∫e dt so
     far [m·s], ``dt_int`` the time since the last instant [s]; ``warm``: the warm start
     (θ̈, λ1, λ2, λ3) or an empty array for a cold start. Writes :func:`layout`'s fields into
     ``out``. Returns (code, iterations, residual, polished, joints whose box was collapsed).
     """
     m = e_int_prev.size
-    n = perm.size
+    n = (cfg.size - N_PAR) // (N_LIM + 1)
+    lim, par, perm = _unpack_config(cfg, n)
     q = x[:n]
     v = x[n : 2 * n]
     r_d = x[2 * n : 2 * n + m]
@@ -170,7 +204,7 @@ def control_instant(
     # 2. Task errors, integral, b0.
     Jv = np.dot(J, v)
     b0 = np.empty(m)
-    scheme22 = flags[F_SCHEME22] != 0
+    scheme22 = par[F_SCHEME22] != 0.0
     for i in range(m):
         r[i] = r_pin[i]
         e[i] = r[i] - r_d[i]
@@ -197,9 +231,9 @@ def control_instant(
         b2[j] = -lim[TAU_LO, j] + h[j]
         if q[j] > lim[POS_HI, j] or q[j] < lim[POS_LO, j]:
             outside = True
-    if outside and flags[F_RECOVERY] != 0:
+    if outside and par[F_RECOVERY] != 0.0:
         return DECLINED_OUTSIDE, 0, 0.0, False, 0
-    if flags[F_VIABILITY] != 0:
+    if par[F_VIABILITY] != 0.0:
         _viability_box(lim, par, q, v, hi, lo)
     else:
         for j in range(n):
@@ -247,16 +281,16 @@ def control_instant(
         l2,
         l3,
         par[P_TOL],
-        flags[F_MAX_ITER],
-        flags[F_POLISH] != 0,
-        flags[F_POLISH_EVERY],
+        int(par[F_MAX_ITER]),
+        par[F_POLISH] != 0.0,
+        int(par[F_POLISH_EVERY]),
     )
     if code != CODE_SOLVED:
         return DECLINED_UNCONVERGED, iters, res, polished, adjusted
 
     # 5. τ = M θ̈ + h, clipped into [τ⁻, τ⁺].
     Mq = np.dot(M, qdd)
-    clip = flags[F_CLIP] != 0
+    clip = par[F_CLIP] != 0.0
     for j in range(n):
         if not math.isfinite(qdd[j]):
             return DECLINED_NON_FINITE, iters, res, polished, adjusted

@@ -16,6 +16,14 @@ with daqp when the network does not settle; the controller adds the rest):
 5. Always: τ = M θ̈ + c + g, clipped into [τ⁻, τ⁺] (unless ``clip_torque`` is off, which only the
    velocity baseline's experiments use); a non-finite τ is replaced by the safe command.
 
+Speed: the common instant — finite inputs, stamps moving forward, every joint inside
+[θ⁻, θ⁺] (or the recovery off), the network of (15) settling within the watchdog's first
+steps — runs as one compiled function (:func:`._instant.control_instant`) on Pinocchio's
+outputs (:meth:`robot_model.RobotModel.pin_terms`), with the same floating-point operations
+as :mod:`.scheme`, :mod:`.solve` and :mod:`.rnn`, so its outputs equal theirs bit for bit
+(``tests/test_controller.py``). Every other instant, and the scheme (11), exact-solver and
+realtime configurations, run the numpy path that applies the policy above step by step.
+
 The safe command is τ = clip(g(θ) − D θ̇, τ⁻, τ⁺): gravity compensation with damping, inside
 the limits (0 clipped into the limits if even θ is unusable).
 
@@ -97,6 +105,8 @@ class ControlOutput:
     r: FloatArray
     e: FloatArray
     solve_time_us: float
+    """Wall time [µs] of the solve; on a compiled instant, of the compiled function (QP
+    assembly, solve and τ: the solve is most of it)."""
     safe: bool = False
     box_adjusted: int = 0
     fallback: str = ""
@@ -127,8 +137,10 @@ class Controller:
         self.model = model
         n, m = model.n, model.m
         self._perm = model.pin_order
-        self._layout = I.layout(n, m)
-        self._size = self._layout["all"].stop
+        layout = I.layout(n, m)
+        self._size = layout["all"].stop
+        names = ("tau", "qdd", "l1", "l2", "l3", "r", "e", "xi_lower", "xi_upper")
+        self._slices = tuple(layout[k] for k in (*names, "tau_preclip", "e_int", "warm"))
         self._zeros_m = np.zeros(m)
         self._cold = np.zeros(0)
         self.config = config
@@ -143,7 +155,7 @@ class Controller:
     def config(self, config: ControllerConfig) -> None:
         self._config = config
         b, g, s = config.bounds, config.gains, config.rnn
-        self._lim = np.ascontiguousarray(
+        lim = np.ascontiguousarray(
             np.vstack(
                 (
                     b.position_lower,
@@ -163,16 +175,14 @@ class Controller:
         par[I.P_DELTA1], par[I.P_DELTA2] = g.delta1, g.delta2
         par[I.P_KAPPA1], par[I.P_KAPPA2], par[I.P_MARGIN] = b.kappa1, b.kappa2, b.margin
         par[I.P_DT], par[I.P_TOL] = b.dt, s.tol
-        self._par = par
-        flags = np.zeros(I.N_FLAGS, dtype=np.int64)
-        flags[I.F_SCHEME22] = config.scheme == "scheme22"
-        flags[I.F_VIABILITY] = b.mode == "viability"
-        flags[I.F_RECOVERY] = config.recovery
-        flags[I.F_POLISH] = s.polish
-        flags[I.F_POLISH_EVERY] = s.polish_every
-        flags[I.F_MAX_ITER] = min(s.max_iter, _WATCHDOG_ITER)  # as solve()'s first chunk
-        flags[I.F_CLIP] = config.clip_torque
-        self._flags = flags
+        par[I.F_SCHEME22] = config.scheme == "scheme22"
+        par[I.F_VIABILITY] = b.mode == "viability"
+        par[I.F_RECOVERY] = config.recovery
+        par[I.F_POLISH] = s.polish
+        par[I.F_POLISH_EVERY] = s.polish_every
+        par[I.F_MAX_ITER] = min(s.max_iter, _WATCHDOG_ITER)  # as solve()'s first chunk
+        par[I.F_CLIP] = config.clip_torque
+        self._cfg = I.pack_config(lim, par, self._perm)
         # The compiled instant covers scheme (10)/(22) with the network in converge mode.
         self._compiled = (
             config.scheme in ("scheme10", "scheme22")
@@ -300,10 +310,7 @@ class Controller:
             a_p,
             M_p,
             h_p,
-            self._perm,
-            self._lim,
-            self._par,
-            self._flags,
+            self._cfg,
             self.e_int,
             dt_int,
             warm,
@@ -312,32 +319,33 @@ class Controller:
         solve_us = (time.perf_counter_ns() - t0) / 1e3
         if code != I.DONE:
             return self._step_general(t, q, v, ref, omega)
-        L = self._layout
-        qdd = out[L["qdd"]]
+        tau, qdd, l1, l2, l3, r, e, xi_lo, xi_hi, pre, e_int, warm_next = [
+            out[k] for k in self._slices
+        ]
         res = QPResult(
             qdd,
-            (out[L["l1"]], out[L["l2"]], out[L["l3"]]),
+            (l1, l2, l3),
             Status.SOLVED,
             iterations=int(iters),
             residual=float(residual),
             solver="rnn",
             extra={"polished": bool(polished)},
         )
-        self._warm, self._warm_buf = res, out[L["warm"]]
-        self.e_int = out[L["e_int"]]
+        self._warm, self._warm_buf = res, warm_next
+        self.e_int = e_int
         self._t_prev = t
         return ControlOutput(
-            out[L["tau"]],
+            tau,
             qdd,
             Status.SOLVED,
             res,
-            out[L["r"]],
-            out[L["e"]],
+            r,
+            e,
             solve_us,
             box_adjusted=int(adjusted),
-            xi_lower=out[L["xi_lower"]],
-            xi_upper=out[L["xi_upper"]],
-            tau_preclip=out[L["tau_preclip"]],
+            xi_lower=xi_lo,
+            xi_upper=xi_hi,
+            tau_preclip=pre,
         )
 
     def _warm_vector(self) -> FloatArray | None:
