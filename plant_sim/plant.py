@@ -17,18 +17,31 @@ Integrators (``integrator``; each plant step Δt is divided into ``substeps`` eq
 - ``"euler"``: semi-implicit (symplectic) Euler, as Pinocchio's own examples:
   θ̇ ← θ̇ + f(θ, θ̇) h, θ ← integrate(θ, θ̇ h). First order: its error collects in the
   self-motion that no controller term damps (0.15 rad on the PUMA butterfly after 10 s at 1 ms).
+
+Cost: one Pinocchio call per evaluation of f (``pin.aba`` on the plant's own ``Data``, unless
+the model reorders joints, then through the model), the RK4 arithmetic in compiled kernels
+(:mod:`._kernels`, the same operations in the same order as numpy: the same numbers bit for
+bit), stage vectors in buffers allocated once; the new ``q``, ``v`` and ``mean_acceleration``
+are new arrays every step, so references a caller kept to the old ones stay valid.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import math
+from functools import partial
+from typing import Any, Callable
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
+
+from . import _kernels
 
 __all__ = ["INTEGRATORS", "Plant", "PlantError"]
 
 FloatArray = NDArray[np.float64]
+Rhs = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
+"""f(θ, θ̇, τ) -> θ̈ with ω bound (see :meth:`Plant._rhs`)."""
 
 INTEGRATORS: tuple[str, ...] = ("rk4", "euler")
 """Names accepted by :class:`Plant`'s ``integrator``."""
@@ -63,6 +76,19 @@ class Plant:
         self.integrator = str(integrator)
         self.t = 0.0
         self.mean_acceleration: FloatArray = np.zeros(n)
+        self._bound = self.IMPLAUSIBLE_TORQUE_FACTOR * np.maximum(model.limits.effort, 1.0)
+        # ABA straight on Pinocchio (own Data) where the model's joint vectors are Pinocchio's
+        # as they are (same order, one coordinate per joint): the same call the model makes,
+        # without its per-call checks and reordering. Otherwise through the model.
+        pm = model.pin_model
+        direct = pm.nq == n and tuple(pm.names[1:]) == tuple(model.joint_names)
+        self._aba: Rhs | None = partial(pin.aba, pm, pm.createData()) if direct else None
+        # RK4 stage buffers: the stage configuration and the velocities v2, v3, v4.
+        self._qs, self._v2, self._v3, self._v4 = np.zeros((4, n))
+        _kernels.stage(self.q, self.v, self.v, self.v, 0.0, self._qs, self._v2)  # compile/load
+        _kernels.combine(*(self.v,) * 9, 0.0, self._qs, self._v2)
+        _kernels.settle(self.v, self.v, self.v, 1.0, self._qs)
+        _kernels.command_fault(self.v, self._bound)
 
     @staticmethod
     def _vec(name: str, x: Any, n: int) -> FloatArray:
@@ -79,16 +105,20 @@ class Plant:
     IMPLAUSIBLE_TORQUE_FACTOR = 1e4
 
     def check_command(self, tau: Any) -> FloatArray:
-        """The command as an (n,) array, or :class:`PlantError` saying why it is unusable
-        (wrong length, not finite, or beyond :attr:`IMPLAUSIBLE_TORQUE_FACTOR` × the effort
-        limits, where the simulation would overflow)."""
-        t = self._vec("effort command", tau, self.model.n)
-        bound = self.IMPLAUSIBLE_TORQUE_FACTOR * np.maximum(self.model.limits.effort, 1.0)
-        bad = np.flatnonzero(np.abs(t) > bound)
-        if bad.size:
-            i = int(bad[0])
+        """The command as an (n,) array (a copy), or :class:`PlantError` saying why it is
+        unusable (wrong length, not finite, or beyond :attr:`IMPLAUSIBLE_TORQUE_FACTOR` × the
+        effort limits, where the simulation would overflow)."""
+        n = self.model.n
+        if type(tau) is np.ndarray and tau.dtype == np.float64 and tau.shape == (n,):
+            t = tau.copy()
+        else:
+            t = self._vec("effort command", tau, n)  # says what is wrong, or a copy
+        fault = _kernels.command_fault(t, self._bound)
+        if fault == _kernels.COMMAND_NOT_FINITE:
+            raise PlantError(f"effort command: values must be finite, got {t.tolist()}")
+        if fault != _kernels.COMMAND_OK:
             raise PlantError(
-                f"effort command: joint {i + 1} torque {t[i]:.4g} Nm is beyond "
+                f"effort command: joint {fault + 1} torque {t[fault]:.4g} Nm is beyond "
                 f"{self.IMPLAUSIBLE_TORQUE_FACTOR:g} × its effort limit"
             )
         return t
@@ -104,21 +134,36 @@ class Plant:
             a = a + np.linalg.pinv(J) @ omega
         return a
 
+    def _rhs(self, w: FloatArray | None) -> Rhs:
+        """f(q, v, τ) = :meth:`acceleration` (q, v, τ, ``w``) for arrays the plant made itself
+        (finite float64 (n,) vectors; ``w`` (m,) or None): the same numbers, without the
+        model's checks."""
+        aba = self._aba if self._aba is not None else self.model.forward_dynamics
+        if w is None:
+            return aba
+
+        def f(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+            _r, J, _jv = self.model.kinematics(q, v)
+            return aba(q, v, tau) + np.linalg.pinv(J) @ w
+
+        return f
+
     def step(self, tau: Any, dt: float, omega: Any = None) -> tuple[FloatArray, FloatArray]:
         """Advance by ``dt`` [s] under torque ``tau`` [Nm] held over the step; ``omega`` [m/s²]
         (held too) acts on the tip if given. Returns copies of the new ``(q, v)``."""
         tau = self.check_command(tau)
         w = None if omega is None else self._vec("disturbance ω", omega, self.model.m)
-        if not (np.isfinite(dt) and dt > 0):
+        if not (math.isfinite(dt) and dt > 0):
             raise PlantError(f"step dt must be positive and finite, got {dt}")
         h = dt / self.substeps
         q, v = self.q, self.v
         sub = self._rk4 if self.integrator == "rk4" else self._euler
         for _ in range(self.substeps):
             q, v = sub(q, v, tau, w, h)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        mean = np.empty(v.shape)
+        if not _kernels.settle(self.v, q, v, dt, mean):
             raise PlantError(f"the simulation diverged at t = {self.t:.6f} s (non-finite state)")
-        self.mean_acceleration = (v - self.v) / dt
+        self.mean_acceleration = mean
         self.q, self.v = q, v
         self.t += dt
         return self.q.copy(), self.v.copy()
@@ -126,21 +171,30 @@ class Plant:
     def _euler(
         self, q: FloatArray, v: FloatArray, tau: FloatArray, w: FloatArray | None, h: float
     ) -> tuple[FloatArray, FloatArray]:
-        v1 = v + self.acceleration(q, v, tau, w) * h
-        return self.model.integrate(q, v1, h), v1
+        v1 = v + self._rhs(w)(q, v, tau) * h
+        return q + v1 * h, v1  # integrate(q, v1, h) for 1-DoF joints
 
     def _rk4(
         self, q: FloatArray, v: FloatArray, tau: FloatArray, w: FloatArray | None, h: float
     ) -> tuple[FloatArray, FloatArray]:
         # Stage velocities are tangent vectors at q (the model's joints are 1-DoF, so the
         # configuration space is a vector space and integrate(q, u, s) = q + s·u exactly).
-        f, integrate = self.acceleration, self.model.integrate
-        a1 = f(q, v, tau, w)
-        v2 = v + 0.5 * h * a1
-        a2 = f(integrate(q, v, 0.5 * h), v2, tau, w)
-        v3 = v + 0.5 * h * a2
-        a3 = f(integrate(q, v2, 0.5 * h), v3, tau, w)
-        v4 = v + h * a3
-        a4 = f(integrate(q, v3, h), v4, tau, w)
-        q1 = integrate(q, (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0, h)
-        return q1, v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        # With qs the stage configuration (one buffer, reused) and the kernels of _kernels:
+        #   a1 = f(q, v);                      v2 = v + h/2·a1
+        #   a2 = f(q + h/2·v, v2);             v3 = v + h/2·a2
+        #   a3 = f(q + h/2·v2, v3);            v4 = v + h·a3
+        #   a4 = f(q + h·v3, v4)
+        #   q1 = q + h·(v + 2 v2 + 2 v3 + v4)/6,  v1 = v + h/6·(a1 + 2 a2 + 2 a3 + a4)
+        f, stage = self._rhs(w), _kernels.stage
+        qs, v2, v3, v4 = self._qs, self._v2, self._v3, self._v4
+        half = 0.5 * h
+        a1 = f(q, v, tau)
+        stage(q, v, v, a1, half, qs, v2)
+        a2 = f(qs, v2, tau)
+        stage(q, v, v2, a2, half, qs, v3)
+        a3 = f(qs, v3, tau)
+        stage(q, v, v3, a3, h, qs, v4)
+        a4 = f(qs, v4, tau)
+        q1, v1 = np.empty(q.shape), np.empty(v.shape)
+        _kernels.combine(q, v, v2, v3, v4, a1, a2, a3, a4, h, q1, v1)
+        return q1, v1

@@ -125,6 +125,70 @@ def test_rk4_converges_at_fourth_order_and_euler_at_first(omega: np.ndarray | No
         assert 1.7 < coarse / fine < 2.3, euler
 
 
+# -- (b') the compiled step is the numpy formula, bit for bit -------------------------------
+
+
+def formula_step(model, q, v, tau, dt, omega=None, substeps=1, integrator="rk4"):
+    """The plant's step written out with the model's own forward dynamics, integrate and
+    numpy: what the plant computed before its RK4 arithmetic was compiled."""
+
+    def f(q, v):
+        a = model.forward_dynamics(q, v, tau)
+        if omega is not None:
+            _r, J, _jv = model.kinematics(q, v)
+            a = a + np.linalg.pinv(J) @ omega
+        return a
+
+    h = dt / substeps
+    for _ in range(substeps):
+        if integrator == "euler":
+            v = v + f(q, v) * h
+            q = model.integrate(q, v, h)
+            continue
+        a1 = f(q, v)
+        v2 = v + 0.5 * h * a1
+        a2 = f(model.integrate(q, v, 0.5 * h), v2)
+        v3 = v + 0.5 * h * a2
+        a3 = f(model.integrate(q, v2, 0.5 * h), v3)
+        v4 = v + h * a3
+        a4 = f(model.integrate(q, v3, h), v4)
+        q = model.integrate(q, (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0, h)
+        v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return q, v
+
+
+@pytest.mark.parametrize(
+    ("joints", "omega", "substeps", "integrator"),
+    [
+        (None, False, 1, "rk4"),
+        (None, True, 1, "rk4"),
+        (None, False, 3, "rk4"),
+        (None, False, 2, "euler"),
+        ("reversed", False, 1, "rk4"),  # not Pinocchio's joint order: through the model
+    ],
+)
+def test_step_gives_the_formulas_numbers_bit_for_bit(joints, omega, substeps, integrator) -> None:
+    base = puma()
+    model = (
+        RobotModel.from_name("puma560", joint_names=list(reversed(base.joint_names)))
+        if joints == "reversed"
+        else base
+    )
+    rng = np.random.default_rng(3)
+    q, v = rng.uniform(-1.0, 1.0, 6), rng.uniform(-1.0, 1.0, 6)
+    plant = Plant(model, q, v, substeps=substeps, integrator=integrator)
+    for _ in range(50):
+        tau = rng.uniform(-30.0, 30.0, 6)
+        w = rng.uniform(-1.0, 1.0, 3) if omega else None
+        q_want, v_want = formula_step(model, q, v, tau, 0.001, w, substeps, integrator)
+        q_got, v_got = plant.step(tau, 0.001, w)
+        np.testing.assert_array_equal(q_got, q_want)
+        np.testing.assert_array_equal(v_got, v_want)
+        np.testing.assert_array_equal(plant.mean_acceleration, (v_want - v) / 0.001)
+        q, v = q_want, v_want
+    assert np.max(np.abs(v)) > 0.1  # the arm moved
+
+
 # -- (c) energy ------------------------------------------------------------------------------
 
 
@@ -206,6 +270,8 @@ def test_mean_acceleration_is_the_velocity_change_over_the_step() -> None:
         ([0] * 6, [0.0, np.nan, 1.0], 0.001, "disturbance ω: values must be finite"),
         ([0] * 6, None, 0.0, "dt must be positive"),
         ([0] * 6, None, np.nan, "dt must be positive"),
+        ([0, 0, 1e9, 0, 0, 0], None, 0.001, "joint 3 torque 1e\\+09 Nm is beyond"),
+        ((0, 0, 0, 0, 0, np.nan), None, 0.001, "effort command: values must be finite"),
     ],
 )
 def test_unusable_commands_raise_plant_error_and_change_nothing(tau, omega, dt, match: str) -> None:
