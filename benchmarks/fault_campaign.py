@@ -18,8 +18,11 @@ largest distance between the reference the controller used and the path at that 
 stamp ("path off"); whether a joint left its angle or velocity limits or a command its torque
 limits; whether any process exited (other than the one killed) or a stream (joint states,
 reference, control records, commands) stayed silent for 10 s once the arm was back. For SIGSTOP
-also how old, at SIGCONT, the oldest joint state acted on after it was (a backlog would show
-the stop's length). The machine's load (``uptime``) is printed per fault, before and after.
+also how many records after SIGCONT answer a joint state that was older than the state
+timeout at SIGCONT, and how old the oldest was (a backlog would be many, up to the stop's
+length old; the one command the controller was computing when it was stopped is finished
+and sent after SIGCONT: at most one). The machine's load (``uptime``) is printed per fault,
+before and after.
 Exit status 1 if a requirement is missed (no command within 2 s of the restart, not back
 within 60 s, a bound exceeded, a crash or a silent stream). Under load the plant steps late
 and the arm tracks worse without any fault; the figures are the machine's as much as the
@@ -55,6 +58,7 @@ from node_suite import QOS_RELIABLE, wait_until  # noqa: E402
 FAULTS = (*NODES, "stop:rnn_controller")
 ON_PATH_M = 1e-3
 RESUME_S = 2.0  # the requirement: commands again within this of the restart
+STATE_TIMEOUT_S = 0.1  # the controller's state_timeout (its default, the scenario's)
 SILENT_S = 10.0  # a stream with nothing for this long (awaited) counts as a hang
 STREAMS = ("joint_states", "reference", "record", "commands")
 
@@ -75,6 +79,8 @@ class FaultResult:
     crashes: list[str] = field(default_factory=list)
     silent: list[str] = field(default_factory=list)
     acted_age_s: float | None = None  # SIGSTOP: oldest state acted on after SIGCONT
+    #: SIGSTOP: records after SIGCONT on states already older than the state timeout then
+    stale_acts: int = 0
     path_offset_m: float | None = None  # after the restart: max ‖r_d − path(stamp − epoch)‖
     load: str = ""
     t_restart: float = 0.0  # monotonic time of the restart (SIGCONT)
@@ -343,6 +349,7 @@ def _one_fault(
     if stop:  # how old at SIGCONT the oldest joint state acted on after it was
         stamps = [rec[3] for rec in recs if rec[0] - t0 <= 0.5]
         r.acted_age_s = max(0.0, cont_wall - min(stamps)) if stamps else None
+        r.stale_acts = sum(1 for st in stamps if cont_wall - st > STATE_TIMEOUT_S)
     r.crashes = [f"{n} exit {p.poll()}" for n, p in others.items() if p.poll() is not None]
     if suite.procs[name].poll() is not None:
         r.crashes.append(f"{name} (restarted) exit {suite.procs[name].poll()}")
@@ -393,7 +400,12 @@ HEADER = (
 
 
 def _row(r: FaultResult) -> str:
-    age = "" if r.acted_age_s is None else f"  (oldest state acted on {r.acted_age_s * 1e3:.0f} ms)"
+    age = (
+        ""
+        if r.acted_age_s is None
+        else f"  (states older than 0.1 s at SIGCONT acted on after it: {r.stale_acts}, "
+        f"the oldest {r.acted_age_s * 1e3:.0f} ms)"
+    )
     return (
         f"{r.fault:<28} {r.down_s:>4.1f}s {_fmt(r.first_command_s):>8} "
         f"{_fmt(r.first_control_s):>8} {r.level_m:>7.1e} m {_fmt(r.back_s):>8} "

@@ -108,7 +108,8 @@ def test_each_node_killed_and_restarted_then_the_controller_stopped(tmp_path: Pa
         assert r.first_control_s is not None and r.first_control_s <= start + RESUME_S, r
         assert r.back_s is not None, f"{r.fault}: not back under {r.level_m:.1e} m in 90 s"
     stop = res["faults"][-1]
-    assert stop.acted_age_s is not None and stop.acted_age_s < 0.5 * stop.down_s, stop
+    # at most the one command being computed when the process was stopped, then fresh states
+    assert stop.acted_age_s is not None and stop.stale_acts <= 1, stop
     # The restarted publisher resumes the path where it is: the reference the controller
     # acted on is the path at each state's stamp (a restart of the path would be ≈ 0.1 m off).
     for r in res["faults"]:
