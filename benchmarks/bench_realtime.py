@@ -5,11 +5,14 @@
         [--scenario scenarios/puma_butterfly.yaml]
 
 1. Real-time mode at 1 kHz for ``--duration`` s: the plant integrates on a wall-clock timer and
-   publishes ``/clock`` + ``/joint_states``; the controller acts on its 1 kHz timer. Printed from
-   the controller's own measurements (its last ``/diagnostics``): achieved timer rate, period
-   p50/p99/max and |period − 1 ms| p99, periods longer than 1.5 ms ("missed deadlines"),
-   state-receive→command-publish latency inside the controller; and from the plant: end-to-end
-   state-publish→command-receive latency.
+   publishes ``/clock`` + ``/joint_states``; the controller acts on each state as it arrives,
+   its timer the deadline (msgs_conventions.md, "Real-time"); the trajectory publisher sends a
+   horizon of 1 ms knots every ``horizon_period`` (10 ms). Printed from the controller's own
+   measurements (its last ``/diagnostics``): achieved command rate, period p50/p99/max and
+   |period − 1 ms| p99 (intervals between consecutive commands), periods longer than 1.5 ms
+   ("missed deadlines"), commands the deadline sent and states held, state-receive→
+   command-publish latency inside the controller; and from the plant: end-to-end
+   state-publish→command-receive latency; and the load average before and after.
 2. Lock-step mode over the scenario's duration: sim time / wall time (the plant's "done" line).
 
 Times are wall clock on whatever machine runs it; on a shared 2-core machine other load shows
@@ -131,6 +134,7 @@ def main() -> int:
     diag = Path(f"/tmp/bench_realtime_diag_{os.getpid()}.yaml")
 
     print(f"real-time run: {scenario.name}, {args.duration:g} s at 1 kHz ...", flush=True)
+    print("  load average before        " + " / ".join(f"{x:.2f}" for x in os.getloadavg()))
     t0 = time.monotonic()
     sched = f"SCHED_FIFO priority {args.sched_fifo}" if args.sched_fifo else "normal (CFS)"
     print(f"  scheduling: {sched}")
@@ -142,6 +146,7 @@ def main() -> int:
         log,
     )
     print(f"  wall {time.monotonic() - t0:.1f} s")
+    print("  load average after         " + " / ".join(f"{x:.2f}" for x in os.getloadavg()))
     if d:
         periods = int(d.get("periods", "0"))
         missed = int(d.get("missed_deadlines", "0"))
@@ -162,6 +167,11 @@ def main() -> int:
             f"  state rx → command tx      {d.get('latency_p50_us', '?')} µs median, "
             f"{d.get('latency_p99_us', '?')} µs p99 (inside the controller)"
         )
+        if "deadline_commands" in d:
+            print(
+                f"  sent by the deadline       {d['deadline_commands']} commands; "
+                f"{d.get('held_states', '0')} states held (a command < ½ period before)"
+            )
     else:
         print("  (no controller diagnostics received)")
     if m:

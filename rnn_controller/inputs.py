@@ -2,7 +2,9 @@
 
 - :class:`JointMap`: joint states matched by name (any order, extra joints ignored).
 - :class:`StampedBuffer`: reference / disturbance samples kept by stamp, looked up at the stamp
-  of the joint state the controller acts on (exactly, or from the latest earlier sample).
+  of the joint state the controller acts on (exactly, or from the samples around it).
+- :func:`hermite_reference`: r_d, ṙ_d, r̈_d between two knots (quintic Hermite), for
+  references published as a horizon of knots (real-time mode).
 - :class:`StaleMonitor`: whether the newest joint state is too old to control on.
 
 Stamps are integer nanoseconds on the node's clock.
@@ -18,7 +20,14 @@ from numpy.typing import NDArray
 
 from .errors import ControllerError
 
-__all__ = ["InputError", "JointMap", "StampedBuffer", "StaleMonitor", "advance_reference"]
+__all__ = [
+    "InputError",
+    "JointMap",
+    "StampedBuffer",
+    "StaleMonitor",
+    "advance_reference",
+    "hermite_reference",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -109,6 +118,13 @@ class StampedBuffer:
         s = self._stamps[i - 1]
         return s, self._data[s]
 
+    def earliest_after(self, stamp_ns: int) -> tuple[int, tuple[FloatArray, ...]] | None:
+        i = bisect.bisect_right(self._stamps, stamp_ns)
+        if i == len(self._stamps):
+            return None
+        s = self._stamps[i]
+        return s, self._data[s]
+
     def __len__(self) -> int:
         return len(self._stamps)
 
@@ -118,6 +134,34 @@ def advance_reference(
 ) -> tuple[FloatArray, ...]:
     """Second-order advance of a reference sample by ``dt`` [s] (constant r̈ over dt)."""
     return r + rd * dt + 0.5 * rdd * dt * dt, rd + rdd * dt, rdd
+
+
+def hermite_reference(
+    h: float,
+    before: tuple[FloatArray, ...],
+    after: tuple[FloatArray, ...],
+    dt: float,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """r_d, ṙ_d, r̈_d at ``dt`` [s] after a knot, from the knots (r, ṙ, r̈) ``before`` and
+    ``after`` ``h`` [s] apart: the quintic that matches position, velocity and acceleration at
+    both (C² across knots). Its error is at most h⁶/46080 · max|r⁽⁶⁾| in r_d (the Hermite
+    remainder at mid-interval), ≈ 1e-18 m for the paper's paths at 1 ms knots; at dt = 0 it
+    returns the first knot's values exactly."""
+    p0, v0, a0 = before
+    p1, v1, a1 = after
+    hv0, hv1 = h * v0, h * v1
+    h2a0, h2a1 = h * h * a0, h * h * a1
+    dp = p1 - p0
+    c3 = 10.0 * dp - 6.0 * hv0 - 4.0 * hv1 - 1.5 * h2a0 + 0.5 * h2a1
+    c4 = -15.0 * dp + 8.0 * hv0 + 7.0 * hv1 + 1.5 * h2a0 - h2a1
+    c5 = 6.0 * dp - 3.0 * (hv0 + hv1) - 0.5 * (h2a0 - h2a1)
+    s = dt / h
+    s2 = s * s
+    s3 = s2 * s
+    r = p0 + s * hv0 + s2 * (0.5 * h2a0) + s3 * (c3 + s * c4 + s2 * c5)
+    rd = (hv0 + s * h2a0 + s2 * (3.0 * c3 + s * 4.0 * c4 + s2 * 5.0 * c5)) / h
+    rdd = (h2a0 + s * (6.0 * c3 + s * 12.0 * c4 + s2 * 20.0 * c5)) / (h * h)
+    return r, rd, rdd
 
 
 class StaleMonitor:

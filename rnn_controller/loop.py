@@ -8,11 +8,21 @@ ros2_controllers' tests drive ``update()``: call ``on_state`` / ``on_reference``
 - **Lock-step** (``lockstep=True``): every valid joint state is queued and acted on as soon as
   the reference (and, if awaited, ω) with exactly its stamp is there; one command per state
   (the safe command for a state that cannot be used).
-- **Real-time**: ``on_tick`` (the node's timer at the control rate) acts on the newest state,
-  with the reference at that state's stamp (exact, or the latest earlier sample advanced by at
-  most ``reference_timeout_ns``); if no state is newer than ``state_timeout_ns``, or there is no
-  reference, it returns the safe command — blended in over ``blend_s`` and out again once
-  control has held for ``resume_ticks`` periods, so that a hiccup is no torque step.
+- **Real-time**: each valid joint state is acted on as it arrives (``on_state`` returns its
+  command), with the reference at that state's stamp (exact; else the quintic Hermite between
+  the knots around it when they are at most ``reference_timeout_ns`` apart; else the latest
+  earlier sample advanced by at most ``reference_timeout_ns``). ``on_tick`` is the deadline
+  (the node's timer, re-armed by every command): when no command has gone out for
+  ``deadline_periods`` control periods it sends one — the control command for a state not
+  answered yet, else the last command again while its state is still fresh, else the safe
+  command. **One command per period**, by this rule: a state is answered at once unless a
+  command went out less than half a period before (then it is kept as the newest state, for
+  the next state's or the deadline's command), and the deadline sends nothing when a command
+  went out within the last period — so the state and the timer never both answer one period,
+  consecutive commands are at least half a period apart and each state is answered at most
+  once. If no state is newer than ``state_timeout_ns``, or there is no reference, the command
+  is the safe one — blended in over ``blend_s`` and out again once control has held for
+  ``resume_ticks`` commands in a row, so that a hiccup is no torque step.
 
 Every command is finite and inside [τ⁻, τ⁺] (unless the configuration asks for an unclipped
 baseline): :meth:`Controller.step` and :meth:`Controller.safe_torque` guarantee it for what
@@ -31,7 +41,14 @@ from numpy.typing import NDArray
 
 from .config import ControllerConfig
 from .controller import Controller, ControlOutput, Reference
-from .inputs import InputError, JointMap, StaleMonitor, StampedBuffer, advance_reference
+from .inputs import (
+    InputError,
+    JointMap,
+    StaleMonitor,
+    StampedBuffer,
+    advance_reference,
+    hermite_reference,
+)
 from .qp import Status
 from .state_record import StatePacker
 
@@ -218,8 +235,12 @@ class Envelope:
         return ""
 
     def reference(self, r: FloatArray, rd: FloatArray, rdd: FloatArray) -> str:
-        if float(np.max(np.abs(r))) > self.reach or float(np.linalg.norm(r)) > self.reach:
-            where = ", ".join(f"{x:.4g}" for x in r)
+        """Why a reference sample (m,) or a horizon of them (K, m) is implausible, or ''."""
+        if float(np.max(np.abs(r))) > self.reach or (
+            float(np.max(np.linalg.norm(r, axis=-1))) > self.reach
+        ):
+            far = r if r.ndim == 1 else r[int(np.argmax(np.max(np.abs(r), axis=-1)))]
+            where = ", ".join(f"{x:.4g}" for x in far)
             return f"r_d [{where}] m is beyond the robot's reach ({self.reach:.3g} m)"
         if max(float(np.max(np.abs(rd))), float(np.max(np.abs(rdd)))) > self.max_rate:
             return f"ṙ_d or r̈_d beyond ±{self.max_rate:g}"
@@ -259,6 +280,7 @@ class ControlLoop:
         envelope: Envelope | None = None,
         blend_s: float = 0.05,
         resume_ticks: int = 10,
+        deadline_periods: float = 1.5,
     ) -> None:
         self.controller = controller
         self.model = controller.model
@@ -287,6 +309,8 @@ class ControlLoop:
             "callback_errors": 0,
             "implausible": 0,
             "safe_episodes": 0,
+            "deadline_commands": 0,
+            "held_states": 0,
         }
         self.health = Health(int(diagnostics_window_ns), monotonic_ns)
         self.timing = Timing(self.config.dt)
@@ -298,6 +322,16 @@ class ControlLoop:
         self._safe_weight = 0.0
         self._fresh = 0
         self._last_control: FloatArray | None = None
+        # real-time: the command rule (module doc)
+        self.period_ns = int(round(self.config.dt * 1e9))
+        if not deadline_periods > 1.0:
+            raise ValueError(f"deadline_periods must be > 1, got {deadline_periods}")
+        self.deadline_ns = int(round(deadline_periods * self.period_ns))
+        self._last_cmd: Command | None = None
+        self._last_cmd_ns: int | None = None
+        self._unanswered = False  # the newest state has had no command yet
+        #: real-time: answer states at all (the node arms the loop once it runs)
+        self.armed = True
         #: called with True when the reported level rises (the shell publishes at once).
         self.on_level_rise: Callable[[], None] = lambda: None
 
@@ -332,9 +366,50 @@ class ControlLoop:
             if self.lockstep:
                 self.pending.append(self.latest)
                 return self._drain()
-            return []
+            self._unanswered = True
         except Exception as exc:  # nothing from a topic may stop control
             return self._failed("joint state", exc, self.lockstep)
+        if not self.armed:
+            return []
+        last = self._last_cmd_ns
+        if last is not None and now_ns - last < self.period_ns // 2:
+            self.counts["held_states"] += 1  # this period has its command already
+            return []
+        return [self._send(self._period_command(now_ns), now_ns)]
+
+    def on_references(
+        self,
+        stamps_ns: Sequence[int],
+        r: FloatArray,
+        rd: FloatArray,
+        rdd: FloatArray,
+    ) -> list[Command]:
+        """A horizon of reference knots: (K,) stamps, (K, m) r_d, ṙ_d, r̈_d. Checked as a
+        whole: one implausible knot drops the message."""
+        try:
+            r, rd, rdd = (np.asarray(a, dtype=np.float64) for a in (r, rd, rdd))
+            k = len(stamps_ns)
+            if k == 0 or any(a.ndim != 2 or a.shape[0] != k for a in (r, rd, rdd)):
+                raise InputError(
+                    f"a horizon needs (K, m) r_d, ṙ_d, r̈_d for its {k} stamps, got "
+                    f"{r.shape}, {rd.shape}, {rdd.shape}"
+                )
+            if not (
+                np.all(np.isfinite(r)) and np.all(np.isfinite(rd)) and np.all(np.isfinite(rdd))
+            ):
+                raise InputError("horizon has non-finite values")
+            why = self.envelope.reference(r, rd, rdd)
+            if not why and not self.lockstep:
+                why = self._ahead(int(max(stamps_ns)))
+            if why:
+                self.counts["implausible"] += 1
+                raise InputError(why)
+            for i, stamp in enumerate(stamps_ns):
+                self.refs.put(int(stamp), r[i], rd[i], rdd[i])
+        except InputError as exc:
+            self.dropped_sample("/reference", exc)
+            return []
+        return self._drain() if self.lockstep else []
 
     def on_reference(
         self, stamp_ns: int, r: FloatArray, rd: FloatArray, rdd: FloatArray
@@ -405,24 +480,58 @@ class ControlLoop:
         self.counts["dropped_samples"] += 1
         self.log.error(f"dropped {topic} sample: {reason}", throttle_duration_sec=1.0)
 
-    def on_tick(self, now_ns: int) -> Command:
-        """Real-time deadline at ``now_ns`` (node clock): the command for this period, blended
-        (see :meth:`_blend`) so that entering or leaving the safe command is no torque step."""
+    def on_tick(self, now_ns: int) -> Command | None:
+        """Real-time deadline at ``now_ns`` (node clock): None if a command went out within
+        the last period (it is this period's); otherwise the deadline's command (module doc):
+        for a state not answered yet its control command, else the last command again while
+        its state is fresh, else the safe command — blended (:meth:`_blend`)."""
+        self._last_now_ns = now_ns
+        last = self._last_cmd_ns
+        if last is not None and now_ns - last < self.period_ns:
+            return None
+        self.counts["deadline_commands"] += 1
+        prev = self._last_cmd
+        if (
+            not self._unanswered
+            and prev is not None
+            and not prev.safe
+            and self.latest is not None
+            and not self.stale.stale(now_ns)
+        ):
+            return self._send(prev, now_ns)  # its state is the newest and still fresh
+        return self._send(self._period_command(now_ns), now_ns)
+
+    def _period_command(self, now_ns: int) -> Command:
+        """The command on the newest state, blended; nothing raised escapes."""
         try:
             cmd = self._tick(now_ns)
         except Exception as exc:  # a failing period still gets the safe command
             cmd = self._failed("control period", exc, True)[0]
-        return self._blend(cmd)
+        self._unanswered = False
+        try:
+            return self._blend(cmd, now_ns)
+        except Exception as exc:  # the blend's safe torque failed: the safe command's guard
+            return self._failed("blending", exc, True)[0]
 
-    def _blend(self, cmd: Command) -> Command:
+    def _send(self, cmd: Command, now_ns: int) -> Command:
+        """Book a real-time command as sent at ``now_ns`` (the period's command)."""
+        self._last_cmd, self._last_cmd_ns = cmd, now_ns
+        self.timing.tick(self._mono())
+        return cmd
+
+    def _blend(self, cmd: Command, now_ns: int | None = None) -> Command:
         """τ = (1 − a)·τ_control + a·τ_safe, with a ramping to 1 over ``blend_ns`` while the
         safe command is due and back to 0 once control has resumed for ``resume_ticks``
-        periods in a row (hysteresis: one late state does not toggle it). τ_control is the
-        last controlled command while the safe one is due. A convex mix of two commands inside
-        [τ⁻, τ⁺] stays inside. ``blend_ns = 0``: no blending."""
+        commands in a row (hysteresis: one late state does not toggle it); a moves by the time
+        since the previous command (at most ``deadline_periods`` periods) over ``blend_ns``.
+        τ_control is the last controlled command while the safe one is due. A convex mix of
+        two commands inside [τ⁻, τ⁺] stays inside. ``blend_ns = 0``: no blending."""
         if self.blend_ns <= 0:
             return cmd
-        step = self.config.dt * 1e9 / self.blend_ns
+        elapsed = self.period_ns
+        if now_ns is not None and self._last_cmd_ns is not None:
+            elapsed = min(max(now_ns - self._last_cmd_ns, 0), self.deadline_ns)
+        step = elapsed / self.blend_ns
         if cmd.safe:
             self._fresh = 0
             if self._safe_weight == 0.0:
@@ -455,7 +564,6 @@ class ControlLoop:
     # -- acting ------------------------------------------------------------------------------
     def _tick(self, now_ns: int) -> Command:
         self._last_now_ns = now_ns
-        self.timing.tick(self._mono())
         if self.latest is None or self.stale.stale(now_ns):
             self.counts["stale"] += 1
             self._problem(
@@ -518,6 +626,13 @@ class ControlLoop:
         hit = self.refs.latest_at_or_before(stamp)
         if hit is None or stamp - hit[0] > self.ref_timeout_ns:
             return None
+        nxt = self.refs.earliest_after(stamp)
+        if nxt is not None and nxt[0] - hit[0] <= self.ref_timeout_ns:  # between two knots
+            return Reference(
+                *hermite_reference(
+                    (nxt[0] - hit[0]) * 1e-9, hit[1], nxt[1], (stamp - hit[0]) * 1e-9
+                )
+            )
         r, rd, rdd = hit[1]
         return Reference(*advance_reference(r, rd, rdd, (stamp - hit[0]) * 1e-9))
 

@@ -223,6 +223,8 @@ class RnnControllerNode(Awaits):
             log=self.log,
         )
         self.loop.on_level_rise = self._on_level_rise
+        self.loop.armed = self.lockstep  # real-time: states are answered once the node runs
+        self.timer: Any = None
         self.use_omega = self.loop.use_omega
         self.need_omega = self.loop.await_omega
         # Live tuning: a set is vetted with the start-up rules, then applied between two
@@ -352,8 +354,9 @@ class RnnControllerNode(Awaits):
         msg = self.String()
         msg.data = json.dumps(self.meta)
         self.config_pub.publish(msg)
-        if not self.lockstep:
-            self.timer = self.node.create_timer(self.config.dt, self.on_timer)
+        if not self.lockstep:  # the deadline (re-armed by every command: loop module doc)
+            self.timer = self.node.create_timer(self.loop.deadline_ns * 1e-9, self.on_timer)
+            self.loop.armed = True
         self.diag_timer = self.node.create_timer(1.0, self.publish_diagnostics)
         self.started = True
         self.loop.health.phase("running")
@@ -386,16 +389,27 @@ class RnnControllerNode(Awaits):
 
     def on_reference(self, msg: Any) -> None:
         try:
-            pt = msg.points[0]
             m = self.model.m
-            r = _vec(pt.transforms[0].translation, m)
-            rd = _vec(pt.velocities[0].linear, m)
-            rdd = _vec(pt.accelerations[0].linear, m)
             stamp = stamp_ns(msg.header.stamp)
+            points = msg.points
+            if len(points) > 1:  # a horizon: knots at stamp + time_from_start
+                stamps = [stamp + stamp_ns(p.time_from_start) for p in points]
+                r = np.array([_vec(p.transforms[0].translation, m) for p in points])
+                rd = np.array([_vec(p.velocities[0].linear, m) for p in points])
+                rdd = np.array([_vec(p.accelerations[0].linear, m) for p in points])
+            else:
+                pt = points[0]
+                r = _vec(pt.transforms[0].translation, m)
+                rd = _vec(pt.velocities[0].linear, m)
+                rdd = _vec(pt.accelerations[0].linear, m)
         except Exception as exc:  # malformed sample: dropped, never raised
             self.loop.dropped_sample("/reference", exc)
             return
-        for cmd in self.loop.on_reference(stamp, r, rd, rdd):
+        if len(points) > 1:
+            cmds = self.loop.on_references(stamps, r, rd, rdd)
+        else:
+            cmds = self.loop.on_reference(stamp, r, rd, rdd)
+        for cmd in cmds:
             self._publish(cmd)
 
     def on_disturbance(self, msg: Any) -> None:
@@ -409,12 +423,16 @@ class RnnControllerNode(Awaits):
             self._publish(cmd)
 
     def on_timer(self) -> None:
-        self._publish(self.loop.on_tick(self._now()))
+        cmd = self.loop.on_tick(self._now())
+        if cmd is not None:
+            self._publish(cmd)
 
     def _publish(self, cmd: Command) -> None:
         msg = float64_multi_array_from_numpy(self.Float64MultiArray, cmd.tau)
         msg.layout = self.cmd_layout
         self.cmd_pub.publish(msg)
+        if self.timer is not None:
+            self.timer.reset()  # the deadline counts from this command
         if cmd.record is not None:
             rec = float64_multi_array_from_numpy(self.Float64MultiArray, cmd.record)
             rec.layout = self.state_layout

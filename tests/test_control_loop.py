@@ -11,9 +11,11 @@ from plant_sim.plant import Plant, PlantError
 from plant_sim.stepper import PlantStepper, Step
 from rnn_controller.config import ControllerConfig
 from rnn_controller.controller import Controller, Reference
+from rnn_controller.inputs import hermite_reference
 from rnn_controller.loop import Command, ControlLoop, Health
 from rnn_controller.state_record import parse_state_record
 from robot_model import RobotModel
+from trajectory_publisher.paths import make_path
 
 NAMES = [f"joint{i}" for i in range(1, 7)]
 
@@ -72,20 +74,105 @@ def test_a_state_that_cannot_be_used_gets_the_safe_command_and_an_error_level(
     assert level == 2 and "dropped joint state" in message and values["dropped_states"] == "1"
 
 
-def test_realtime_tick_controls_on_fresh_states_and_is_safe_when_stale(puma: RobotModel) -> None:
+def _tick(loop: ControlLoop, now_ns: int) -> Command:
+    cmd = loop.on_tick(now_ns=now_ns)
+    assert cmd is not None, "the deadline sent nothing"
+    return cmd
+
+
+def test_realtime_controls_on_fresh_states_and_is_safe_when_stale(puma: RobotModel) -> None:
     loop = _loop(puma, lockstep=False)
     q = np.full(6, 0.2)
-    assert loop.on_tick(now_ns=0).safe  # nothing yet
+    assert _tick(loop, 0).safe  # nothing yet
     loop.on_reference(0, puma.forward_kinematics(q), np.zeros(3), np.zeros(3))
-    loop.on_state(1_000_000, NAMES, q, np.zeros(6), now_ns=1_000_000)
-    cmd = loop.on_tick(now_ns=2_000_000)  # reference advanced 1 ms to the state's stamp
-    assert not cmd.safe and np.all(np.abs(cmd.tau) <= puma.limits.effort)
-    assert loop.on_tick(now_ns=1_000_000 + 60_000_000).safe  # 60 ms > state_timeout
+    (cmd,) = loop.on_state(1_000_000, NAMES, q, np.zeros(6), now_ns=1_000_000)
+    assert not cmd.safe and np.all(np.abs(cmd.tau) <= puma.limits.effort)  # ref advanced 1 ms
+    assert _tick(loop, 1_000_000 + 60_000_000).safe  # 60 ms > state_timeout
     assert loop.counts["stale"] == 2
     # A state 200 ms after the last reference sample: beyond reference_timeout → safe.
-    loop.on_state(200_000_000, NAMES, q, np.zeros(6), now_ns=200_000_000)
-    assert loop.on_tick(now_ns=200_500_000).safe
+    (cmd,) = loop.on_state(200_000_000, NAMES, q, np.zeros(6), now_ns=200_000_000)
+    assert cmd.safe
     assert loop.diagnostics()[0] == 1
+
+
+def _streaming_loop(puma: RobotModel) -> tuple[ControlLoop, Controller, np.ndarray]:
+    loop = _loop(puma, lockstep=False)
+    twin = Controller(puma, loop.config)
+    return loop, twin, np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
+
+
+def test_realtime_answers_each_state_as_it_arrives_and_the_timer_adds_nothing(
+    puma: RobotModel,
+) -> None:
+    """The command for a state is computed in its own callback, on the controller the
+    lock-step path uses, and a deadline inside the period it opened sends nothing."""
+    loop, twin, q = _streaming_loop(puma)
+    rng = np.random.default_rng(3)
+    for k in range(1, 40):
+        t = k * 1_000_000 + int(rng.integers(-200_000, 200_000))  # jittered arrivals
+        r = puma.forward_kinematics(q) + 0.01
+        loop.on_reference(t, r, np.zeros(3), np.zeros(3))
+        v = rng.uniform(-0.2, 0.2, 6)
+        out = loop.on_state(t, NAMES, q, v, now_ns=t)
+        assert len(out) == 1 and not out[0].safe
+        want = twin.step(t * 1e-9, q, v, Reference(r, np.zeros(3), np.zeros(3)), None).tau
+        np.testing.assert_array_equal(out[0].tau, want)
+        assert loop.on_tick(now_ns=t + 400_000) is None  # the period has its command
+    assert loop.counts["deadline_commands"] == 0 and loop.counts["instants"] == 39
+    assert loop.diagnostics()[2]["periods"] == "38"  # one timed command per state
+
+
+def test_realtime_deadline_resends_the_last_command_while_fresh_then_goes_safe(
+    puma: RobotModel,
+) -> None:
+    loop, _twin, q = _streaming_loop(puma)
+    loop.on_reference(0, puma.forward_kinematics(q) + 0.05, np.zeros(3), np.zeros(3))
+    (first,) = loop.on_state(0, NAMES, q, np.zeros(6), now_ns=0)
+    # The stream goes silent: the timer fires every deadline (1.5 periods) after a command.
+    t, cmds = 0, []
+    while t < 80_000_000:
+        t += loop.deadline_ns
+        cmds.append(_tick(loop, t))
+    fresh = [c for c, k in zip(cmds, range(len(cmds))) if (k + 1) * loop.deadline_ns <= 50_000_000]
+    assert all(c is first for c in fresh)  # the same command, its state still fresh
+    assert loop.counts["instants"] == 1 and loop.counts["deadline_commands"] == len(cmds)
+    assert cmds[-1].safe and loop.counts["safe_episodes"] == 1
+    for c in cmds:
+        assert np.all(np.abs(c.tau) <= puma.limits.effort)
+
+
+def test_realtime_a_state_right_after_a_command_is_held_for_the_next_one(
+    puma: RobotModel,
+) -> None:
+    """Never two commands within half a period: a state that arrives just after the
+    deadline's command is kept, and the next command (here the deadline's) acts on it."""
+    loop, twin, q = _streaming_loop(puma)
+    r = puma.forward_kinematics(q) + 0.02
+    for t in (0, 1_000_000, 2_000_000):
+        loop.on_reference(t, r, np.zeros(3), np.zeros(3))
+    loop.on_state(0, NAMES, q, np.zeros(6), now_ns=0)
+    late = _tick(loop, 1_500_000)  # the state due at 1 ms is late: the last command again
+    assert loop.counts["instants"] == 1 and late.record is not None
+    v = np.full(6, 0.05)
+    assert loop.on_state(1_000_000, NAMES, q, v, now_ns=1_700_000) == []  # 0.2 ms after
+    assert loop.counts["held_states"] == 1
+    assert loop.on_tick(now_ns=2_000_000) is None  # within the period of the last command
+    cmd = _tick(loop, 3_000_000)  # the deadline acts on the held state
+    rec = parse_state_record(loop.packer.layout, cmd.record)
+    assert rec["stamp_ns"][0] == 1_000_000 and np.array_equal(rec["qd"], v)
+    twin.step(0.0, q, np.zeros(6), Reference(r, np.zeros(3), np.zeros(3)), None)
+    want = twin.step(1e-3, q, v, Reference(r, np.zeros(3), np.zeros(3)), None).tau
+    np.testing.assert_array_equal(cmd.tau, want)
+
+
+def test_realtime_states_before_the_node_runs_are_kept_not_answered(puma: RobotModel) -> None:
+    loop, _twin, q = _streaming_loop(puma)
+    loop.armed = False
+    loop.on_reference(0, puma.forward_kinematics(q), np.zeros(3), np.zeros(3))
+    assert loop.on_state(0, NAMES, q, np.zeros(6), now_ns=0) == []
+    loop.armed = True
+    cmd = _tick(loop, 1_000_000)  # the first deadline acts on it
+    assert not cmd.safe and loop.counts["instants"] == 1
 
 
 def test_nothing_raised_inside_an_instant_escapes(puma: RobotModel) -> None:
@@ -97,9 +184,10 @@ def test_nothing_raised_inside_an_instant_escapes(puma: RobotModel) -> None:
     loop.controller.step = boom  # type: ignore[method-assign]
     q = np.zeros(6)
     loop.on_reference(0, puma.forward_kinematics(q), np.zeros(3), np.zeros(3))
-    loop.on_state(0, NAMES, q, np.zeros(6), now_ns=0)
-    cmd = loop.on_tick(now_ns=1_000)
+    (cmd,) = loop.on_state(0, NAMES, q, np.zeros(6), now_ns=0)
     assert cmd.safe and loop.counts["callback_errors"] == 1 and np.all(np.isfinite(cmd.tau))
+    cmd = _tick(loop, 1_500_000)  # the deadline: no command to repeat, computes: fails again
+    assert cmd.safe and loop.counts["callback_errors"] == 2 and np.all(np.isfinite(cmd.tau))
 
 
 def test_the_controller_torque_is_inside_the_limits_before_the_final_clip(puma: RobotModel) -> None:
@@ -253,17 +341,16 @@ def test_finite_but_absurd_joint_states_are_dropped_not_acted_on(
     puma: RobotModel, bad: str
 ) -> None:
     loop, q = _tracking_loop(puma)
-    loop.on_state(1_000_000, NAMES, q, np.zeros(6), now_ns=1_000_000)
-    good = loop.on_tick(now_ns=1_500_000)
+    (good,) = loop.on_state(1_000_000, NAMES, q, np.zeros(6), now_ns=1_000_000)
     qb, vb = q.copy(), np.zeros(6)
     if bad == "velocity":
         vb[1] = 1e308
     else:
         qb[2] = 27.8
-    loop.on_state(2_000_000, NAMES, qb, vb, now_ns=2_000_000)
+    assert loop.on_state(2_000_000, NAMES, qb, vb, now_ns=2_000_000) == []
     assert loop.counts["implausible"] == 1 and loop.counts["dropped_states"] == 1
     assert loop.latest is not None and loop.latest[0] == 1_000_000  # still the good one
-    cmd = loop.on_tick(now_ns=2_500_000)
+    cmd = _tick(loop, 2_500_000)
     assert not cmd.safe and np.all(np.abs(cmd.tau) <= 40.0)
     np.testing.assert_allclose(cmd.tau, good.tau, atol=5.0)  # acted on the last good state
     level, message, _ = loop.diagnostics()
@@ -299,7 +386,7 @@ def test_references_beyond_reach_or_far_ahead_are_dropped(puma: RobotModel) -> N
     loop.on_reference(2**62, np.zeros(3) + 0.3, np.zeros(3), np.zeros(3))
     loop.on_disturbance(1_000_000, np.array([1e308, 0.0, 0.0]))
     assert loop.counts["implausible"] == 3 and len(loop.refs) == 0 and len(loop.omegas) == 0
-    assert loop.on_tick(now_ns=1_500_000).safe  # no usable reference: safe, not 1e308
+    assert _tick(loop, 2_000_000).safe  # no usable reference: safe, not 1e308
 
 
 def test_realtime_stepper_brakes_by_default_once_the_command_is_stale() -> None:
@@ -342,12 +429,15 @@ def test_entering_and_leaving_the_safe_command_is_blended_with_hysteresis(puma: 
     taus = []
 
     def tick(fresh: bool) -> Command:
+        """One period: a state answered at once, or the silent stream's deadline."""
         nonlocal t
-        t += 1_000_000
         if fresh:
+            t += 1_000_000
             loop.on_reference(t, r + 0.05, np.zeros(3), np.zeros(3))
-            loop.on_state(t, NAMES, q, np.zeros(6), now_ns=t)
-        cmd = loop.on_tick(now_ns=t)
+            (cmd,) = loop.on_state(t, NAMES, q, np.zeros(6), now_ns=t)
+        else:
+            t += 1_000_000
+            cmd = _tick(loop, t)
         taus.append(cmd.tau)
         return cmd
 
@@ -385,3 +475,56 @@ def test_the_plant_refuses_an_absurd_but_finite_torque_and_keeps_its_state() -> 
         st.on_command([1e308, 0, 0, 0])
     assert st.ignored == 1 and st.k == 0 and np.all(np.isfinite(st.plant.q))
     assert st.on_command([150.0, 0, 0, 0]) is Step.STEPPED  # 75× the limit: a baseline's command
+
+
+# -- references as a horizon of knots (real-time) ----------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["butterfly", "circle", "triangle"])
+def test_a_horizon_of_1ms_knots_gives_the_papers_paths_to_1e_9_m_between_knots(name: str) -> None:
+    """Quintic Hermite from r, ṙ, r̈ at 1 ms knots, over the whole path (20 s), at the
+    middle of every interval and at random points: r_d within 1e-9 m of the path (and ṙ_d,
+    r̈_d close); at a knot itself the knot's r_d exactly (the controller takes the
+    knot's own sample there: next test)."""
+    path = make_path(name)
+    h = 1e-3
+    ts = np.arange(20_001) * h
+    r, rd, rdd = path.sample(ts)
+    rng = np.random.default_rng(1)
+    for frac in (np.full((ts.size - 1, 1), 0.5), rng.uniform(0, 1, (ts.size - 1, 1))):
+        dt = frac * h
+        got = hermite_reference(h, (r[:-1], rd[:-1], rdd[:-1]), (r[1:], rd[1:], rdd[1:]), dt)
+        want = path.sample(ts[:-1] + dt[:, 0])
+        assert np.max(np.linalg.norm(got[0] - want[0], axis=1)) <= 1e-9
+        assert np.max(np.abs(got[1] - want[1])) <= 1e-9
+        assert np.max(np.abs(got[2] - want[2])) <= 1e-8
+    at = hermite_reference(h, (r[:-1], rd[:-1], rdd[:-1]), (r[1:], rd[1:], rdd[1:]), 0.0)
+    np.testing.assert_array_equal(at[0], r[:-1])
+
+
+def test_the_controller_evaluates_a_horizon_at_each_states_stamp(puma: RobotModel) -> None:
+    """Knots 1 ms apart in one message: a state on a knot gets that knot exactly, a state
+    between two knots the Hermite value (within 1e-9 m of the path)."""
+    loop, _twin, q = _streaming_loop(puma)
+    path = make_path("butterfly")
+    stamps = np.arange(21) * 1_000_000
+    r, rd, rdd = path.sample(stamps * 1e-9)
+    assert loop.on_references(list(stamps), r, rd, rdd) == []
+    assert len(loop.refs) == 21
+    for t in (3_000_000, 3_600_000, 7_250_000):
+        (cmd,) = loop.on_state(t, NAMES, q, np.zeros(6), now_ns=t)
+        rec = parse_state_record(loop.packer.layout, cmd.record)
+        k, off = divmod(t, 1_000_000)
+        if off == 0:
+            np.testing.assert_array_equal(rec["r_d"], r[k])
+        else:
+            assert np.linalg.norm(rec["r_d"] - path(t * 1e-9).r) <= 1e-9
+
+
+def test_an_implausible_knot_drops_the_whole_horizon(puma: RobotModel) -> None:
+    loop, _twin, _q = _streaming_loop(puma)
+    r = np.full((5, 3), 0.3)
+    r[3] = 1e308
+    loop.on_references([0, 1, 2, 3, 4], r, np.zeros((5, 3)), np.zeros((5, 3)))
+    loop.on_references([0, 1], np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)))
+    assert len(loop.refs) == 0 and loop.counts["dropped_samples"] == 2

@@ -624,3 +624,42 @@ def test_rnn_record_help_prints_usage_and_starts_nothing() -> None:
     )
     assert p.returncode == 0 and p.stderr == ""
     assert p.stdout.startswith("usage: rnn-record [--ros-args")
+
+
+def test_realtime_references_come_as_a_horizon_of_1ms_knots_every_10ms() -> None:
+    """Real-time: one /reference message per horizon_period (10 ms) with the path at 21 knots
+    1 ms apart (time_from_start), covering two periods; lock-step keeps one point."""
+    from ros2_runtime.convert import stamp_to_ns
+
+    with runtime():
+        nodes, objs = make_suite(
+            scenario_args("puma_butterfly", "-p", "lockstep:=false", "-p", "path_preview:=0.0"),
+            which=("trajectory_publisher",),
+        )
+        tp = objs["trajectory_publisher"]
+        spy = rt.create_node("spy")
+        refs = Collector(spy, "trajectory_msgs/msg/MultiDOFJointTrajectory", "/reference")
+        start_nodes([tp], nodes + [spy], timeout=20)
+        assert wait_until(lambda: len(refs.msgs) >= 5, nodes + [spy], 10)
+    stamps = []
+    for msg in refs.msgs[:5]:
+        t0 = stamp_to_ns(msg.header.stamp)
+        stamps.append(t0)
+        offsets = [stamp_to_ns(p.time_from_start) for p in msg.points]
+        assert offsets == [k * 1_000_000 for k in range(21)]
+        r, rd, rdd = tp.path.sample((t0 - tp.grid.origin_ns + np.array(offsets)) * 1e-9)
+        got = np.array(
+            [[getattr(p.transforms[0].translation, c) for c in "xyz"] for p in msg.points]
+        )
+        acc = np.array([[getattr(p.accelerations[0].linear, c) for c in "xyz"] for p in msg.points])
+        np.testing.assert_array_equal(got, r)
+        np.testing.assert_array_equal(acc, rdd)
+    # Each message covers the next publication period even when the timer is late by one.
+    assert all(b - a < 20_000_000 for a, b in zip(stamps, stamps[1:]))
+    with runtime(), pytest.raises(ValueError, match="whole number of knots"):
+        make_suite(
+            scenario_args(
+                "puma_butterfly", "-p", "lockstep:=false", "-p", "horizon_period:=0.0105"
+            ),
+            which=("trajectory_publisher",),
+        )

@@ -1,7 +1,10 @@
 """ROS 2 node ``trajectory_publisher``: publishes r_d, ṙ_d, r̈_d of the configured path on
 ``/reference`` (trajectory_msgs/MultiDOFJointTrajectory, msgs_conventions.md), stamped, at
 ``publish_rate_hz`` on the node's clock. In lock-step mode: one sample per ``/clock`` value on
-its period grid (t = 0 included); otherwise a timer.
+its period grid (t = 0 included); otherwise a timer — and, with ``horizon_period`` > 0 (the
+default), one message every ``horizon_period`` carrying the knots of the next two such periods,
+1/``publish_rate_hz`` apart (``time_from_start``), which the controller interpolates at its
+states' stamps (fewer messages and wake-ups at 1 kHz).
 
     trajectory_publisher --ros-args --params-file scenarios/puma_butterfly.yaml
     trajectory_publisher --help
@@ -52,6 +55,15 @@ SCHEMA = Schema(
         ),
         Spec("publish_rate_hz", 1000.0, "Hz", "samples per second", read_only=True, **_POS),
         Spec(
+            "horizon_period",
+            0.01,
+            "s",
+            "real-time only: one message per this period with the knots (1/publish_rate_hz "
+            "apart) of the next two periods; 0: one sample per message at publish_rate_hz",
+            low=0.0,
+            read_only=True,
+        ),
+        Spec(
             "lockstep",
             True,
             "",
@@ -93,8 +105,11 @@ SCHEMA = Schema(
 PARAMETERS: dict[str, Any] = {s.name: s.default for s in SCHEMA}
 
 
-def fill_reference(msg: Any, t_ns: int, r, rd, rdd, types: dict[str, type]) -> Any:
-    """Fill a MultiDOFJointTrajectory with one sample (planar paths: z = 0)."""
+def fill_reference(
+    msg: Any, t_ns: int, r, rd, rdd, types: dict[str, type], knot_ns: int = 0
+) -> Any:
+    """Fill a MultiDOFJointTrajectory with one sample (planar paths: z = 0), or, given (K, dim)
+    arrays, with K points ``knot_ns`` apart (``time_from_start`` = k·knot_ns)."""
 
     def vec(v, x):
         v.x = float(x[0])
@@ -102,19 +117,27 @@ def fill_reference(msg: Any, t_ns: int, r, rd, rdd, types: dict[str, type]) -> A
         v.z = float(x[2]) if len(x) > 2 else 0.0
         return v
 
+    def point(r, rd, rdd, k):
+        pt = types["point"]()
+        tf = types["transform"]()
+        vec(tf.translation, r)
+        vel = types["twist"]()
+        vec(vel.linear, rd)
+        acc = types["twist"]()
+        vec(acc.linear, rdd)
+        pt.transforms = [tf]
+        pt.velocities = [vel]
+        pt.accelerations = [acc]
+        if k:
+            set_stamp(pt.time_from_start, k * knot_ns)
+        return pt
+
     set_stamp(msg.header.stamp, t_ns)
     msg.joint_names = ["tip"]
-    pt = types["point"]()
-    tf = types["transform"]()
-    vec(tf.translation, r)
-    vel = types["twist"]()
-    vec(vel.linear, rd)
-    acc = types["twist"]()
-    vec(acc.linear, rdd)
-    pt.transforms = [tf]
-    pt.velocities = [vel]
-    pt.accelerations = [acc]
-    msg.points = [pt]
+    if np.ndim(r) == 2:
+        msg.points = [point(r[k], rd[k], rdd[k], k) for k in range(len(r))]
+    else:
+        msg.points = [point(r, rd, rdd, 0)]
     return msg
 
 
@@ -125,6 +148,18 @@ class TrajectoryPublisherNode:
         self.path: Path = path_from_params(p, p["base_dir"])
         rate = float(p["publish_rate_hz"])
         self.period_ns = int(round(1e9 / rate))
+        self.knots, grid_ns = 1, self.period_ns
+        horizon = float(p["horizon_period"])
+        if horizon > 0 and not bool(p["lockstep"]):
+            per = horizon * rate
+            if abs(per - round(per)) > 1e-6 or round(per) < 1:
+                raise ValueError(
+                    f"parameter 'horizon_period' ({horizon:g} s) must be a whole number of "
+                    f"knots 1/publish_rate_hz = {1 / rate:g} s apart"
+                )
+            grid_ns = int(round(per)) * self.period_ns
+            self.knots = 2 * int(round(per)) + 1  # covers two publication periods
+        self.knot_offsets = np.arange(self.knots) * self.period_ns
         self.types = {
             "msg": rt.get_message_type("trajectory_msgs/msg/MultiDOFJointTrajectory"),
             "point": rt.get_message_type("trajectory_msgs/msg/MultiDOFJointTrajectoryPoint"),
@@ -138,7 +173,7 @@ class TrajectoryPublisherNode:
             node,
             self.pub,
             node.resolve_topic_name("reference"),
-            self.period_ns,
+            grid_ns,
             self.publish_at,
             bool(p["lockstep"]),
             epoch_ns=int(round(float(p["epoch"]) * 1e9)),
@@ -179,8 +214,14 @@ class TrajectoryPublisherNode:
         return msg
 
     def publish_at(self, t_ns: int, t: float) -> None:
-        s = self.path(t)
-        self.pub.publish(fill_reference(self.types["msg"](), t_ns, s.r, s.rd, s.rdd, self.types))
+        if self.knots == 1:
+            s = self.path(t)
+            msg = fill_reference(self.types["msg"](), t_ns, s.r, s.rd, s.rdd, self.types)
+        else:
+            since = t_ns - self.grid.origin_ns  # t of knot 0 [ns]; before t = 0: the start
+            r, rd, rdd = self.path.sample(np.maximum(since + self.knot_offsets, 0) * 1e-9)
+            msg = fill_reference(self.types["msg"](), t_ns, r, rd, rdd, self.types, self.period_ns)
+        self.pub.publish(msg)
         self.published += 1
 
 
