@@ -12,19 +12,26 @@ is reported by the receiving process -- by Cyclone DDS itself where its deserial
 the bytes (they never reach Python: "deserialization … failed" on the node's stderr, or
 "malformed packet" for an unknown encapsulation), else by the node (its drop counters on
 /diagnostics, or the subscription's throttled "dropped a sample" line).
+
+And Cyclone's own drops, pinned as msgs_conventions.md describes them: one line per sample, no
+DDS status counts them (so the node has no count to surface).
 """
 
 from __future__ import annotations
 
 import os
 import struct
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 from fault_suite import CommandMonitor, Suite, capture_raw, forgers
+from rtps_forge import Forger
 
 import ros2_runtime as rt
-from node_suite import wait_until
+from node_suite import QOS_RELIABLE, wait_until
 
 pytestmark = pytest.mark.integration
 
@@ -117,3 +124,82 @@ def test_bad_bytes_on_every_input_leave_the_suite_running(tmp_path: Path) -> Non
         rt.shutdown()
         codes = suite.stop()
         assert all(c in (0, 130, -2) for c in codes.values()), codes
+
+
+CANARY_READER = """
+import sys
+import ros2_runtime as rt
+from cyclonedds.core import Listener
+from cyclonedds.sub import DataReader
+from node_suite import QOS_RELIABLE
+from ros2_runtime.dds.qos import reader_qos
+
+rt.init(["canary"], backend="dds", install_signal_handlers=False)
+node = rt.create_node("malformed_canary")
+T = rt.get_message_type("std_msgs/msg/Float64MultiArray")
+status = {"lost": 0, "rejected": 0}
+listener = Listener(
+    on_sample_lost=lambda r, s: status.__setitem__("lost", s.total_count),
+    on_sample_rejected=lambda r, s: status.__setitem__("rejected", s.total_count),
+)
+ctx = node.context
+reader = DataReader(
+    ctx.participant, ctx.topic("rt/malformed_canary", T), reader_qos(QOS_RELIABLE(100)), listener
+)
+good = 0
+print("READY", flush=True)
+for _ in sys.stdin:
+    good += len(reader.take(N=1000))
+    print(f"good {good} lost {status['lost']} rejected {status['rejected']}", flush=True)
+rt.shutdown()
+"""
+
+
+def test_refused_bytes_move_no_dds_status_and_log_one_line_each() -> None:
+    """What msgs_conventions.md says of Cyclone's own drops, pinned: each refused sample is one
+    warning line on the reader's stderr, and neither SAMPLE_LOST nor SAMPLE_REJECTED counts
+    it. Should a Cyclone release start counting them, this fails: surface that count then."""
+    child = subprocess.Popen(
+        [sys.executable, "-c", CANARY_READER],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert child.stdin is not None and child.stdout is not None
+    rt.init(["test"], install_signal_handlers=False)
+    try:
+        assert child.stdout.readline().strip() == "READY", child.stderr
+        node = rt.create_node("canary_forger")
+        T = rt.get_message_type("std_msgs/msg/Float64MultiArray")
+        forger = Forger(node, T, "/malformed_canary", int(os.environ["ROS_DOMAIN_ID"]),
+                        QOS_RELIABLE(100))  # fmt: skip
+        assert forger.wait_matched(1, 30.0)
+        msg = T()
+        msg.data = [1.0, 2.0, 3.0]
+        good = rt.serialized(msg)
+        wait_until(lambda: False, [node], 0.5)  # the reader matches the forger too
+        bad = 30
+        for _ in range(bad):
+            forger.send(good[: len(good) // 2])
+        for _ in range(10):
+            forger.send(good)
+        deadline = time.monotonic() + 30.0
+        while True:  # until the good samples after the bad ones are in
+            child.stdin.write("report\n")
+            child.stdin.flush()
+            report = child.stdout.readline().split()
+            if int(report[1]) >= 10 or time.monotonic() > deadline:
+                break
+            wait_until(lambda: False, [node], 0.1)
+        forger.close()
+    finally:
+        rt.shutdown()
+        child.stdin.close()
+        err = child.stderr.read() if child.stderr else ""
+        child.wait(timeout=30)
+    refused = err.count("deserialization rt/malformed_canary/")
+    print(f"good {report[1]}, refused lines {refused}, lost {report[3]}, rejected {report[5]}")
+    assert int(report[1]) == 10, (report, err[-2000:])
+    assert 0 < refused <= bad, err[-2000:]
+    assert report[3] == "0" and report[5] == "0", report
