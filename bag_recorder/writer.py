@@ -223,8 +223,14 @@ def parse_topic_specs(entries: Sequence[str], namespace: str = "") -> dict[str, 
     return out
 
 
+#: libyaml's emitter where PyYAML has it (the same text, several times faster).
+_DUMPER: Any = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
 def _dump_yaml(data: Any) -> str:
-    return yaml.safe_dump(data, default_flow_style=False, sort_keys=False, allow_unicode=True)
+    return yaml.dump(
+        data, Dumper=_DUMPER, default_flow_style=False, sort_keys=False, allow_unicode=True
+    )
 
 
 def _write_atomic(path: Path, text: str) -> None:
@@ -398,6 +404,11 @@ class _BagIndex:
         self.topic_meta: dict[str, dict[str, Any]] = {}
         self.counts: dict[str, int] = {}
         self.custom_data: dict[str, str] = {}
+        # YAML text of each listed file and of its path, as they stand in metadata.yaml:
+        # dumped once, so rewriting metadata.yaml after a split does not dump every earlier
+        # file again (that grew with the run: 0.3 s a split after 10 minutes of 1 s splits).
+        self._file_text: list[str] = []
+        self._path_text: list[str] = []
 
     @classmethod
     def load(cls, path: Path) -> _BagIndex:
@@ -417,7 +428,30 @@ class _BagIndex:
         return index
 
     def write_metadata(self) -> None:
-        _write_atomic(self.path / "metadata.yaml", _dump_yaml(self.metadata()))
+        _write_atomic(self.path / "metadata.yaml", self.metadata_text())
+
+    def metadata_text(self) -> str:
+        """metadata.yaml's text: :meth:`metadata` as :func:`_dump_yaml` writes it, with the
+        file lists assembled from per-file text dumped once."""
+        data = self.metadata()
+        info = data["rosbag2_bagfile_information"]
+        if not self.files:
+            return _dump_yaml(data)
+        for k in range(len(self._file_text), len(self.files)):
+            indent = "".join(
+                "  " + line + "\n" for line in _dump_yaml([self.files[k]]).splitlines()
+            )
+            self._file_text.append(indent)
+            self._path_text.append(f"  - {_dump_yaml([self.files[k]['path']])[2:]}")
+        del self._file_text[len(self.files) :], self._path_text[len(self.files) :]
+        info["relative_file_paths"], info["files"] = [], []
+        text = _dump_yaml(data)
+        text = text.replace(
+            "  relative_file_paths: []\n",
+            "  relative_file_paths:\n" + "".join(self._path_text),
+            1,
+        )
+        return text.replace("  files: []\n", "  files:\n" + "".join(self._file_text), 1)
 
     def split_dir(self, k: int) -> Path:
         return self.path / PARTIAL_DIR / f"{self.path.name}_{k}"

@@ -864,3 +864,30 @@ def test_sigkill_loses_nothing_flushed_and_the_restart_counts_the_gap(tmp_path: 
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["custom_data"]["bag_recorder.missing_messages"] == f'{{"/joint_states": {skipped}}}'
     print(f"kill -9 after a flush: run 1 {sent1} kept {sent1}; gap of {skipped} counted")
+
+
+def test_metadata_yaml_assembled_per_file_equals_a_full_dump(tmp_path: Path) -> None:
+    """metadata.yaml is rewritten after every split from per-file text dumped once (a full
+    dump grew with the run); it is the text a full safe_dump of the same metadata gives, also
+    after a resume adds files to a loaded index."""
+    topics = {"/clock": CONVENTION_TOPICS["/clock"]}
+    bag = tmp_path / "b"
+
+    def full_dump(rec: BagRecorder) -> str:
+        data = rec._index.metadata()
+        return yaml.safe_dump(data, default_flow_style=False, sort_keys=False, allow_unicode=True)
+
+    with BagRecorder(bag, topics, split_duration=None) as rec:
+        for i in range(7):
+            rec.write("/clock", Clock(clock=Time(sec=i)).serialize(), i)
+            rec.split()
+            assert (bag / "metadata.yaml").read_text() == full_dump(rec)
+    with BagRecorder(bag, topics, split_duration=None, resume=True) as rec:
+        rec.custom_data["x"] = "a: 'b'\n  files: []"  # text that looks like the lists
+        for i in range(3):
+            rec.write("/clock", Clock(clock=Time(sec=10 + i)).serialize(), 10 + i)
+            rec.split()
+            assert (bag / "metadata.yaml").read_text() == full_dump(rec)
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert len(info["files"]) == len(info["relative_file_paths"]) == 10
+    assert info["message_count"] == 10 and info["custom_data"]["x"] == "a: 'b'\n  files: []"
