@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["main", "report"]
+__all__ = ["format_timing", "main", "report"]
 
 
 def report(ts, out: Path, *, figures: bool = True) -> dict:
@@ -64,12 +64,29 @@ def format_metrics(m: dict) -> str:
     return "\n".join(f"  {k:<{w}}  {val}" for k, val in rows)
 
 
+def format_timing(timing: dict[str, float], steps: int, cpu: float) -> str:
+    """The loop's time split of :func:`experiments.sim.run` as µs per simulated step."""
+    per = {k: v / max(steps, 1) * 1e6 for k, v in timing.items()}
+    rest = per["total"] - sum(per[k] for k in ("controller", "plant", "reference", "record"))
+    return (
+        f"  time per step [µs]: controller {per['controller']:.1f}, plant {per['plant']:.1f}, "
+        f"path + ω {per['reference']:.1f}, recording {per['record']:.1f}, loop {rest:.1f}; "
+        f"total {per['total']:.1f} wall, {cpu / max(steps, 1) * 1e6:.1f} CPU"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="rnn-sim", description=__doc__.split("\n\n")[0])
     parser.add_argument("scenario", help="scenario YAML (ROS 2 parameter file)")
     parser.add_argument("--out", required=True, help="output directory (created)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
+    parser.add_argument(
+        "--timing",
+        action="store_true",
+        help="also print where the run's time went, per simulated step (controller, plant, "
+        "path and disturbance, recording, the loop itself) and the CPU time",
+    )
     args = parser.parse_args(argv)
 
     from rnn_controller.errors import ControllerError
@@ -85,7 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ExperimentError, RobotModelError, ControllerError, ValueError) as exc:
         print(f"rnn-sim: error: {exc}", file=sys.stderr)
         return 2
+    timing: dict[str, float] | None = {} if args.timing else None
     t0 = time.monotonic()
+    cpu0 = time.process_time()
     progress = None if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
     if progress:
         progress(
@@ -93,11 +112,14 @@ def main(argv: list[str] | None = None) -> int:
             f"({sc.duration:g} s), robot {setup.model.urdf_path.stem}, "
             f"scheme {setup.controller.config.scheme}"
         )
-    ts = run(setup, progress=progress)
+    ts = run(setup, progress=progress, timing=timing)
     wall = time.monotonic() - t0
+    cpu = time.process_time() - cpu0
     out = Path(args.out)
     metrics = report(ts, out, figures=not args.no_figures)
     print(format_metrics(metrics))
+    if timing is not None:
+        print(format_timing(timing, setup.steps, cpu))
     print(
         f"  run time {wall:.1f} s ({sc.duration / max(wall, 1e-9):.1f}x real time); "
         f"written to {out}/ "

@@ -10,6 +10,11 @@ build theirs) and steps them at the control rate. Per instant k at t_k = k·Δt:
 
 Row k records the state at t_k, the commanded θ̈_k and τ_k, and the acceleration the robot
 actually had over the step, (θ̇_{k+1} − θ̇_k)/Δt (``qdd_actual``).
+
+The path and ω are pure functions of t: the loop samples them :data:`CHUNK` instants at a time
+(one vectorised call each, every row equal to the call at that instant alone) and writes each
+row straight into the record's preallocated arrays; the controller and the plant remain one
+call per instant. ``rnn-sim --timing`` prints where the time goes.
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ from trajectory_publisher.paths import path_from_params
 from .scenario import Scenario, ScenarioError
 from .timeseries import TimeSeries, TimeSeriesBuilder
 
-__all__ = ["Setup", "build_setup", "run", "run_scenario", "step_ns"]
+__all__ = ["CHUNK", "TIMING_PARTS", "Setup", "build_setup", "run", "run_scenario", "step_ns"]
 
 
 @dataclass
@@ -136,8 +141,27 @@ def step_ns(dt: float) -> int:
     return int(round(dt * 1e9))
 
 
-def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeSeries:
-    """Run the closed loop for the scenario's duration; one row per control instant."""
+#: Instants whose path and disturbance samples are evaluated together (one vectorised call
+#: each; :meth:`~trajectory_publisher.paths.Path.sample` gives every row the numbers a call
+#: at that instant alone gives, as a node evaluates them).
+CHUNK = 2048
+
+#: Parts of a run's wall time that :func:`run` reports in ``timing`` [s].
+TIMING_PARTS: tuple[str, ...] = ("reference", "controller", "plant", "record")
+
+
+def run(
+    setup: Setup,
+    *,
+    progress: Callable[[str], None] | None = None,
+    timing: dict[str, float] | None = None,
+) -> TimeSeries:
+    """Run the closed loop for the scenario's duration; one row per control instant.
+
+    ``timing``, if given, receives the wall time [s] spent in each of :data:`TIMING_PARTS`
+    (path and disturbance sampling, ``Controller.step``, ``Plant.step``, writing the rows)
+    and ``"total"``, the whole loop; the rest is the loop itself (and scheduled retuning).
+    """
     sc, model, ctrl, plant = setup.scenario, setup.model, setup.controller, setup.plant
     cfg = ctrl.config
     meta = run_meta(
@@ -155,39 +179,68 @@ def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeS
     retune_now = _retuner(setup)
     pending = list(setup.changes)
     out = TimeSeriesBuilder(setup.steps, model.n, model.m, meta)
+    col = out.columns()
+    c_t, c_q, c_qd, c_qdd, c_tau = col["t"], col["q"], col["qd"], col["qdd"], col["tau"]
+    c_r, c_rd, c_w, c_l1, c_l2, c_l3 = (
+        col[k] for k in ("r", "r_d", "omega", "lam1", "lam2", "lam3")
+    )
+    c_status, c_iter, c_res, c_us, c_qdda = (
+        col[k] for k in ("status", "iterations", "residual", "solve_time_us", "qdd_actual")
+    )
+    path, disturbance, plant_step, ctrl_step = setup.path, setup.disturbance, plant.step, ctrl.step
+    omega_on_plant = setup.omega_on_plant
     dt = setup.dt
     dt_ns = step_ns(dt)
+    clock = time.perf_counter
+    t_ref = t_ctrl = t_plant = t_rec = 0.0
+    rr = rrd = rrdd = ww = c_t  # the current chunk's samples (set at k = 0)
     t_wall = time.monotonic()
+    t_start = clock()
     next_report = t_wall + 2.0
     for k in range(setup.steps):
+        if pending and pending[0].k <= k:
+            while pending and pending[0].k <= k:  # before instant k, as the node suite does
+                retune_now(pending.pop(0))
+            omega_on_plant = setup.omega_on_plant
+        c0 = clock()
+        j = k % CHUNK
+        if j == 0:  # the next CHUNK instants t = k·Δt, as integer ns (the nodes' stamps)
+            ts = (np.arange(k, min(k + CHUNK, setup.steps), dtype=np.int64) * dt_ns) * 1e-9
+            rr, rrd, rrdd = path.sample(ts)
+            ww = disturbance.sample(ts)
+            c_t[k : k + ts.size] = ts
+            c_rd[k : k + ts.size] = rr
+            c_w[k : k + ts.size] = ww
         t = (k * dt_ns) * 1e-9
-        while pending and pending[0].k <= k:  # before instant k, as the node suite does
-            retune_now(pending.pop(0))
         q, v = plant.q, plant.v
-        ps = setup.path(t)
-        w = setup.disturbance(t)
-        o = ctrl.step(t, q, v, Reference(ps.r, ps.rd, ps.rdd), w)
+        w = ww[j]
+        ref = Reference(rr[j], rrd[j], rrdd[j])
+        c1 = clock()
+        o = ctrl_step(t, q, v, ref, w)
+        c2 = clock()
         l1, l2, l3 = o.lambdas
-        out.set_row(
-            k,
-            t=t,
-            q=q,
-            qd=v,
-            qdd=o.qdd,
-            tau=o.tau,
-            r=o.r,
-            r_d=ps.r,
-            omega=w,
-            lam1=l1,
-            lam2=l2,
-            lam3=l3,
-            status=int(o.status),
-            iterations=o.result.iterations if o.result else 0,
-            residual=o.result.residual if o.result else np.nan,
-            solve_time_us=o.solve_time_us,
-        )
-        plant.step(o.tau, dt, w if setup.omega_on_plant else None)
-        out.set_row(k, qdd_actual=plant.mean_acceleration)  # (θ̇_{k+1} − θ̇_k)/Δt
+        c_q[k] = q
+        c_qd[k] = v
+        c_qdd[k] = o.qdd
+        c_tau[k] = o.tau
+        c_r[k] = o.r
+        c_l1[k] = l1
+        c_l2[k] = l2
+        c_l3[k] = l3
+        c_status[k] = int(o.status)
+        res = o.result
+        if res is not None:
+            c_iter[k] = res.iterations
+            c_res[k] = res.residual
+        c_us[k] = o.solve_time_us
+        c3 = clock()
+        plant_step(o.tau, dt, w if omega_on_plant else None)
+        c4 = clock()
+        c_qdda[k] = plant.mean_acceleration  # (θ̇_{k+1} − θ̇_k)/Δt
+        t_ref += c1 - c0
+        t_ctrl += c2 - c1
+        t_plant += c4 - c3
+        t_rec += (c3 - c2) + (clock() - c4)
         if progress is not None and time.monotonic() >= next_report:
             now = time.monotonic()
             rate = (k + 1) / max(now - t_wall, 1e-9)
@@ -197,6 +250,11 @@ def run(setup: Setup, *, progress: Callable[[str], None] | None = None) -> TimeS
                 f"{np.linalg.norm(o.e):.2e} m  {rate * dt:5.1f}x real time  ~{eta:4.0f} s left"
             )
             next_report = now + 2.0
+    out.mark_filled(setup.steps)
+    if timing is not None:
+        timing.update(
+            reference=t_ref, controller=t_ctrl, plant=t_plant, record=t_rec, total=clock() - t_start
+        )
     return out.build()
 
 

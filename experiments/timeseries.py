@@ -303,7 +303,8 @@ class TimeSeries:
 
 
 class TimeSeriesBuilder:
-    """Preallocated rows for a run loop; fill row k with :meth:`set_row`, then :meth:`build`.
+    """Preallocated rows for a run loop; fill row k with :meth:`set_row` (checked) or write the
+    arrays of :meth:`columns` and :meth:`mark_filled` them (a hot loop), then :meth:`build`.
 
     Unset entries of a row are NaN for ``q, qd, qdd, tau, r, r_d, residual, qdd_actual`` and
     zero for ``omega, lam1, lam2, lam3, status, iterations, solve_time_us``. Every filled row
@@ -370,6 +371,22 @@ class TimeSeriesBuilder:
                 raise TimeSeriesError(msg)
             target[k] = arr
         self._filled[k] = True
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The preallocated arrays themselves, by field name, for a loop that writes its rows
+        in place (``col["q"][k] = q``: no checks, no keyword dict per row); it then declares
+        the rows it wrote with :meth:`mark_filled`."""
+        return dict(self._arrays)
+
+    def mark_filled(self, stop: int) -> None:
+        """Declare rows ``0 … stop − 1`` filled (written through :meth:`columns`)."""
+        if isinstance(stop, bool) or not isinstance(stop, (int, np.integer)):
+            msg = f"TimeSeriesBuilder.mark_filled: expected a row count, got {stop!r}"
+            raise TimeSeriesError(msg)
+        if not 0 <= stop <= self.n_rows:
+            msg = f"TimeSeriesBuilder.mark_filled: {stop} rows is outside 0 … {self.n_rows}"
+            raise TimeSeriesError(msg)
+        self._filled[:stop] = True
 
     @property
     def n_filled(self) -> int:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -97,5 +98,65 @@ def test_bad_scenarios_give_one_clear_error_and_exit_2(
     assert main([str(f), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("rnn-sim: error: ")
-    assert __import__("re").search(match, err), err
+    assert re.search(match, err), err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_timing_prints_the_split_before_the_closing_line(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    args = [str(short(tmp_path)), "--out", str(out), "--quiet", "--no-figures", "--timing"]
+    assert main(args) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    split = re.fullmatch(
+        r"  time per step \[µs\]: controller ([\d.]+), plant ([\d.]+), path \+ ω ([\d.]+), "
+        r"recording ([\d.]+), loop (-?[\d.]+); total ([\d.]+) wall, ([\d.]+) CPU",
+        lines[-2],
+    )
+    assert split, lines[-2]
+    parts = [float(x) for x in split.groups()]
+    assert all(x > 0 for x in parts[:4]) and parts[5] >= sum(parts[:4])
+    assert re.match(r"  run time [\d.]+ s \([\d.]+x real time\); ", lines[-1])
+
+
+def test_the_record_holds_each_instants_own_samples_whatever_the_chunk(monkeypatch) -> None:
+    """The loop samples the path and ω a chunk of instants at a time; every row is what one
+    evaluation at that instant gives (as the nodes evaluate them), and the run does not depend
+    on where the chunks start."""
+    from experiments import sim
+    from experiments.scenario import load_scenario
+    from experiments.timeseries import FIELDS
+
+    sc = load_scenario(ROOT / "scenarios" / "puma_triangle_sine_plantside.yaml")
+    sc.common["duration"] = 0.05
+    whole = sim.run(sim.build_setup(sc))
+    monkeypatch.setattr(sim, "CHUNK", 7)
+    setup = sim.build_setup(sc)
+    timing: dict[str, float] = {}
+    chunked = sim.run(setup, timing=timing)
+    assert len(chunked) == 50 and set(timing) == {*sim.TIMING_PARTS, "total"}
+    for name in FIELDS:
+        if name != "solve_time_us":
+            np.testing.assert_array_equal(getattr(chunked, name), getattr(whole, name), name)
+    for k in range(len(chunked)):
+        t = (k * 1_000_000) * 1e-9
+        assert chunked.t[k] == t
+        np.testing.assert_array_equal(chunked.r_d[k], setup.path(t).r)
+        np.testing.assert_array_equal(chunked.omega[k], setup.disturbance(t))
+    assert np.all(np.abs(np.diff(chunked.omega, axis=0)) > 0)  # ω changes every instant
+
+
+def test_rows_written_through_columns_count_once_marked() -> None:
+    from experiments.timeseries import TimeSeriesBuilder, TimeSeriesError
+
+    b = TimeSeriesBuilder(4, 2, 2)
+    col = b.columns()
+    col["t"][:3] = [0.0, 0.1, 0.2]
+    col["q"][:3] = 1.0
+    with pytest.raises(TimeSeriesError, match="no row was filled"):
+        b.build()
+    b.mark_filled(3)
+    ts = b.build()
+    assert len(ts) == 3 and np.all(ts.q == 1.0) and np.all(np.isnan(ts.qd))
+    for bad in (5, -1, True):
+        with pytest.raises(TimeSeriesError, match="mark_filled"):
+            b.mark_filled(bad)
