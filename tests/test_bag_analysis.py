@@ -428,3 +428,29 @@ def test_realtime_facts_match_wall_clock_stamps_as_the_record_carries_them() -> 
     assert facts["late_state_gaps"] == 1 and facts["state_gap_max_s"] == pytest.approx(
         3e-3, abs=1e-6
     )
+
+
+def test_rnn_analyze_reports_the_messages_the_recorder_counted_lost(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The recorder's loss counts (metadata.yaml custom_data) reach metrics.json's
+    ``recording`` block and one warning line on stderr; a count of 0 adds nothing."""
+    from bag_recorder import CONVENTION_TOPICS, BagRecorder
+
+    ts = synthetic_run(20)
+    bag = write_run_bag(tmp_path / "lossy", ts)
+    with BagRecorder(bag, {"/clock": CONVENTION_TOPICS["/clock"]}, resume=True) as rec:
+        rec.custom_data["bag_recorder.missing_messages"] = '{"/clock": 0, "/joint_states": 47}'
+    assert analyze.main([str(bag), "--out", str(tmp_path / "r"), "--no-figures"]) == 0
+    metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert metrics["recording"]["missing_messages"] == {"/clock": 0, "/joint_states": 47}
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("rnn-analyze:")]
+    assert err == [
+        "rnn-analyze: warning: the bag misses 47 messages the recorder counted as lost "
+        "(/joint_states: 47); recording.missing_messages in metrics.json"
+    ]
+    clean = write_run_bag(tmp_path / "clean", ts)
+    with BagRecorder(clean, {"/clock": CONVENTION_TOPICS["/clock"]}, resume=True) as rec:
+        rec.custom_data["bag_recorder.missing_messages"] = '{"/joint_states": 0}'
+    assert analyze.main([str(clean), "--out", str(tmp_path / "c"), "--no-figures"]) == 0
+    assert "rnn-analyze: warning" not in capsys.readouterr().err
