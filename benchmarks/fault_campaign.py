@@ -235,6 +235,7 @@ def run_campaign(
     stop_s: float = 2.0,
     hold_s: float = 1.0,
     warmup_s: float = 8.0,
+    level_window_s: float = 2.0,
     recover_timeout_s: float = 60.0,
     start_timeout_s: float = 120.0,
     anchor: bool = True,
@@ -264,7 +265,7 @@ def run_campaign(
         res["start_s"] = time.monotonic() - t_start
         w.spin(lambda: False, warmup_s)  # the scenario's transient
         for fault in faults:
-            level = w.level(2.0)
+            level = w.level(level_window_s)
             r = _one_fault(suite, w, fault, level, down_s, stop_s, hold_s, recover_timeout_s)
             if anchor:  # the reference the controller used, against the path at its stamp
                 r.path_offset_m = max(
