@@ -348,7 +348,7 @@ def _one_fault(
     for kind, over, _ in viol:
         r.excess[kind] = max(r.excess[kind], over)
     if stop:  # how old at SIGCONT the oldest joint state acted on after it was
-        stamps = [rec[3] for rec in recs if rec[0] - t0 <= 0.5]
+        stamps = [rec[3] for rec in recs if rec[0] - recs[0][0] <= 0.5]  # its first 0.5 s
         r.acted_age_s = max(0.0, cont_wall - min(stamps)) if stamps else None
         r.stale_acts = sum(1 for st in stamps if cont_wall - st > STATE_TIMEOUT_S)
     r.crashes = [f"{n} exit {p.poll()}" for n, p in others.items() if p.poll() is not None]
