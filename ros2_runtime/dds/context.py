@@ -27,6 +27,16 @@ if TYPE_CHECKING:
 __all__ = ["Context"]
 
 
+def _raw_waitset_wait() -> Any:
+    """``dds_waitset_wait`` as the cyclonedds binding declares it (its argument types set),
+    called bare: the binding's wrapper costs more than the call itself, and an executor makes
+    it once per pass."""
+    fn = getattr(WaitSet._dll_handle, "dds_waitset_wait", None)
+    if fn is None or not fn.argtypes:  # another binding layout: go through the wrapper
+        return lambda ref, ptr, n, timeout: WaitSet._waitset_wait(None, ref, ptr, n, timeout)
+    return fn
+
+
 class Context:
     """The process-wide DDS state: domain, participant, waitset, graph publication, and the
     shutdown flag that SIGINT/SIGTERM set."""
@@ -57,6 +67,11 @@ class Context:
         # the buffer dds_waitset_wait fills with the arguments of what triggered
         self._ready_args: dict[int, int] = {}
         self._ready_buf: Any = None
+        self._ready_ptr: Any = None
+        self._wait = _raw_waitset_wait()
+        #: Subscriptions with in-process messages queued (dds/intra.py): the executor does not
+        #: block while there are any.
+        self.intra_ready: set[Any] = set()
         self._graph = GraphPublisher(self.participant)
         #: Deliver between the nodes of this context without DDS (dds/intra.py).
         self.intra_process = bool(intra_process)
@@ -88,6 +103,7 @@ class Context:
         attached = self.waitset.attached
         self._ready_args = {ctypes.addressof(arg): int(ent._ref) for ent, arg in attached}
         self._ready_buf = (ctypes.c_void_p * max(16, len(attached)))()
+        self._ready_ptr = ctypes.cast(self._ready_buf, ctypes.POINTER(ctypes.c_void_p))
 
     def wait_ready(self, timeout_ns: int) -> set[int]:
         """Block up to ``timeout_ns`` (0: just look) for an attached condition to trigger;
@@ -96,9 +112,7 @@ class Context:
         ws = self.waitset
         buf = self._ready_buf
         n = len(buf)
-        ret = ws._waitset_wait(
-            ws._ref, ctypes.cast(buf, ctypes.POINTER(ctypes.c_void_p)), n, timeout_ns
-        )
+        ret = self._wait(ws._ref, self._ready_ptr, n, timeout_ns)
         if ret < 0:
             from cyclonedds.core import DDSException
 

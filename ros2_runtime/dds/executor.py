@@ -49,20 +49,22 @@ class Executor:
         """Wait for work (at most ``timeout_sec`` [s]) and do all that is ready; returns how
         many callbacks ran.
 
-        One look at the waitset (``Context.wait_ready``) says which readers hold samples; only
-        those are taken from (a take per reader and pass cost more than the rest of an idle
-        pass), plus subscriptions with in-process messages queued (dds/intra.py), which need
-        no wake-up at all."""
+        One call into the waitset per pass: it returns at once when a reader holds samples,
+        a timer is due or in-process messages are queued (dds/intra.py: those need no
+        wake-up), and says which readers hold samples; only those are taken from (a take per
+        reader and pass cost more than the rest of an idle pass)."""
         ctx = self.context
-        done = self._execute(ctx.wait_ready(0))
-        if done or not ctx.ok():
-            return done
-        wait_ns = _MAX_WAIT_NS if timeout_sec is None else max(0, round(timeout_sec * 1e9))
-        for node in self._nodes:
-            left = node._next_wall_deadline_ns()
-            if left is not None:
-                wait_ns = min(wait_ns, max(0, left))
-        ready = ctx.wait_ready(wait_ns) if wait_ns > 0 else ctx.wait_ready(0)
+        if not ctx.ok():
+            return 0
+        if ctx.intra_ready:
+            wait_ns = 0
+        else:
+            wait_ns = _MAX_WAIT_NS if timeout_sec is None else max(0, round(timeout_sec * 1e9))
+            for node in self._nodes:
+                left = node._next_wall_deadline_ns()
+                if left is not None and left < wait_ns:
+                    wait_ns = max(0, left)
+        ready = ctx.wait_ready(wait_ns)
         if ctx.guard._ref in ready:
             ctx.guard.take()
         return self._execute(ready)

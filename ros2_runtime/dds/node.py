@@ -272,6 +272,7 @@ class Subscription:
         self.topic_name = node.resolve_topic_name(topic)
         self.qos = qos
         self.callback = callback
+        self._ctx = node.context
         self.incompatible_qos_count = 0
         self._node = node
         ros_type = ros_type_of(msg_type)
@@ -316,12 +317,13 @@ class Subscription:
         """A message published in the process (raw subscriptions get its serialised bytes)."""
         if self.raw:
             self.intra_queue.append(RawSample(pub.serialize(msg), info))
-            return
-        try:
-            msg.sample_info = info
-        except AttributeError:  # a type without a __dict__
-            pass
-        self.intra_queue.append(msg)
+        else:
+            try:
+                msg.sample_info = info
+            except AttributeError:  # a type without a __dict__
+                pass
+            self.intra_queue.append(msg)
+        self._ctx.intra_ready.add(self)
 
     def _on_incompatible(self, reader: object, status: Any) -> None:
         self.incompatible_qos_count = status.total_count
@@ -342,6 +344,8 @@ class Subscription:
         Each message carries ``sample_info`` as ``DataReader.take`` sets it.
         """
         queue = self.intra_queue
+        if queue:
+            self._ctx.intra_ready.discard(self)
         if self._dds_idle:
             if not queue:
                 return []
@@ -404,6 +408,7 @@ class Subscription:
         ctx = self._node.context
         if ctx.intra_process:
             ctx.intra.remove_subscription(self)
+            ctx.intra_ready.discard(self)
         try:
             ctx.detach(self.condition)
         except Exception:  # the waitset is already gone at shutdown
@@ -756,13 +761,19 @@ class DdsNode:
         return done
 
     def _next_wall_deadline_ns(self) -> int | None:
-        """Time [ns] until the earliest wall-clock timer is due; None if only sim timers.
-        Replies waiting for their client's reader to match count as due every few ms."""
+        """Time [ns] until the earliest wall-clock timer is due, 0 if a sim-time timer is due
+        now (its time came with a /clock message already taken); None if no timer will be due
+        before new data. Replies waiting for their client's reader to match count as due every
+        few ms."""
         best = None
         if any(s.pending for s in self.services):
             best = round(REPLY_RETRY_S * 1e9)
         for timer in self.timers:
-            if timer.canceled or not timer.clock.uses_wall_time():
+            if timer.canceled:
+                continue
+            if not timer.clock.uses_wall_time():
+                if timer.is_ready():
+                    return 0
                 continue
             left = timer.schedule.time_until_ns(timer.clock.now_ns())
             best = left if best is None else min(best, left)
