@@ -146,7 +146,7 @@ def main() -> int:
     ctrl.warm_up()  # as the node does: compiled code loads before the first instant
     steps = min(setup.steps, int(args.duration / setup.dt))
     step_us = np.empty(steps)
-    same_us = np.full(steps, np.nan)  # bare daqp on instant k's QP (NaN: recovery instant)
+    seen = []  # (k, θ, θ̇, reference, ∫e dt) of each instant that sent (10)'s solution
     for k in range(steps):
         t = k * setup.dt
         ps = setup.path(t)
@@ -155,8 +155,10 @@ def main() -> int:
         o = ctrl.step(t, q, v, Reference(ps.r, ps.rd, ps.rdd))
         step_us[k] = (time.perf_counter_ns() - t0) / 1e3
         plant.step(o.tau, setup.dt)
-        if o.recovering:
-            continue
+        if not o.recovering:
+            seen.append((k, q, v, ps, ctrl.e_int.copy()))  # the integral this (10) used
+    same_us = np.full(steps, np.nan)  # bare daqp on instant k's QP (NaN: recovery instant)
+    for k, q, v, ps, e_int in seen:
         qp, _ = build_qp(
             cfg.scheme,
             model.terms(q, v),
@@ -165,7 +167,7 @@ def main() -> int:
             ps.r,
             ps.rd,
             ps.rdd,
-            ctrl.e_int,  # the integral this instant's (10) used
+            e_int,
             np.zeros(model.m),
             cfg.gains,
             cfg.bounds,

@@ -143,21 +143,21 @@ def _viability_box(lim, par, q, v, up, lo):
 
 
 @njit(cache=True)
-def control_instant(x, r_pin, J_pin, a_pin, M_pin, h_pin, cfg, e_int_prev, dt_int, warm, out):
+def control_instant(x, r_pin, J_pin, a_pin, M_pin, h_pin, cfg, dt_int, out):
     """One instant of scheme (10)/(22) on finite inputs (see the module docstring).
 
-    ``x``: (θ [rad], θ̇ [rad/s], r_d [m], ṙ_d [m/s], r̈_d [m/s²], ω [m/s²]) concatenated;
+    ``x``: (θ [rad], θ̇ [rad/s], r_d [m], ṙ_d [m/s], r̈_d [m/s²], ω [m/s²], ∫e dt so far
+    [m·s], warm start (θ̈, λ1, λ2, λ3) or nothing for a cold start) concatenated (one
+    argument instead of eight: each costs at every call);
     ``r_pin``, ``J_pin``, ``a_pin``, ``M_pin``, ``h_pin``: Pinocchio's tip position, frame
     Jacobian (6, n), classical tip acceleration, inertia (upper triangle) and c + g, in
     Pinocchio's joint order; ``cfg``: the configuration (:func:`pack_config`: the limits
     ``POS_LO``..., the parameters ``P_*``, ``F_*``, and perm[k] = Pinocchio's index of joint
-    k); ``e_int_prev`` ∫e dt so
-    far [m·s], ``dt_int`` the time since the last instant [s]; ``warm``: the warm start
-    (θ̈, λ1, λ2, λ3) or an empty array for a cold start. Writes :func:`layout`'s fields into
+    k); ``dt_int`` the time since the last instant [s]. Writes :func:`layout`'s fields into
     ``out``. Returns (code, iterations, residual, polished, joints whose box was collapsed).
     """
-    m = e_int_prev.size
     n = (cfg.size - N_PAR) // (N_LIM + 1)
+    m = (out.size - 7 * n) // 4  # layout(n, m) is 7n + 4m long
     lim, par, perm = _unpack_config(cfg, n)
     q = x[:n]
     v = x[n : 2 * n]
@@ -165,6 +165,8 @@ def control_instant(x, r_pin, J_pin, a_pin, M_pin, h_pin, cfg, e_int_prev, dt_in
     rd_d = x[2 * n + m : 2 * n + 2 * m]
     rdd_d = x[2 * n + 2 * m : 2 * n + 3 * m]
     w = x[2 * n + 3 * m : 2 * n + 4 * m]
+    e_int_prev = x[2 * n + 4 * m : 2 * n + 5 * m]
+    warm = x[2 * n + 5 * m :]
     o = 0
     tau = out[o : o + n]
     o += n

@@ -142,6 +142,7 @@ class Controller:
         names = ("tau", "qdd", "l1", "l2", "l3", "r", "e", "xi_lower", "xi_upper")
         self._slices = tuple(layout[k] for k in (*names, "tau_preclip", "e_int", "warm"))
         self._zeros_m = np.zeros(m)
+        self._shapes = ((n,), (m,))
         self._cold = np.zeros(0)
         self.config = config
         self.reset()
@@ -217,6 +218,11 @@ class Controller:
             self.step(0.001, q, np.zeros(n), ref)
             self.reset()
             self._step_general(0.0, q, np.zeros(n), ref)  # the Python path's kernels too
+        # The compiled instant even if this configuration does not use it (a later retune may).
+        x = np.concatenate((q, np.zeros(n), terms.r, np.zeros(4 * m)))
+        I.all_finite(x)
+        r_p, J_p, a_p, M_p, h_p = self.model.pin_terms(q, np.zeros(n))
+        I.control_instant(x, r_p, J_p, a_p, M_p, h_p, self._cfg, 0.0, np.empty(self._size))
         self.reset()
 
     # -- helpers -----------------------------------------------------------------------------
@@ -277,44 +283,32 @@ class Controller:
         if not self._compiled or self._homing or (self._t_prev is not None and t < self._t_prev):
             return self._step_general(t, q, v, ref, omega)
         warm = self._warm_vector()
-        n, m = self.model.n, self.model.m
-        qa = np.asarray(q, dtype=np.float64)
-        va = np.asarray(v, dtype=np.float64)
-        r_d = np.asarray(ref.r, dtype=np.float64)
-        rd_d = np.asarray(ref.rd, dtype=np.float64)
-        rdd_d = np.asarray(ref.rdd, dtype=np.float64)
-        w = self._zeros_m
-        if omega is not None and cfg.omega_placement == "b0":
-            w = np.asarray(omega, dtype=np.float64)
-        if (
-            warm is None
-            or qa.shape != (n,)
-            or va.shape != (n,)
-            or r_d.shape != (m,)
-            or rd_d.shape != (m,)
-            or rdd_d.shape != (m,)
-            or w.shape != (m,)
-        ):
+        w = self._zeros_m if omega is None or cfg.omega_placement != "b0" else omega
+        try:  # arrays of the right shapes (anything else: the general path's checks)
+            n_, m_ = self._shapes
+            if (
+                warm is None
+                or q.shape != n_
+                or v.shape != n_
+                or ref.r.shape != m_
+                or ref.rd.shape != m_
+                or ref.rdd.shape != m_
+                or w.shape != m_
+            ):
+                return self._step_general(t, q, v, ref, omega)
+        except AttributeError:
             return self._step_general(t, q, v, ref, omega)
-        x = np.concatenate((qa, va, r_d, rd_d, rdd_d, w))
-        if not I.all_finite(x):
+        # (θ, θ̇, r_d, ṙ_d, r̈_d, ω, ∫e dt, warm start) as one float64 vector
+        x = np.concatenate((q, v, ref.r, ref.rd, ref.rdd, w, self.e_int, warm))
+        if x.dtype != np.float64 or not I.all_finite(x):
             return self._step_general(t, q, v, ref, omega)
         dt_int = 0.0 if self._t_prev is None else t - self._t_prev
-        r_p, J_p, a_p, M_p, h_p = self.model.pin_terms(qa, va)
+        n = self.model.n
+        r_p, J_p, a_p, M_p, h_p = self.model.pin_terms(x[:n], x[n : 2 * n])
         out = np.empty(self._size)
         t0 = time.perf_counter_ns()
         code, iters, residual, polished, adjusted = I.control_instant(
-            x,
-            r_p,
-            J_p,
-            a_p,
-            M_p,
-            h_p,
-            self._cfg,
-            self.e_int,
-            dt_int,
-            warm,
-            out,
+            x, r_p, J_p, a_p, M_p, h_p, self._cfg, dt_int, out
         )
         solve_us = (time.perf_counter_ns() - t0) / 1e3
         if code != I.DONE:

@@ -266,3 +266,26 @@ def test_compiled_instant_equals_the_general_path_bit_for_bit(
         q = q + 0.001 * v
     # Both paths ran, and the loop passed from one to the other (warm starts across them).
     assert 0 < len(general_calls) < steps - 50
+
+
+def test_inputs_of_any_array_kind_give_the_same_command(puma: RobotModel) -> None:
+    """Lists, read-only and strided arrays, integer angles: the same outputs as float64
+    arrays (the compiled instant takes what it can, the general path the rest)."""
+    q = np.array([0.0, 1.0, -1.0, 0.0, 1.0, 0.0])
+    v = np.full(6, 0.1)
+    ref = Reference(puma.forward_kinematics(q) + 0.01, np.zeros(3), np.zeros(3))
+    ro = q.copy()
+    ro.setflags(write=False)
+    strided = np.repeat(q, 2)[::2]
+    variants = [
+        (q, v, ref),
+        (q.tolist(), v.tolist(), Reference(ref.r.tolist(), [0.0] * 3, [0.0] * 3)),
+        (ro, v, ref),
+        (strided, v, ref),
+        (q.astype(np.int64), v, ref),
+    ]
+    outs = [make(puma).step(0.0, *args) for args in variants]
+    for o in outs[1:]:
+        np.testing.assert_array_equal(o.tau, outs[0].tau)
+        np.testing.assert_array_equal(o.qdd, outs[0].qdd)
+        assert o.status == outs[0].status == Status.SOLVED
