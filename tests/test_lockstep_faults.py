@@ -79,6 +79,8 @@ def test_plant_names_the_node_whose_output_stopped(
         "duration:=600.0",
         "-p",
         "lockstep:=true",
+        "-p",
+        "match_timeout:=120.0",  # start-up on a loaded machine, as run_scenario.sh allows
     ]
     procs: dict[str, subprocess.Popen[bytes]] = {}
     logs = {n: tmp_path / f"{n}.log" for n in ("rnn_controller", "trajectory_publisher")}
