@@ -4,12 +4,15 @@ each node in turn is killed with SIGKILL mid-run and restarted with the same com
 the controller is stopped (SIGSTOP) for a while and continued, one fault after the other.
 
     .venv/bin/python benchmarks/fault_campaign.py [--faults plant_sim,rnn_controller,...]
-        [--down 0.5] [--stop 2.0] [--hold 1.0] [--no-anchor] [--rate 1000] [--out DIR]
+        [--down 0.5] [--stop 2.0] [--hold 1.0] [--no-anchor] [--rate 1000] [--recorder]
+        [--out DIR]
 
 The publishers get ``epoch`` (their t = 0, the wall time at launch) on their command line, so
-a restarted one resumes where its path is (``--no-anchor``: it starts the path again). Before
-each fault the tracking level is measured over 2 s: max(1e-3 m, 1.2 × the largest ‖e‖), since
-a loaded machine tracks worse without any fault. Per fault it prints: the time from the
+a restarted one resumes where its path is (``--no-anchor``: it starts the path again).
+``--recorder`` adds rnn-record (into DIR/bag), killed and restarted last; its own lines about
+the bag (resuming, written, lost) are printed at the end. Before each fault the tracking level
+is measured over 2 s: max(1e-3 m, 1.2 × the largest ‖e‖), since a loaded machine tracks worse
+without any fault. Per fault it prints: the time from the
 restart (or SIGCONT) to the first command of the controller and to the first *control*
 instant (a command computed from a joint state and the reference: a ``/rnn_controller/state``
 record; the safe command has none); the time until ‖e‖ is back under the level and under
@@ -49,7 +52,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from fault_suite import NODES, CommandMonitor, Suite  # noqa: E402
+from fault_suite import NODES, RECORDER, CommandMonitor, Suite  # noqa: E402
 
 import ros2_runtime as rt  # noqa: E402
 from node_suite import QOS_RELIABLE, wait_until  # noqa: E402
@@ -239,6 +242,7 @@ def run_campaign(
     recover_timeout_s: float = 60.0,
     start_timeout_s: float = 120.0,
     anchor: bool = True,
+    recorder: bool = False,
     extra: tuple[str, ...] = (),
     log: Any = print,
 ) -> dict[str, Any]:
@@ -250,7 +254,8 @@ def run_campaign(
     epoch = time.time()
     args = [*extra, *(("-p", f"epoch:={epoch:.6f}") if anchor else ())]
     path = scenario_path("puma_butterfly")
-    suite = Suite(out, duration=duration, extra=args)
+    bag = out / "bag" if recorder else None
+    suite = Suite(out, duration=duration, extra=args, recorder=bag)
     rt.init(["fault_campaign"], install_signal_handlers=False)
     node = rt.create_node("fault_campaign")
     try:
@@ -285,6 +290,10 @@ def run_campaign(
     finally:
         res["alive"] = suite.alive()
         res["exit"] = suite.stop()
+        if bag is not None:  # what the recorder said about its bag (resuming, wrote, lost)
+            res["recorder"] = [
+                ln.strip() for ln in suite.log(RECORDER).splitlines() if "bag_recorder:" in ln
+            ]
         res["load_after"] = load()
         node.destroy_node()
         rt.shutdown()
@@ -303,7 +312,7 @@ def _one_fault(
 ) -> FaultResult:
     stop = fault.startswith("stop:")
     name = fault.split(":", 1)[-1]
-    if name not in NODES:
+    if name not in suite.procs:
         raise ValueError(f"unknown fault {fault!r}: expected one of {', '.join(FAULTS)}")
     r = FaultResult(
         fault=("SIGSTOP " if stop else "kill -9 ") + name,
@@ -434,12 +443,21 @@ def print_report(res: dict[str, Any]) -> None:
             print(f"  {r.fault}: largest excess: angle {a:.2g} rad, velocity {v:.2g} rad/s")
     bad = len(res.get("bad_commands", []))
     print(f"controller commands checked: {res.get('commands', 0)}, bad: {bad}")
+    for line in res.get("recorder", []):
+        print(f"  {RECORDER}: {line}")
     print(f"load after:  {res['load_after']}")
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--faults", default=",".join(FAULTS), help="comma-separated, in order")
+    ap.add_argument(
+        "--faults", default=None, help=f"comma-separated, in order (default: {','.join(FAULTS)})"
+    )
+    ap.add_argument(
+        "--recorder",
+        action="store_true",
+        help=f"also run {RECORDER} (into DIR/bag) and, by default, kill -9 and restart it last",
+    )
     ap.add_argument("--down", type=float, default=0.5, help="s between kill -9 and restart")
     ap.add_argument("--stop", type=float, default=2.0, help="s between SIGSTOP and SIGCONT")
     ap.add_argument(
@@ -450,11 +468,15 @@ def main() -> int:
     ap.add_argument(
         "--rate", type=float, default=1000.0, help="control, plant and publishing rate [Hz]"
     )
-    ap.add_argument("--hold", type=float, default=1.0, help="s under 1e-3 m to count as back")
+    ap.add_argument(
+        "--hold", type=float, default=1.0, help="s under the level (1e-3 m) to count as back"
+    )
     ap.add_argument("--out", type=Path, default=None, help="node logs (default: a temp folder)")
     args = ap.parse_args()
-    faults = tuple(f for f in args.faults.split(",") if f)
-    unknown = [f for f in faults if f.split(":", 1)[-1] not in NODES]
+    known = (*NODES, RECORDER) if args.recorder else NODES
+    default = ",".join((*FAULTS, RECORDER) if args.recorder else FAULTS)
+    faults = tuple(f for f in (args.faults or default).split(",") if f)
+    unknown = [f for f in faults if f.split(":", 1)[-1] not in known]
     if unknown or not faults:
         print(
             f"fault_campaign.py: error: unknown faults {unknown}; faults: {', '.join(FAULTS)}",
@@ -472,6 +494,7 @@ def main() -> int:
         args.stop,
         args.hold,
         anchor=not args.no_anchor,
+        recorder=args.recorder,
         extra=rate if args.rate != 1000.0 else (),
     )
     print()

@@ -26,6 +26,7 @@ from node_suite import QOS_LATCHED, QOS_RELIABLE, wait_until
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
 NODES = ("plant_sim", "rnn_controller", "trajectory_publisher", "disturbance_injector")
+RECORDER = "rnn-record"  # optional (``Suite(recorder=BAG)``)
 
 #: topic -> (ROS type, QoS depth): every topic the controller or the plant subscribes to.
 TOPICS = {
@@ -38,7 +39,8 @@ TOPICS = {
 
 class Suite:
     """plant_sim, rnn_controller, trajectory_publisher, disturbance_injector in real time
-    (``lockstep:=false``; the publishers follow the plant's /clock), logs in ``out``."""
+    (``lockstep:=false``; the publishers follow the plant's /clock), logs in ``out``; with
+    ``recorder`` also rnn-record recording into that bag."""
 
     def __init__(
         self,
@@ -47,6 +49,7 @@ class Suite:
         duration: float = 60.0,
         extra: Sequence[str] = (),
         env: dict[str, str] | None = None,
+        recorder: Path | None = None,
     ) -> None:
         f = ROOT / "scenarios" / f"{scenario}.yaml"
         common = [
@@ -61,15 +64,24 @@ class Suite:
             "lockstep:=false",
             *extra,
         ]
-        self.logs = {n: out / f"{n}.log" for n in NODES}
+        names = (*NODES, RECORDER) if recorder is not None else NODES
+        self.logs = {n: out / f"{n}.log" for n in names}
         self.env = env or dict(os.environ)
         self.argv: dict[str, list[str]] = {}
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
-        self.restarts: dict[str, int] = {n: 0 for n in NODES}
+        self.restarts: dict[str, int] = {n: 0 for n in names}
         for name in NODES:
             sim = [] if name in ("rnn_controller", "plant_sim") else ["-p", "use_sim_time:=true"]
             self.argv[name] = [str(BIN / name), *common, *sim]
             self._launch(name, "wb")
+        if recorder is not None:  # rnn-record, its default topics, into the bag ``recorder``
+            self.argv[RECORDER] = [
+                str(BIN / "rnn-record"),
+                "--ros-args",
+                "-p",
+                f"output:={recorder}",
+            ]
+            self._launch(RECORDER, "wb")
 
     def _launch(self, name: str, mode: str) -> None:
         with open(self.logs[name], mode) as log:
