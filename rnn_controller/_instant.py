@@ -1,7 +1,7 @@
 """The common control instant of scheme (10)/(22), compiled (numba) in one function.
 
-:func:`control_instant` does, on preallocated and caller-owned arrays, what the readable
-modules do one numpy call at a time (:mod:`.task`, :mod:`.scheme`, :mod:`.joint_bounds`,
+:func:`control_instant` does, in one call from Python, what the readable modules do one
+numpy call at a time (:mod:`.task`, :mod:`.scheme`, :mod:`.joint_bounds`,
 :mod:`.torque_bounds`, :mod:`.solve` and :mod:`.rnn`), in the same floating-point operations
 and order, so that its results equal theirs bit for bit (``tests/test_controller.py``):
 
@@ -17,6 +17,11 @@ and order, so that its results equal theirs bit for bit (``tests/test_controller
 It settles only the common case: a finite instance inside the angle limits whose network
 converges. Anything else returns a ``DECLINED_*`` code and the caller runs the general Python
 path from the same state (nothing here mutates the caller's state but ``out``).
+
+Memory: the results go into ``out``, one flat buffer the caller supplies per instant (its
+views are the arrays the controller hands out, so they must not be overwritten by the next
+instant); the few small temporaries (the terms in the model's order, b0, b1, b2 and the
+network's work vectors) are allocated by numba inside the call, never by Python.
 """
 
 from __future__ import annotations
