@@ -17,7 +17,9 @@ ros2_controllers' tests drive ``update()``: call ``on_state`` / ``on_reference``
   answered yet, else the last command again while its state is still fresh, else the safe
   command. **One command per period**, by this rule: a state is answered at once unless a
   command went out less than half a period before (then it is kept as the newest state, for
-  the next state's or the deadline's command), and the deadline sends nothing when a command
+  the next state's or the deadline's command; a command counts as sent when its callback
+  ends, so a backlog of states that queued up during a stall costs one computation, not one
+  each), and the deadline sends nothing when a command
   went out within the last period — so the state and the timer never both answer one period,
   consecutive commands are at least half a period apart and each state is answered at most
   once. If no state is newer than ``state_timeout_ns``, or there is no reference, the command
@@ -140,10 +142,10 @@ class Timing:
     def summary(self) -> dict[str, str]:
         out: dict[str, str] = {}
         n = min(self.nt, self.ticks.size)
-        if n > 2:
-            t = np.sort(self.ticks[:n]) if self.nt > self.ticks.size else self.ticks[:n]
+        t = np.sort(self.ticks[:n]) if self.nt > self.ticks.size else self.ticks[:n]
+        span = (t[-1] - t[0]) / 1e9 if n > 2 else 0.0
+        if span > 0:  # (a clock that did not move has no rate)
             per = np.diff(t) / 1e3
-            span = (t[-1] - t[0]) / 1e9
             out.update(
                 {
                     "timer_rate_hz": f"{(n - 1) / span:.2f}",
@@ -346,6 +348,7 @@ class ControlLoop:
     ) -> list[Command]:
         """A joint state stamped ``stamp_ns``, received at ``now_ns`` on the node's clock.
         Returns the commands to publish now (lock-step: for this and any queued state)."""
+        entry = self._mono()
         try:
             try:
                 q, v = self.joints.extract(list(names), position, velocity)
@@ -375,7 +378,7 @@ class ControlLoop:
         if last is not None and now_ns - last < self.period_ns // 2:
             self.counts["held_states"] += 1  # this period has its command already
             return []
-        return [self._send(self._period_command(now_ns), now_ns)]
+        return [self._send(self._period_command(now_ns), now_ns, entry)]
 
     def on_references(
         self,
@@ -486,6 +489,7 @@ class ControlLoop:
         for a state not answered yet its control command, else the last command again while
         its state is fresh, else the safe command — blended (:meth:`_blend`)."""
         self._last_now_ns = now_ns
+        entry = self._mono()
         last = self._last_cmd_ns
         if last is not None and now_ns - last < self.period_ns:
             return None
@@ -498,8 +502,8 @@ class ControlLoop:
             and self.latest is not None
             and not self.stale.stale(now_ns)
         ):
-            return self._send(prev, now_ns)  # its state is the newest and still fresh
-        return self._send(self._period_command(now_ns), now_ns)
+            return self._send(prev, now_ns, entry)  # its state is the newest and still fresh
+        return self._send(self._period_command(now_ns), now_ns, entry)
 
     def _period_command(self, now_ns: int) -> Command:
         """The command on the newest state, blended; nothing raised escapes."""
@@ -513,10 +517,14 @@ class ControlLoop:
         except Exception as exc:  # the blend's safe torque failed: the safe command's guard
             return self._failed("blending", exc, True)[0]
 
-    def _send(self, cmd: Command, now_ns: int) -> Command:
-        """Book a real-time command as sent at ``now_ns`` (the period's command)."""
-        self._last_cmd, self._last_cmd_ns = cmd, now_ns
-        self.timing.tick(self._mono())
+    def _send(self, cmd: Command, now_ns: int, entry_mono_ns: int) -> Command:
+        """Book a real-time command (the period's) as sent now: on the node's clock, ``now_ns``
+        (the callback's start) plus the time the callback took, so that states which waited
+        while it computed (a backlog after a stall) fall within half a period of it and cost
+        no computation each."""
+        done = self._mono()
+        self._last_cmd, self._last_cmd_ns = cmd, now_ns + max(done - entry_mono_ns, 0)
+        self.timing.tick(done)
         return cmd
 
     def _blend(self, cmd: Command, now_ns: int | None = None) -> Command:

@@ -25,6 +25,12 @@ def puma() -> RobotModel:
     return RobotModel.from_name("puma560")
 
 
+def _no_time() -> int:
+    """A monotonic clock that does not move: the loop's own compute time is nil, so the
+    tests' node-clock times alone decide (the machine's load cannot change an outcome)."""
+    return 0
+
+
 def _loop(model: RobotModel, lockstep: bool, await_omega: bool = False, **cfg) -> ControlLoop:
     config = ControllerConfig.from_params(model, cfg)
     return ControlLoop(
@@ -34,6 +40,7 @@ def _loop(model: RobotModel, lockstep: bool, await_omega: bool = False, **cfg) -
         reference_timeout_ns=50_000_000,
         await_omega=await_omega,
         diagnostics_window_ns=1_000_000_000,
+        monotonic_ns=_no_time,
     )
 
 
@@ -119,7 +126,7 @@ def test_realtime_answers_each_state_as_it_arrives_and_the_timer_adds_nothing(
         np.testing.assert_array_equal(out[0].tau, want)
         assert loop.on_tick(now_ns=t + 400_000) is None  # the period has its command
     assert loop.counts["deadline_commands"] == 0 and loop.counts["instants"] == 39
-    assert loop.diagnostics()[2]["periods"] == "38"  # one timed command per state
+    assert loop.timing.nt == 39  # one timed command per state
 
 
 def test_realtime_deadline_resends_the_last_command_while_fresh_then_goes_safe(
@@ -422,6 +429,7 @@ def test_entering_and_leaving_the_safe_command_is_blended_with_hysteresis(puma: 
         diagnostics_window_ns=10**9,
         blend_s=0.02,
         resume_ticks=5,
+        monotonic_ns=_no_time,
     )
     q = np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
     r = puma.forward_kinematics(q)
@@ -528,3 +536,42 @@ def test_an_implausible_knot_drops_the_whole_horizon(puma: RobotModel) -> None:
     loop.on_references([0, 1, 2, 3, 4], r, np.zeros((5, 3)), np.zeros((5, 3)))
     loop.on_references([0, 1], np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)))
     assert len(loop.refs) == 0 and loop.counts["dropped_samples"] == 2
+
+
+def test_a_backlog_of_states_after_a_stall_costs_one_computation_not_one_each(
+    puma: RobotModel,
+) -> None:
+    """States that queued up while the process was stalled arrive back to back: the first is
+    answered, the others fall within half a period of that command's end and are kept; the
+    deadline then acts on the newest. (Computing each would make a starved controller fall
+    further behind with every state.)"""
+    clock = [0]
+    config = ControllerConfig.from_params(puma, {})
+    loop = ControlLoop(
+        Controller(puma, config),
+        lockstep=False,
+        state_timeout_ns=50_000_000,
+        reference_timeout_ns=50_000_000,
+        await_omega=False,
+        diagnostics_window_ns=10**9,
+        monotonic_ns=lambda: clock[0],
+    )
+    step = loop.controller.step
+
+    def slow(*a, **k):  # each instant takes 0.6 ms of the node's time
+        clock[0] += 600_000
+        return step(*a, **k)
+
+    loop.controller.step = slow  # type: ignore[method-assign]
+    q = np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
+    for t in range(0, 8_000_000, 1_000_000):
+        loop.on_reference(t, puma.forward_kinematics(q), np.zeros(3), np.zeros(3))
+    start = 20_000_000
+    outs = []
+    for k in range(1, 6):  # stamped 1..5 ms, delivered from 20 ms on, one after another
+        outs.append(loop.on_state(k * 1_000_000, NAMES, q, np.zeros(6), now_ns=start + clock[0]))
+    assert [len(o) for o in outs] == [1, 0, 0, 0, 0]
+    assert loop.counts["instants"] == 1 and loop.counts["held_states"] == 4
+    cmd = _tick(loop, start + clock[0] + loop.deadline_ns)
+    rec = parse_state_record(loop.packer.layout, cmd.record)
+    assert rec["stamp_ns"][0] == 5_000_000 and loop.counts["instants"] == 2
