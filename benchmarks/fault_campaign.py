@@ -250,7 +250,7 @@ def run_campaign(
     the publishers get ``epoch`` (their t = 0) on their command line, so that a restart
     resumes the path where it is; otherwise a restarted publisher starts its path again."""
     res: dict[str, Any] = {"load_before": load(), "faults": [], "out": str(out)}
-    duration = (len(faults) + 1) * (recover_timeout_s + 30.0)  # longer than any campaign
+    duration = (len(faults) + 2) * (recover_timeout_s + 60.0)  # longer than any campaign
     epoch = time.time()
     args = [*extra, *(("-p", f"epoch:={epoch:.6f}") if anchor else ())]
     path = scenario_path("puma_butterfly")
