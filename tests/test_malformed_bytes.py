@@ -20,10 +20,10 @@ DDS status counts them (so the node has no count to surface).
 from __future__ import annotations
 
 import os
+import re
 import struct
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -68,54 +68,95 @@ def bad_samples(good: bytes, other: bytes) -> dict[str, bytes]:
     }
 
 
-def reporter(log: str, topic: str, kind: str) -> str:
-    """Who said that the samples were dropped: "dds" (Cyclone), "node", or "silent"."""
+def refused_sns(log: str, topic: str) -> set[int]:
+    """Sequence numbers of the samples Cyclone refused on ``topic``: one line each, naming it."""
+    return {int(sn) for sn in re.findall(rf"#(\d+): deserialization rt{re.escape(topic)}/", log)}
+
+
+def reporter(log: str, new_log: str, topic: str, kind: str, sns: range) -> str:
+    """Who said that the samples numbered ``sns`` were dropped: "dds" (Cyclone), "node", or
+    "silent". ``log`` is the receiving node's whole log, ``new_log`` what it wrote since they
+    were sent (Cyclone names the sample it refuses; the node's lines are told by time)."""
     if kind == "unknown_encapsulation":  # the whole RTPS message is refused, topic unnamed
-        return "dds" if "malformed packet" in log else "silent"
-    if f"deserialization rt{topic}/" in log:
+        return "dds" if "malformed packet" in new_log else "silent"
+    if not refused_sns(log, topic).isdisjoint(sns):
         return "dds"
-    if f"dropped a sample on '{topic}'" in log or "dropped joint state" in log:
+    if f"dropped a sample on '{topic}'" in new_log or "dropped joint state" in new_log:
         return "node"
     return "silent"
 
 
+# Bounds a hang only: every wait below ends as soon as its condition holds, which takes well
+# under a second on an idle machine and seconds when the machine is shared and loaded.
+PATIENCE = 120.0
+
+
 def test_bad_bytes_on_every_input_leave_the_suite_running(tmp_path: Path) -> None:
     domain = int(os.environ["ROS_DOMAIN_ID"])
-    suite = Suite(tmp_path, duration=120.0)
+    suite = Suite(tmp_path, duration=600.0)
     rt.init(["test"], install_signal_handlers=False)
     try:
         node = rt.create_node("malformed_injector")
         mon = CommandMonitor(node)
-        assert wait_until(lambda: mon.count > 200 and mon.config is not None, [node], 60.0), (
+        assert wait_until(lambda: mon.count > 200 and mon.config is not None, [node], PATIENCE), (
             f"suite did not start: {suite.alive()}\n{suite.log('plant_sim')[-2000:]}"
         )
-        raw = capture_raw(node, list(TARGETS))
+        raw = capture_raw(node, list(TARGETS), PATIENCE)
+        assert set(raw) == set(TARGETS), f"no sample captured on {set(TARGETS) - set(raw)}"
         mon.learning = False
         fg = forgers(node, list(TARGETS), domain)
         for topic, f in fg.items():
-            assert f.wait_matched(1, 10.0), f"forger not matched on {topic}"
-        wait_until(lambda: False, [node], 0.5)  # the readers match the forger too
+            assert f.wait_matched(1, PATIENCE), f"forger not matched on {topic}"
+
+        def exited() -> bool:
+            return any(v is not None for v in suite.alive().values())
+
+        def sent_since(topic: str, first: int) -> range:
+            return range(first, fg[topic].sn + 1)
+
+        # The readers match the forger too, on their side and in their own time; until then
+        # Cyclone drops its samples unseen. So truncated samples (refused by Cyclone, with a
+        # line naming each) go to each topic until the receiver names one of them.
+        for topic, f in fg.items():
+            first, cut = f.sn + 1, raw[topic][: len(raw[topic]) // 2]
+
+            def named(topic: str = topic, first: int = first, cut: bytes = cut) -> bool:
+                fg[topic].send(cut)
+                log = suite.log(TARGETS[topic])
+                return exited() or not refused_sns(log, topic).isdisjoint(sent_since(topic, first))
+
+            assert wait_until(named, [node], PATIENCE), f"{topic}: the forger's samples unseen"
+            assert not exited(), f"{topic}: a node exited: {suite.alive()}"
 
         results: dict[tuple[str, str], str] = {}
         for topic, f in fg.items():
             kinds = bad_samples(raw[topic], raw[OTHER[topic]])
             for kind, data in kinds.items():
-                before = (mon.count, len(suite.log(TARGETS[topic])))
+                count0, log0, first = mon.count, len(suite.log(TARGETS[topic])), f.sn + 1
                 for _ in range(PER_KIND):
                     f.send(data)
                     wait_until(lambda: False, [node], 0.002)
-                wait_until(lambda: False, [node], 0.3)
-                assert all(v is None for v in suite.alive().values()), (
-                    f"{topic} {kind}: a node exited: {suite.alive()}"
-                )
-                assert mon.count > before[0] + 100, f"{topic} {kind}: commands stopped"
-                new_log = suite.log(TARGETS[topic])[before[1] :]
-                results[(topic, kind)] = reporter(new_log, topic, kind)
+
+                def verdict(topic: str = topic, kind: str = kind, log0: int = log0,
+                            first: int = first) -> str:  # fmt: skip
+                    log = suite.log(TARGETS[topic])
+                    return reporter(log, log[log0:], topic, kind, sent_since(topic, first))
+
+                def settled(count0: int = count0, kind: str = kind, verdict=verdict) -> bool:
+                    # 100 more commands of the controller's own, however long a loaded machine
+                    # takes for them, and the samples reported (PL_CDR's are accepted: below)
+                    reported = kind == "pl_cdr_header" or verdict() != "silent"
+                    return exited() or (mon.count > count0 + 100 and reported)
+
+                wait_until(settled, [node], PATIENCE)
+                assert not exited(), f"{topic} {kind}: a node exited: {suite.alive()}"
+                assert mon.count > count0 + 100, f"{topic} {kind}: commands stopped"
+                results[(topic, kind)] = verdict()
         print("\n".join(f"{t:30s} {k:24s} {v}" for (t, k), v in results.items()))
         assert not mon.bad[:5], mon.bad[:5]
         # Good samples still arrive after all that: the plant keeps publishing states.
         count = mon.count
-        assert wait_until(lambda: mon.count > count + 200, [node], 5.0)
+        assert wait_until(lambda: mon.count > count + 200, [node], PATIENCE)
         # PL_CDR's id on plain CDR bytes: Cyclone and the generic decoder take it as CDR and
         # the content is the valid sample it was made from, so it is accepted, not dropped.
         silent = [k for k, v in results.items() if v == "silent" and k[1] != "pl_cdr_header"]
@@ -146,11 +187,16 @@ ctx = node.context
 reader = DataReader(
     ctx.participant, ctx.topic("rt/malformed_canary", T), reader_qos(QOS_RELIABLE(100)), listener
 )
-good = 0
+good = probes = 0
 print("READY", flush=True)
 for _ in sys.stdin:
-    good += len(reader.take(N=1000))
-    print(f"good {good} lost {status['lost']} rejected {status['rejected']}", flush=True)
+    for s in reader.take(N=1000):  # the forger's probes carry [-1.0]
+        if list(s.data) == [-1.0]:
+            probes += 1
+        else:
+            good += 1
+    print(f"good {good} lost {status['lost']} rejected {status['rejected']} probes {probes}",
+          flush=True)
 rt.shutdown()
 """
 
@@ -167,6 +213,7 @@ def test_refused_bytes_move_no_dds_status_and_log_one_line_each() -> None:
         text=True,
     )
     assert child.stdin is not None and child.stdout is not None
+    to_child, from_child = child.stdin, child.stdout
     rt.init(["test"], install_signal_handlers=False)
     try:
         assert child.stdout.readline().strip() == "READY", child.stderr
@@ -174,30 +221,44 @@ def test_refused_bytes_move_no_dds_status_and_log_one_line_each() -> None:
         T = rt.get_message_type("std_msgs/msg/Float64MultiArray")
         forger = Forger(node, T, "/malformed_canary", int(os.environ["ROS_DOMAIN_ID"]),
                         QOS_RELIABLE(100))  # fmt: skip
-        assert forger.wait_matched(1, 30.0)
+        assert forger.wait_matched(1, PATIENCE)
+
+        last: list[str] = []
+
+        def ask() -> list[str]:  # the child's counts: good N lost N rejected N probes N
+            to_child.write("report\n")
+            to_child.flush()
+            last[:] = from_child.readline().split()
+            return last
+
+        # The reader matches the forger too, in its own time (until then Cyclone drops the
+        # forger's samples unseen): valid probe samples, one per poll, until one is taken.
+        probe = T()
+        probe.data = [-1.0]
+        probe_bytes = rt.serialized(probe)
+
+        def probe_taken() -> bool:
+            forger.send(probe_bytes)
+            return int(ask()[7]) > 0
+
+        assert wait_until(probe_taken, [node], PATIENCE), "the reader never took a probe"
         msg = T()
         msg.data = [1.0, 2.0, 3.0]
         good = rt.serialized(msg)
-        wait_until(lambda: False, [node], 0.5)  # the reader matches the forger too
         bad = 30
         for _ in range(bad):
             forger.send(good[: len(good) // 2])
         for _ in range(10):
             forger.send(good)
-        deadline = time.monotonic() + 30.0
-        while True:  # until the good samples after the bad ones are in
-            child.stdin.write("report\n")
-            child.stdin.flush()
-            report = child.stdout.readline().split()
-            if int(report[1]) >= 10 or time.monotonic() > deadline:
-                break
-            wait_until(lambda: False, [node], 0.1)
+        # until the good samples after the bad ones are in (10; more would fail below)
+        wait_until(lambda: int(ask()[1]) >= 10, [node], PATIENCE)
         forger.close()
     finally:
         rt.shutdown()
         child.stdin.close()
         err = child.stderr.read() if child.stderr else ""
-        child.wait(timeout=30)
+        child.wait(timeout=PATIENCE)
+    report = last
     refused = err.count("deserialization rt/malformed_canary/")
     print(f"good {report[1]}, refused lines {refused}, lost {report[3]}, rejected {report[5]}")
     assert int(report[1]) == 10, (report, err[-2000:])
