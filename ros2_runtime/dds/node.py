@@ -92,6 +92,15 @@ def _wait_count(
     return True
 
 
+def _drain(queue: deque[Any], out: list[Any]) -> list[Any]:
+    """Move what ``queue`` holds to ``out``, oldest first; a message another thread appends
+    meanwhile is either moved too or stays queued, never lost."""
+    popleft = queue.popleft
+    while queue:
+        out.append(popleft())
+    return out
+
+
 class Publisher:
     """Writes messages of one type on one topic. Obtain from :meth:`DdsNode.create_publisher`."""
 
@@ -349,9 +358,7 @@ class Subscription:
         if self._dds_idle:
             if not queue:
                 return []
-            out = list(queue)
-            queue.clear()
-            return out
+            return _drain(queue, [])
         ret = ddspy_take(self._reader._ref, _ANY_STATE, _TAKE_BATCH)
         if type(ret) is int:
             raise DDSException(ret, f"Occurred while taking data in {self._reader!r}")
@@ -379,8 +386,7 @@ class Subscription:
             msg.sample_info = info
             out.append(msg)
         if queue:
-            out.extend(queue)
-            queue.clear()
+            _drain(queue, out)
         return out
 
     def _on_malformed(self, data: bytes, exc: Exception) -> None:
