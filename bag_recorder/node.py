@@ -31,14 +31,20 @@ from .writer import (
     parse_topic_specs,
 )
 
-__all__ = ["RECEIVE_BUFFER", "main"]
+__all__ = ["DELIVERY_QUEUE_SAMPLES", "RECEIVE_BUFFER", "main"]
 
 #: Socket receive buffer the recorder asks Cyclone DDS for (rmw's default request is 1 MiB;
 #: Linux caps it at net.core.rmem_max and doubles it). The data of every recorded topic
 #: arrives on one socket; while the recorder is descheduled they queue there, and what
 #: overflows is lost for good on a KEEP_LAST publisher (bag_recorder.gaps). 4 MiB holds about
-#: 1.5 s of the suite's traffic. A ``SocketReceiveBufferSize`` in $CYCLONEDDS_URI wins.
+#: 1.5 s of the suite's traffic.
 RECEIVE_BUFFER = "4MiB"
+
+#: Samples Cyclone's delivery queue may hold between its receive thread and the reader
+#: histories (Cyclone's default 256, a quarter of a second at 1 kHz on four topics). "Once a
+#: delivery queue is full, incoming samples destined for that queue are dropped" (Cyclone's
+#: configuration reference), to be retransmitted: from a KEEP_LAST 10 writer that is too late.
+DELIVERY_QUEUE_SAMPLES = 16384
 
 #: metadata.yaml custom_data key: messages missing from the stamped topics (JSON object).
 MISSING_KEY = "bag_recorder.missing_messages"
@@ -47,14 +53,18 @@ MISSING_KEY = "bag_recorder.missing_messages"
 DEFAULT_FLUSH_INTERVAL_S = 0.2
 
 
-def _ask_for_receive_buffer() -> None:
+def _ask_for_receive_buffers() -> None:
+    """Put the recorder's Cyclone settings before the user's $CYCLONEDDS_URI (a setting given
+    there wins; one the user names is not added)."""
     uri = os.environ.get("CYCLONEDDS_URI", "")
-    if "SocketReceiveBufferSize" in uri:
+    internal = ""
+    if "SocketReceiveBufferSize" not in uri:
+        internal += f'<SocketReceiveBufferSize min="default" max="{RECEIVE_BUFFER}"/>'
+    if "DeliveryQueueMaxSamples" not in uri:
+        internal += f"<DeliveryQueueMaxSamples>{DELIVERY_QUEUE_SAMPLES}</DeliveryQueueMaxSamples>"
+    if not internal:
         return
-    ours = (
-        '<CycloneDDS><Domain Id="any"><Internal><SocketReceiveBufferSize min="default" '
-        f'max="{RECEIVE_BUFFER}"/></Internal></Domain></CycloneDDS>'
-    )
+    ours = f'<CycloneDDS><Domain Id="any"><Internal>{internal}</Internal></Domain></CycloneDDS>'
     os.environ["CYCLONEDDS_URI"] = ours + ("," + uri if uri.strip() else "")
 
 
@@ -185,7 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("usage: " + " ".join((main.__doc__ or "").split("``")[1].split()))  # starts no DDS
         print(__doc__.strip().split("\n\n")[0])
         return 0
-    _ask_for_receive_buffer()
+    _ask_for_receive_buffers()
     try:
         rt.init(args)
     except Exception as exc:  # one clear line, not a traceback

@@ -891,3 +891,24 @@ def test_metadata_yaml_assembled_per_file_equals_a_full_dump(tmp_path: Path) -> 
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert len(info["files"]) == len(info["relative_file_paths"]) == 10
     assert info["message_count"] == 10 and info["custom_data"]["x"] == "a: 'b'\n  files: []"
+
+
+def test_recorder_asks_cyclone_for_deep_receive_queues_unless_the_user_set_them(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The recorder's own Cyclone settings go before the user's $CYCLONEDDS_URI (later
+    fragments win), and a setting the user names is not added at all."""
+    from bag_recorder import node
+
+    user = "<CycloneDDS><Domain Id='any'><General/></Domain></CycloneDDS>"
+    monkeypatch.setenv("CYCLONEDDS_URI", user)
+    node._ask_for_receive_buffers()
+    uri = os.environ["CYCLONEDDS_URI"]
+    assert uri.endswith("," + user)
+    assert f'max="{node.RECEIVE_BUFFER}"' in uri
+    assert f"<DeliveryQueueMaxSamples>{node.DELIVERY_QUEUE_SAMPLES}<" in uri
+    mine = "<CycloneDDS><Domain><Internal><SocketReceiveBufferSize min='2MB'/></Internal>"
+    monkeypatch.setenv("CYCLONEDDS_URI", mine + "</Domain></CycloneDDS>")
+    node._ask_for_receive_buffers()
+    uri = os.environ["CYCLONEDDS_URI"]
+    assert uri.count("SocketReceiveBufferSize") == 1 and "DeliveryQueueMaxSamples" in uri
