@@ -64,14 +64,19 @@ def format_metrics(m: dict) -> str:
     return "\n".join(f"  {k:<{w}}  {val}" for k, val in rows)
 
 
-def format_timing(timing: dict[str, float], steps: int, cpu: float) -> str:
-    """The loop's time split of :func:`experiments.sim.run` as µs per simulated step."""
+def format_timing(timing: dict[str, float], steps: int, cpu: float, dt: float) -> str:
+    """The loop's time split of :func:`experiments.sim.run` as µs per simulated step of ``dt``
+    [s], and the CPU time [s] the process used over the run: on a machine shared with other
+    jobs the wall figures include their share, the CPU time (and the speed it alone allows,
+    simulated time / CPU time) does not."""
     per = {k: v / max(steps, 1) * 1e6 for k, v in timing.items()}
     rest = per["total"] - sum(per[k] for k in ("controller", "plant", "reference", "record"))
+    cpu_step = cpu / max(steps, 1) * 1e6
     return (
         f"  time per step [µs]: controller {per['controller']:.1f}, plant {per['plant']:.1f}, "
         f"path + ω {per['reference']:.1f}, recording {per['record']:.1f}, loop {rest:.1f}; "
-        f"total {per['total']:.1f} wall, {cpu / max(steps, 1) * 1e6:.1f} CPU"
+        f"total {per['total']:.1f} wall, {cpu_step:.1f} CPU "
+        f"(CPU-bound speed {dt * 1e6 / max(cpu_step, 1e-9):.1f}×)"
     )
 
 
@@ -119,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     metrics = report(ts, out, figures=not args.no_figures)
     print(format_metrics(metrics))
     if timing is not None:
-        print(format_timing(timing, setup.steps, cpu))
+        print(format_timing(timing, setup.steps, cpu, setup.dt))
     print(
         f"  run time {wall:.1f} s ({sc.duration / max(wall, 1e-9):.1f}x real time); "
         f"written to {out}/ "

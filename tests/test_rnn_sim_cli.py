@@ -109,7 +109,8 @@ def test_timing_prints_the_split_before_the_closing_line(tmp_path: Path, capsys)
     lines = capsys.readouterr().out.strip().splitlines()
     split = re.fullmatch(
         r"  time per step \[µs\]: controller ([\d.]+), plant ([\d.]+), path \+ ω ([\d.]+), "
-        r"recording ([\d.]+), loop (-?[\d.]+); total ([\d.]+) wall, ([\d.]+) CPU",
+        r"recording ([\d.]+), loop (-?[\d.]+); total ([\d.]+) wall, ([\d.]+) CPU "
+        r"\(CPU-bound speed ([\d.]+)×\)",
         lines[-2],
     )
     assert split, lines[-2]
