@@ -289,3 +289,33 @@ def test_inputs_of_any_array_kind_give_the_same_command(puma: RobotModel) -> Non
         np.testing.assert_array_equal(o.tau, outs[0].tau)
         np.testing.assert_array_equal(o.qdd, outs[0].qdd)
         assert o.status == outs[0].status == Status.SOLVED
+
+
+def test_a_new_configuration_takes_effect_on_the_compiled_instant(puma: RobotModel) -> None:
+    """Assigning Controller.config (a retune) repacks what the compiled instant reads: its
+    outputs after the change equal the general path's under the new configuration."""
+    fast, slow = make(puma), make(puma)
+    general = []
+    inner = fast._step_general
+
+    def counted(*args, **kwargs):
+        general.append(1)
+        return inner(*args, **kwargs)
+
+    fast._step_general = counted  # type: ignore[method-assign]
+    q, v = np.array([0.0, 1.0, -1.0, 0.0, 1.0, 0.0]), np.zeros(6)
+    r0 = puma.forward_kinematics(q)
+    new = ControllerConfig.from_params(puma, {**PAPER, "alpha": 40.0, "acceleration_upper": 3.0})
+    for k in range(60):
+        if k == 30:
+            fast.config = new
+            slow.config = new
+        ref = Reference(r0 + 1e-4 * k, np.full(3, 0.1), np.zeros(3))
+        a = fast.step(0.001 * k, q, v, ref)
+        b = slow._step_general(0.001 * k, q, v, ref)
+        np.testing.assert_array_equal(a.tau, b.tau)
+        np.testing.assert_array_equal(a.xi_upper, b.xi_upper)
+        v = v + 0.001 * a.qdd
+        q = q + 0.001 * v
+    assert not general  # every instant was a compiled one
+    assert fast.config is new and np.all(a.xi_upper <= 3.0)
