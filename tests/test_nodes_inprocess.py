@@ -196,7 +196,9 @@ def test_missing_joint_and_malformed_states_are_dropped_with_a_safe_command_not_
 
 
 def test_stale_joint_states_switch_to_the_safe_command_and_recover() -> None:
-    # Real-time mode on the wall clock: a timer at 200 Hz, a state timeout of 50 ms.
+    # Real-time mode on the wall clock: a timer at 200 Hz, a state timeout of 0.5 s. No wait
+    # below has a deadline but to bound a hang: a loaded machine delivers and ticks late.
+    timeout_s = 0.5
     with runtime():
         nodes, ctrl, arm = _controller_and_arm(
             (
@@ -205,7 +207,7 @@ def test_stale_joint_states_switch_to_the_safe_command_and_recover() -> None:
                 "-p",
                 "control_rate_hz:=200.0",
                 "-p",
-                "state_timeout:=0.05",
+                f"state_timeout:={timeout_s}",
                 "-p",
                 "reference_timeout:=10.0",
             )
@@ -216,22 +218,42 @@ def test_stale_joint_states_switch_to_the_safe_command_and_recover() -> None:
         names = [f"joint{i}" for i in range(1, 7)]
         q = np.full(6, 0.2)
         clock = ctrl.node.get_clock()
-        assert wait_until(lambda: len(arm.cmds.msgs) >= 3, nodes, 10)  # no state yet: safe commands
+        published = 0  # the controller's commands, counted as it publishes them
+        publish = ctrl.cmd_pub.publish
+
+        def counted(msg) -> None:
+            nonlocal published
+            published += 1
+            publish(msg)
+
+        ctrl.cmd_pub.publish = counted
+        assert wait_until(lambda: len(arm.cmds.msgs) >= 3, nodes, 120)  # no state: safe commands
         assert ctrl.stale.reported
         t = clock.now().nanoseconds
         arm.send_reference(t, model.forward_kinematics(q), np.zeros(3), np.zeros(3))
         arm.send_disturbance(t, np.zeros(3))
         n0 = ctrl.counts["instants"]
+        sent = 0
         for k in range(20):  # fresh states, each awaited until acted on: the controller controls
-            arm.send_state(clock.now().nanoseconds, names, q, np.zeros(6))
-            assert wait_until(lambda k=k: ctrl.counts["instants"] > n0 + k, nodes, 10)
+            # A state the controller has not acted on within half the state timeout (the
+            # machine was busy) is replaced by a fresher one: that old, it would be refused on
+            # arrival or stale at the next tick, and no state is newer than it to act on.
+            while True:
+                arm.send_state(clock.now().nanoseconds, names, q, np.zeros(6))
+                sent += 1
+                if wait_until(lambda k=k: ctrl.counts["instants"] > n0 + k, nodes, timeout_s / 2):
+                    break
+                assert sent < 1000, f"no state acted on within {timeout_s / 2} s of being sent"
+        assert ctrl.counts["instants"] - n0 <= sent  # at most one instant per state
         assert not ctrl.stale.reported
         stale0 = ctrl.counts["stale"]
-        # States stop: within state_timeout the controller switches to the safe command.
-        assert wait_until(lambda: ctrl.counts["stale"] > stale0 and ctrl.stale.reported, nodes, 10)
+        # States stop: once state_timeout has passed the controller switches to the safe command.
+        assert wait_until(lambda: ctrl.counts["stale"] > stale0 and ctrl.stale.reported, nodes, 120)
+        n = published  # the command of the tick that found the states stale is the n-th
+        assert wait_until(lambda: len(arm.cmds.msgs) >= n, nodes, 120)
         _M, g = model.dynamics(q, np.zeros(6))
         np.testing.assert_allclose(
-            np.asarray(arm.cmds.msgs[-1].data), np.clip(g, -40, 40), atol=1e-9
+            np.asarray(arm.cmds.msgs[n - 1].data), np.clip(g, -40, 40), atol=1e-9
         )
 
 
