@@ -190,9 +190,11 @@ if [ $bag = 1 ]; then
     rec_pid=$rnn_pid
 fi
 # The controller runs its own wall-clock timer in real-time mode, as on a real arm.
-# The plant waits for every node's ready: on a loaded machine loading and compiling may take
-# longer than a node's default 30 s, and a node that fails ends the run at once anyway.
-plant_args=(-p "expected_nodes:=$expected" -p match_timeout:=120.0)
+# Every node waits for its peers (the plant for every node's ready) up to 120 s: on a loaded
+# machine loading and compiling may take longer than a node's default 30 s, and a node that
+# fails ends the run at once anyway.
+mode+=(-p match_timeout:=120.0)
+plant_args=(-p "expected_nodes:=$expected")
 if [ $composed = 1 ]; then
     # One process; the arguments after a --node NAME apply to that node alone. It ends when
     # the plant's run is over (closing and flushing the other three), like plant_sim alone.
