@@ -22,6 +22,10 @@ import ros2_runtime as rt
 from node_suite import QOS_RELIABLE, Ready, set_stamp
 from ros2_runtime.convert import joint_state_from_numpy
 
+# Deadlines bound a hang only: each wait ends as soon as its condition holds, well within
+# them even on a shared, loaded machine.
+PATIENCE = 120.0
+
 
 def sim_run(name: str, duration: float):
     from experiments.scenario import load_scenario
@@ -41,10 +45,10 @@ def test_lockstep_nodes_in_one_process_give_the_simulators_numbers(name: str) ->
         nodes, objs = make_suite(scenario_args(name, "-p", f"duration:={duration}"))
         spy = rt.create_node("spy")
         col = Collector(spy, "std_msgs/msg/Float64MultiArray", "/rnn_controller/state")
-        start_nodes(list(objs.values()), nodes, timeout=20)
+        start_nodes(list(objs.values()), nodes, timeout=PATIENCE)
         plant = objs["plant_sim"]
         assert wait_until(
-            lambda: plant.done and len(col.msgs) >= plant.steps, nodes + [spy], timeout=60
+            lambda: plant.done and len(col.msgs) >= plant.steps, nodes + [spy], timeout=3 * PATIENCE
         )
         assert plant.exit_code == 0
         recs = records(col.msgs)
@@ -126,7 +130,7 @@ def _controller_and_arm(extra: tuple[str, ...] = ()):
     )
     arm_node = rt.create_node("fake_arm")
     arm = FakeArm(arm_node)
-    start_nodes([objs["rnn_controller"], arm], nodes + [arm_node], timeout=20)
+    start_nodes([objs["rnn_controller"], arm], nodes + [arm_node], timeout=PATIENCE)
     return nodes + [arm_node], objs["rnn_controller"], arm
 
 
@@ -161,7 +165,7 @@ def test_joint_states_with_shuffled_names_and_an_extra_joint_give_the_right_effo
             arm.send_disturbance(t_ns, w)
             arm.send_state(t_ns, list(all_names), all_q, all_v)
             expected.append(ref_ctrl.step(t_ns * 1e-9, q, v, Reference(r_d, rd, rdd), w).tau)
-            assert wait_until(lambda k=k: len(arm.cmds.msgs) > k, nodes, timeout=10)
+            assert wait_until(lambda k=k: len(arm.cmds.msgs) > k, nodes, timeout=PATIENCE)
         got = np.array([np.asarray(m.data) for m in arm.cmds.msgs])
         np.testing.assert_array_equal(got, np.array(expected))
         assert [d.label for d in arm.cmds.msgs[0].layout.dim] == ["joints"]
@@ -183,7 +187,7 @@ def test_missing_joint_and_malformed_states_are_dropped_with_a_safe_command_not_
             msg.velocity = [float(x) for x in v]
             set_stamp(msg.header.stamp, k)
             arm.state_pub.publish(msg)
-            assert wait_until(lambda k=k: len(arm.cmds.msgs) > k, nodes, timeout=10)
+            assert wait_until(lambda k=k: len(arm.cmds.msgs) > k, nodes, timeout=PATIENCE)
         lim = 40.0
         for m in arm.cmds.msgs:
             d = np.asarray(m.data)
@@ -191,7 +195,9 @@ def test_missing_joint_and_malformed_states_are_dropped_with_a_safe_command_not_
         assert ctrl.counts["dropped_states"] == 3
         ctrl.publish_diagnostics()
         assert wait_until(
-            lambda: any(s.level in (2, b"\x02") for a in arm.diag.msgs for s in a.status), nodes, 10
+            lambda: any(s.level in (2, b"\x02") for a in arm.diag.msgs for s in a.status),
+            nodes,
+            PATIENCE,
         )
 
 
@@ -227,7 +233,8 @@ def test_stale_joint_states_switch_to_the_safe_command_and_recover() -> None:
             publish(msg)
 
         ctrl.cmd_pub.publish = counted
-        assert wait_until(lambda: len(arm.cmds.msgs) >= 3, nodes, 120)  # no state: safe commands
+        # no state yet: safe commands
+        assert wait_until(lambda: len(arm.cmds.msgs) >= 3, nodes, PATIENCE)
         assert ctrl.stale.reported
         t = clock.now().nanoseconds
         arm.send_reference(t, model.forward_kinematics(q), np.zeros(3), np.zeros(3))
@@ -248,9 +255,11 @@ def test_stale_joint_states_switch_to_the_safe_command_and_recover() -> None:
         assert not ctrl.stale.reported
         stale0 = ctrl.counts["stale"]
         # States stop: once state_timeout has passed the controller switches to the safe command.
-        assert wait_until(lambda: ctrl.counts["stale"] > stale0 and ctrl.stale.reported, nodes, 120)
+        assert wait_until(
+            lambda: ctrl.counts["stale"] > stale0 and ctrl.stale.reported, nodes, PATIENCE
+        )
         n = published  # the command of the tick that found the states stale is the n-th
-        assert wait_until(lambda: len(arm.cmds.msgs) >= n, nodes, 120)
+        assert wait_until(lambda: len(arm.cmds.msgs) >= n, nodes, PATIENCE)
         _M, g = model.dynamics(q, np.zeros(6))
         np.testing.assert_allclose(
             np.asarray(arm.cmds.msgs[n - 1].data), np.clip(g, -40, 40), atol=1e-9
@@ -267,8 +276,8 @@ def test_realtime_publisher_on_the_wall_clock_starts_the_path_at_its_start() -> 
         )
         spy = rt.create_node("spy")
         col = Collector(spy, "trajectory_msgs/msg/MultiDOFJointTrajectory", "/reference")
-        start_nodes(list(objs.values()), nodes + [spy], timeout=20)
-        assert wait_until(lambda: len(col.msgs) >= 20, nodes + [spy], timeout=10)
+        start_nodes(list(objs.values()), nodes + [spy], timeout=PATIENCE)
+        assert wait_until(lambda: len(col.msgs) >= 20, nodes + [spy], timeout=PATIENCE)
     first = col.msgs[0]
     stamp = first.header.stamp.sec + first.header.stamp.nanosec * 1e-9
     assert stamp > 1e9  # wall-clock (ROS) time
@@ -299,7 +308,7 @@ def test_two_suites_in_namespaces_share_a_domain_without_crossing() -> None:
                 spy, "std_msgs/msg/Float64MultiArray", f"{ns}/rnn_controller/state"
             )
         bare = Collector(spy, "sensor_msgs/msg/JointState", "/joint_states")
-        start_nodes([x for o in objs for x in o.values()], nodes, timeout=30)
+        start_nodes([x for o in objs for x in o.values()], nodes, timeout=PATIENCE)
         plants = [o["plant_sim"] for o in objs]
         assert wait_until(
             lambda: (
@@ -307,7 +316,7 @@ def test_two_suites_in_namespaces_share_a_domain_without_crossing() -> None:
                 and all(len(c.msgs) >= plants[0].steps for c in cols.values())
             ),
             nodes + [spy],
-            timeout=90,
+            timeout=3 * PATIENCE,
         )
         assert [p.exit_code for p in plants] == [0, 0]
         assert objs[0]["plant_sim"].node.get_fully_qualified_name() == "/left/plant_sim"
@@ -338,10 +347,10 @@ def test_scheduled_parameter_changes_apply_at_the_same_instant_in_process_and_ov
         nodes, objs = make_suite(scenario_args(f, "-p", f"duration:={duration}"))
         spy = rt.create_node("spy")
         col = Collector(spy, "std_msgs/msg/Float64MultiArray", "/rnn_controller/state")
-        start_nodes(list(objs.values()), nodes, timeout=20)
+        start_nodes(list(objs.values()), nodes, timeout=PATIENCE)
         plant = objs["plant_sim"]
         assert wait_until(
-            lambda: plant.done and len(col.msgs) >= plant.steps, nodes + [spy], timeout=60
+            lambda: plant.done and len(col.msgs) >= plant.steps, nodes + [spy], timeout=3 * PATIENCE
         )
         assert plant.exit_code == 0
         assert objs["rnn_controller"].node.get_parameter("gamma").value == 5.0

@@ -206,16 +206,28 @@ def test_in_process_call_async_call_and_done_callbacks(runtime) -> None:
 
 
 def test_service_callback_errors_are_logged_not_raised(runtime, capfd) -> None:
+    served: list[str] = []
+
+    def boom_cb(req, rep):
+        served.append("boom")
+        return 1 / 0
+
+    def none_cb(req, rep):
+        served.append("none")
+
     server = rt.create_node("broken")
-    server.create_service(std_srvs.Trigger, "~/boom", lambda req, rep: 1 / 0)
-    server.create_service(std_srvs.Trigger, "~/none", lambda req, rep: None)
+    server.create_service(std_srvs.Trigger, "~/boom", boom_cb)
+    server.create_service(std_srvs.Trigger, "~/none", none_cb)
     node = rt.create_node("caller2", start_parameter_services=False)
     boom = node.create_client(std_srvs.Trigger, "/broken/boom")
     none = node.create_client(std_srvs.Trigger, "/broken/none")
-    assert boom.wait_for_service(10.0) and none.wait_for_service(10.0)
+    assert boom.wait_for_service(60.0) and none.wait_for_service(60.0)
     f1 = boom.call_async(std_srvs.Trigger.Request())
     f2 = none.call_async(std_srvs.Trigger.Request())
-    rt.spin_until(lambda: False, timeout_sec=0.5)  # both requests served (and answered not)
+    # Both requests served (however long a loaded machine takes), then a while for an answer
+    # that must not come.
+    assert rt.spin_until(lambda: len(served) == 2, timeout_sec=120.0), served
+    rt.spin_until(lambda: f1.done() or f2.done(), timeout_sec=0.5)
     assert not f1.done() and not f2.done()
     err = capfd.readouterr().err
     assert "exception in service callback of '/broken/boom': ZeroDivisionError" in err
