@@ -80,9 +80,14 @@ class Plant:
         # ABA straight on Pinocchio (own Data) where the model's joint vectors are Pinocchio's
         # as they are (same order, one coordinate per joint): the same call the model makes,
         # without its per-call checks and reordering. Otherwise through the model.
-        pm = model.pin_model
-        direct = pm.nq == n and tuple(pm.names[1:]) == tuple(model.joint_names)
-        self._aba: Rhs | None = partial(pin.aba, pm, pm.createData()) if direct else None
+        pm = getattr(model, "pin_model", None)  # a model of another kind: through its own FD
+        self._aba: Rhs | None = None
+        if (
+            isinstance(pm, pin.Model)
+            and pm.nq == n
+            and tuple(pm.names[1:]) == tuple(getattr(model, "joint_names", ()))
+        ):
+            self._aba = partial(pin.aba, pm, pm.createData())
         # RK4 stage buffers: the stage configuration and the velocities v2, v3, v4.
         self._qs, self._v2, self._v3, self._v4 = np.zeros((4, n))
         _kernels.stage(self.q, self.v, self.v, self.v, 0.0, self._qs, self._v2)  # compile/load
