@@ -14,6 +14,10 @@ from node_suite import QOS_RELIABLE, start_nodes, wait_until
 
 ROOT = Path(__file__).resolve().parent.parent
 
+#: Deadline of the tests' waits [s]. It bounds a hang only: each wait ends as soon as its
+#: condition holds, well within it even on a shared, loaded machine.
+PATIENCE = 120.0
+
 
 @contextlib.contextmanager
 def runtime() -> Iterator[None]:
@@ -74,6 +78,7 @@ def records(msgs: list[Any]) -> list[dict[str, np.ndarray]]:
 
 
 __all__ = [
+    "PATIENCE",
     "runtime",
     "scenario_args",
     "make_suite",

@@ -8,6 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 from node_harness import (
+    PATIENCE,
     ROOT,
     Collector,
     make_suite,
@@ -21,10 +22,6 @@ from node_harness import (
 import ros2_runtime as rt
 from node_suite import QOS_RELIABLE, Ready, set_stamp
 from ros2_runtime.convert import joint_state_from_numpy
-
-# Deadlines bound a hang only: each wait ends as soon as its condition holds, well within
-# them even on a shared, loaded machine.
-PATIENCE = 120.0
 
 
 def sim_run(name: str, duration: float):

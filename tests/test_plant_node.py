@@ -4,7 +4,15 @@ torque, a lock-step run without a controller stops with a clear message."""
 from __future__ import annotations
 
 import numpy as np
-from node_harness import Collector, make_suite, runtime, scenario_args, start_nodes, wait_until
+from node_harness import (
+    PATIENCE,
+    Collector,
+    make_suite,
+    runtime,
+    scenario_args,
+    start_nodes,
+    wait_until,
+)
 
 import ros2_runtime as rt
 from node_suite import QOS_RELIABLE, Ready
@@ -40,24 +48,24 @@ def _plant(*extra: str):
     )
     n = rt.create_node("fake_controller")
     fake = FakeController(n, realtime=True)
-    start_nodes([objs["plant_sim"], fake], nodes + [n], timeout=20)
+    start_nodes([objs["plant_sim"], fake], nodes + [n], timeout=PATIENCE)
     return nodes + [n], objs["plant_sim"], fake
 
 
 def test_nonfinite_and_wrong_length_commands_are_ignored_in_lockstep() -> None:
     with runtime():
         nodes, plant, fake = _plant("-p", "duration:=0.005")
-        assert wait_until(lambda: len(fake.states.msgs) == 1, nodes, 10)
+        assert wait_until(lambda: len(fake.states.msgs) == 1, nodes, PATIENCE)
         q_before = plant.plant.q.copy()
         fake.send([np.nan, 0, 0, 0])
         fake.send([1.0, 2.0])
-        assert wait_until(lambda: plant.ignored == 2, nodes, 10)
+        assert wait_until(lambda: plant.ignored == 2, nodes, PATIENCE)
         assert plant.k == 0 and np.array_equal(plant.plant.q, q_before)  # nothing applied
         good = [0.5, -0.1, 0.0, 0.0]
         for _ in range(5):
             k = plant.k
             fake.send(good)
-            assert wait_until(lambda k=k: plant.k == k + 1 or plant.done, nodes, 10)
+            assert wait_until(lambda k=k: plant.k == k + 1 or plant.done, nodes, PATIENCE)
         assert plant.done and plant.exit_code == 0
         np.testing.assert_array_equal(plant.tau, good)
 
@@ -65,7 +73,7 @@ def test_nonfinite_and_wrong_length_commands_are_ignored_in_lockstep() -> None:
 def test_lockstep_without_commands_stops_with_a_message() -> None:
     with runtime():
         nodes, plant, fake = _plant("-p", "command_timeout:=0.3")
-        assert wait_until(lambda: plant.done, nodes, 10)
+        assert wait_until(lambda: plant.done, nodes, PATIENCE)
         assert plant.exit_code == 1 and plant.k == 0
 
 
@@ -82,9 +90,9 @@ def test_realtime_stale_command_falls_back_to_zero_torque() -> None:
             "duration:=5.0",
         )
         fake.send([2.0, 0.0, 0.0, 0.0])
-        assert wait_until(lambda: plant.tau_stamp is not None, nodes, 5)
+        assert wait_until(lambda: plant.tau_stamp is not None, nodes, PATIENCE)
         k0 = plant.k
-        assert wait_until(lambda: plant.k > k0 + 200, nodes, 10)
+        assert wait_until(lambda: plant.k > k0 + 200, nodes, PATIENCE)
 
         # Joint 1 was driven while the command was fresh; afterwards zero torque: with no gravity
         # in the plane the arm coasts, so its kinetic energy ½θ̇ᵀMθ̇ stays (up to integration error).
@@ -93,6 +101,6 @@ def test_realtime_stale_command_falls_back_to_zero_torque() -> None:
             return 0.5 * float(plant.plant.v @ M @ plant.plant.v)
 
         e1 = energy()
-        assert wait_until(lambda: plant.k > k0 + 400, nodes, 10)
+        assert wait_until(lambda: plant.k > k0 + 400, nodes, PATIENCE)
         assert e1 > 1e-4
         assert abs(energy() - e1) < 2e-3 * e1
