@@ -185,8 +185,7 @@ def run_composed(specs: Sequence[NodeSpec], common: Sequence[str]) -> int:
             running()
     try:
         try:
-            executor = rt.create_executor(nodes)
-            executor.spin_until(lambda: any(getattr(o, "done", False) for o in objs))
+            rt.spin_until(lambda: any(getattr(o, "done", False) for o in objs), nodes)
         except KeyboardInterrupt:  # the runtime's handler raises it on a second signal
             pass
         for obj in reversed(objs):

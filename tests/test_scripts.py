@@ -517,6 +517,41 @@ def test_one_signal_stops_every_process(
 
 @pytest.mark.slow
 @pytest.mark.integration
+def test_one_ctrl_c_stops_the_composed_run(tmp_path: Path) -> None:
+    """--composed: Ctrl-C while the four nodes run in one process stops it and the recorder,
+    and leaves a finalised bag."""
+    out = tmp_path / "out"
+    p = start_run(out, "--duration", "30", "--composed")
+    try:
+
+        def running() -> bool:
+            log = out / "composed.log"
+            return log.exists() and "4 nodes in one process" in log.read_text()
+
+        wait_for(running, what="the composed run")
+        os.killpg(p.pid, signal.SIGINT)
+        _, stderr = p.communicate(timeout=HANG_GUARD)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert p.returncode == 130
+    assert [ln for ln in lines(stderr) if "run_scenario.sh" in ln] == [
+        f"run_scenario.sh: interrupted by SIGINT: stopping every process; logs and bag in {out}"
+    ]
+    pids = started_pids(out)
+    assert set(pids.values()) >= {"composed", "bag_recorder"}
+    assert not [n for pid, n in pids.items() if alive(pid)]
+    from experiments.bag import bag_summary
+
+    topics = bag_summary(out / "bag")["topics"]
+    assert topics["/rnn_controller/config"]["count"] == 1
+    for log in out.glob("*.log"):
+        assert "Traceback" not in log.read_text(), log.name
+
+
+@pytest.mark.slow
+@pytest.mark.integration
 def test_record_sh_finalises_the_bag_on_ctrl_c(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
     err = tmp_path / "stderr"
