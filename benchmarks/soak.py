@@ -214,7 +214,8 @@ def main() -> int:
               f"{metrics.get('tracking_error_rms', float('nan')):.3e} m; infeasible instants "
               f"{metrics.get('infeasible_steps')} of {metrics.get('steps')}")  # fmt: skip
         print(
-            f"  controller: {rt_block.get('late_periods')} of {rt_block.get('periods')} periods "
+            f"  controller: {rt_block.get('late_periods')} of its last "
+            f"{rt_block.get('periods')} periods (its timing window) "
             f"late (> 1.5 dt); {rt_block.get('safe_commands')} commands safe or blended; "
             f"longest command gap {1e3 * (rt_block.get('command_gaps_max_s') or 0):.1f} ms"
         )
