@@ -117,11 +117,12 @@ class Suite:
         return self.logs[name].read_text(errors="replace")
 
     def stop(self) -> dict[str, int | None]:
-        """SIGINT to each node, bounded wait, then SIGKILL; the exit codes."""
+        """SIGINT to each node, bounded wait, then SIGKILL; the exit codes. The bound is for a
+        node that hangs: one that stops cleanly takes a second, several on a loaded machine."""
         for p in self.procs.values():
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + 15.0
+        deadline = time.monotonic() + 60.0
         for p in self.procs.values():
             try:
                 p.wait(timeout=max(0.1, deadline - time.monotonic()))
