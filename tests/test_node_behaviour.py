@@ -274,7 +274,8 @@ def test_a_signal_while_waiting_for_peers_stops_the_node_at_once(sig: signal.Sig
                 break
         t0 = time.monotonic()
         proc.send_signal(sig)
-        _out, err = proc.communicate(timeout=30)
+        # A node that ignored the signal would exit 2 at its match_timeout: this bounds a hang.
+        _out, err = proc.communicate(timeout=PATIENCE)
         took = time.monotonic() - t0
     finally:
         if proc.poll() is None:
@@ -442,7 +443,7 @@ def test_help_prints_every_parameter_and_starts_nothing(exe: str) -> None:
     env = _env()
     env["ROS_DOMAIN_ID"] = "not-a-domain"  # would fail if it started DDS
     p = subprocess.run(
-        [str(BIN / exe), "--help"], capture_output=True, text=True, timeout=60, env=env
+        [str(BIN / exe), "--help"], capture_output=True, text=True, timeout=PATIENCE, env=env
     )
     assert p.returncode == 0 and p.stderr == ""
     assert p.stdout.startswith(f"usage: {exe} ")
@@ -455,7 +456,7 @@ def test_parameter_tables_in_msgs_conventions_are_current() -> None:
         [sys.executable, str(ROOT / "scripts" / "gen_param_docs.py"), "--check"],
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=PATIENCE,
     )
     assert p.returncode == 0, p.stderr
 
@@ -630,7 +631,11 @@ def test_rnn_record_help_prints_usage_and_starts_nothing() -> None:
     env = _env()
     env["ROS_DOMAIN_ID"] = "not-a-domain"  # would fail if it started DDS
     p = subprocess.run(
-        [str(BIN / "rnn-record"), "--help"], capture_output=True, text=True, timeout=60, env=env
+        [str(BIN / "rnn-record"), "--help"],
+        capture_output=True,
+        text=True,
+        timeout=PATIENCE,
+        env=env,
     )
     assert p.returncode == 0 and p.stderr == ""
     assert p.stdout.startswith("usage: rnn-record [--ros-args")
