@@ -10,7 +10,7 @@
    horizon of 1 ms knots every ``horizon_period`` (10 ms). Printed from the controller's own
    measurements (its last ``/diagnostics``): achieved command rate, period p50/p99/max and
    |period − 1 ms| p99 (intervals between consecutive commands), periods longer than 1.5 ms
-   ("missed deadlines"), commands the deadline sent and states held, state-receive→
+   ("missed deadlines"), commands the deadline sent and states superseded, state-receive→
    command-publish latency inside the controller; and from the plant: end-to-end
    state-publish→command-receive latency; and the load average before and after.
 2. Lock-step mode over the scenario's duration: sim time / wall time (the plant's "done" line).
@@ -170,7 +170,7 @@ def main() -> int:
         if "deadline_commands" in d:
             print(
                 f"  sent by the deadline       {d['deadline_commands']} commands; "
-                f"{d.get('held_states', '0')} states held (a command < ½ period before)"
+                f"{d.get('superseded_states', '0')} states superseded before their command"
             )
     else:
         print("  (no controller diagnostics received)")

@@ -15,14 +15,13 @@ ros2_controllers' tests drive ``update()``: call ``on_state`` / ``on_reference``
   (the node's timer, re-armed by every command): when no command has gone out for
   ``deadline_periods`` control periods it sends one — the control command for a state not
   answered yet, else the last command again while its state is still fresh, else the safe
-  command. **One command per period**, by this rule: a state is answered at once unless a
-  command went out less than half a period before (then it is kept as the newest state, for
-  the next state's or the deadline's command; a command counts as sent when its callback
-  ends, so a backlog of states that queued up during a stall costs one computation, not one
-  each), and the deadline sends nothing when a command
-  went out within the last period — so the state and the timer never both answer one period,
-  consecutive commands are at least half a period apart and each state is answered at most
-  once. If no state is newer than ``state_timeout_ns``, or there is no reference, the command
+  command. **One command per period**, by this rule: each state gets at most one command, and
+  the deadline sends nothing when a command went out within the last period — so the state
+  and the timer never both answer one period. The node answers the *newest* state of each
+  batch of waiting messages (``on_state(..., answer=False)`` for each, then
+  :meth:`answer_newest`): states that queued up while the process was stalled cost one
+  computation, not one each (the older ones count as ``superseded_states``). If no state is
+  newer than ``state_timeout_ns``, or there is no reference, the command
   is the safe one — blended in over ``blend_s`` and out again once control has held for
   ``resume_ticks`` commands in a row, so that a hiccup is no torque step.
 
@@ -282,7 +281,7 @@ class ControlLoop:
         envelope: Envelope | None = None,
         blend_s: float = 0.05,
         resume_ticks: int = 10,
-        deadline_periods: float = 1.5,
+        deadline_periods: float = 1.25,
     ) -> None:
         self.controller = controller
         self.model = controller.model
@@ -312,7 +311,7 @@ class ControlLoop:
             "implausible": 0,
             "safe_episodes": 0,
             "deadline_commands": 0,
-            "held_states": 0,
+            "superseded_states": 0,
         }
         self.health = Health(int(diagnostics_window_ns), monotonic_ns)
         self.timing = Timing(self.config.dt)
@@ -345,10 +344,12 @@ class ControlLoop:
         position: Sequence[float],
         velocity: Sequence[float],
         now_ns: int,
+        answer: bool = True,
     ) -> list[Command]:
         """A joint state stamped ``stamp_ns``, received at ``now_ns`` on the node's clock.
-        Returns the commands to publish now (lock-step: for this and any queued state)."""
-        entry = self._mono()
+        Returns the commands to publish now (lock-step: for this and any queued state).
+        Real-time with ``answer=False``: only kept as the newest state, for
+        :meth:`answer_newest` once the whole batch of waiting messages is in."""
         try:
             try:
                 q, v = self.joints.extract(list(names), position, velocity)
@@ -369,15 +370,19 @@ class ControlLoop:
             if self.lockstep:
                 self.pending.append(self.latest)
                 return self._drain()
+            if self._unanswered:
+                self.counts["superseded_states"] += 1  # a newer one came before its command
             self._unanswered = True
         except Exception as exc:  # nothing from a topic may stop control
             return self._failed("joint state", exc, self.lockstep)
-        if not self.armed:
+        return self.answer_newest(now_ns) if answer else []
+
+    def answer_newest(self, now_ns: int) -> list[Command]:
+        """Real-time: the command for the newest state if it has none yet (and the loop is
+        armed); nothing raised escapes."""
+        if self.lockstep or not self.armed or not self._unanswered:
             return []
-        last = self._last_cmd_ns
-        if last is not None and now_ns - last < self.period_ns // 2:
-            self.counts["held_states"] += 1  # this period has its command already
-            return []
+        entry = self._mono()
         return [self._send(self._period_command(now_ns), now_ns, entry)]
 
     def on_references(
@@ -519,9 +524,7 @@ class ControlLoop:
 
     def _send(self, cmd: Command, now_ns: int, entry_mono_ns: int) -> Command:
         """Book a real-time command (the period's) as sent now: on the node's clock, ``now_ns``
-        (the callback's start) plus the time the callback took, so that states which waited
-        while it computed (a backlog after a stall) fall within half a period of it and cost
-        no computation each."""
+        (the callback's start) plus the time the callback took."""
         done = self._mono()
         self._last_cmd, self._last_cmd_ns = cmd, now_ns + max(done - entry_mono_ns, 0)
         self.timing.tick(done)

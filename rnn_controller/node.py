@@ -225,6 +225,7 @@ class RnnControllerNode(Awaits):
         self.loop.on_level_rise = self._on_level_rise
         self.loop.armed = self.lockstep  # real-time: states are answered once the node runs
         self.timer: Any = None
+        self.kick: Any = None
         self.use_omega = self.loop.use_omega
         self.need_omega = self.loop.await_omega
         # Live tuning: a set is vetted with the start-up rules, then applied between two
@@ -356,6 +357,10 @@ class RnnControllerNode(Awaits):
         self.config_pub.publish(msg)
         if not self.lockstep:  # the deadline (re-armed by every command: loop module doc)
             self.timer = self.node.create_timer(self.loop.deadline_ns * 1e-9, self.on_timer)
+            # Due at once whenever a state came in: the executor runs it after it has delivered
+            # every waiting message, so the command answers the newest state of the batch.
+            self.kick = self.node.create_timer(1e-9, self.on_batch)
+            self.kick.cancel()
             self.loop.armed = True
         self.diag_timer = self.node.create_timer(1.0, self.publish_diagnostics)
         self.started = True
@@ -384,7 +389,18 @@ class RnnControllerNode(Awaits):
             if self.lockstep:
                 self._publish(self.loop.safe_command())
             return
-        for cmd in self.loop.on_state(stamp, names, pos, vel, self._now()):
+        if self.lockstep:
+            for cmd in self.loop.on_state(stamp, names, pos, vel, self._now()):
+                self._publish(cmd)
+            return
+        self.loop.on_state(stamp, names, pos, vel, self._now(), answer=False)
+        if self.kick is not None:
+            self.kick.reset()
+
+    def on_batch(self) -> None:
+        """Real-time: the messages waiting at this wake-up are in: answer the newest state."""
+        self.kick.cancel()
+        for cmd in self.loop.answer_newest(self._now()):
             self._publish(cmd)
 
     def on_reference(self, msg: Any) -> None:

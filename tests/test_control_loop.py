@@ -148,28 +148,27 @@ def test_realtime_deadline_resends_the_last_command_while_fresh_then_goes_safe(
         assert np.all(np.abs(c.tau) <= puma.limits.effort)
 
 
-def test_realtime_a_state_right_after_a_command_is_held_for_the_next_one(
-    puma: RobotModel,
-) -> None:
-    """Never two commands within half a period: a state that arrives just after the
-    deadline's command is kept, and the next command (here the deadline's) acts on it."""
+def test_realtime_a_batch_of_states_gets_one_command_on_the_newest(puma: RobotModel) -> None:
+    """States that waited together (a stall, bunched delivery) cost one computation: the node
+    passes each with answer=False, then asks for the newest's command; no state is answered
+    twice, and the deadline adds nothing within the period of that command."""
     loop, twin, q = _streaming_loop(puma)
     r = puma.forward_kinematics(q) + 0.02
-    for t in (0, 1_000_000, 2_000_000):
+    for t in range(0, 8_000_000, 1_000_000):
         loop.on_reference(t, r, np.zeros(3), np.zeros(3))
-    loop.on_state(0, NAMES, q, np.zeros(6), now_ns=0)
-    late = _tick(loop, 1_500_000)  # the state due at 1 ms is late: the last command again
-    assert loop.counts["instants"] == 1 and late.record is not None
-    v = np.full(6, 0.05)
-    assert loop.on_state(1_000_000, NAMES, q, v, now_ns=1_700_000) == []  # 0.2 ms after
-    assert loop.counts["held_states"] == 1
-    assert loop.on_tick(now_ns=2_000_000) is None  # within the period of the last command
-    cmd = _tick(loop, 3_000_000)  # the deadline acts on the held state
+    now = 20_000_000
+    for k in range(1, 6):  # stamped 1..5 ms, all waiting when the process wakes at 20 ms
+        v = np.full(6, 0.01 * k)
+        assert loop.on_state(k * 1_000_000, NAMES, q, v, now_ns=now, answer=False) == []
+    (cmd,) = loop.answer_newest(now)
+    assert loop.counts["instants"] == 1 and loop.counts["superseded_states"] == 4
     rec = parse_state_record(loop.packer.layout, cmd.record)
-    assert rec["stamp_ns"][0] == 1_000_000 and np.array_equal(rec["qd"], v)
-    twin.step(0.0, q, np.zeros(6), Reference(r, np.zeros(3), np.zeros(3)), None)
-    want = twin.step(1e-3, q, v, Reference(r, np.zeros(3), np.zeros(3)), None).tau
+    assert rec["stamp_ns"][0] == 5_000_000 and np.array_equal(rec["qd"], v)
+    want = twin.step(5e-3, q, v, Reference(r, np.zeros(3), np.zeros(3)), None).tau
     np.testing.assert_array_equal(cmd.tau, want)
+    assert loop.answer_newest(now + 100_000) == []  # answered already
+    assert loop.on_tick(now_ns=now + 900_000) is None  # within the period of that command
+    assert _tick(loop, now + loop.deadline_ns) is cmd  # then: the last command, still fresh
 
 
 def test_realtime_states_before_the_node_runs_are_kept_not_answered(puma: RobotModel) -> None:
@@ -536,42 +535,3 @@ def test_an_implausible_knot_drops_the_whole_horizon(puma: RobotModel) -> None:
     loop.on_references([0, 1, 2, 3, 4], r, np.zeros((5, 3)), np.zeros((5, 3)))
     loop.on_references([0, 1], np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)))
     assert len(loop.refs) == 0 and loop.counts["dropped_samples"] == 2
-
-
-def test_a_backlog_of_states_after_a_stall_costs_one_computation_not_one_each(
-    puma: RobotModel,
-) -> None:
-    """States that queued up while the process was stalled arrive back to back: the first is
-    answered, the others fall within half a period of that command's end and are kept; the
-    deadline then acts on the newest. (Computing each would make a starved controller fall
-    further behind with every state.)"""
-    clock = [0]
-    config = ControllerConfig.from_params(puma, {})
-    loop = ControlLoop(
-        Controller(puma, config),
-        lockstep=False,
-        state_timeout_ns=50_000_000,
-        reference_timeout_ns=50_000_000,
-        await_omega=False,
-        diagnostics_window_ns=10**9,
-        monotonic_ns=lambda: clock[0],
-    )
-    step = loop.controller.step
-
-    def slow(*a, **k):  # each instant takes 0.6 ms of the node's time
-        clock[0] += 600_000
-        return step(*a, **k)
-
-    loop.controller.step = slow  # type: ignore[method-assign]
-    q = np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
-    for t in range(0, 8_000_000, 1_000_000):
-        loop.on_reference(t, puma.forward_kinematics(q), np.zeros(3), np.zeros(3))
-    start = 20_000_000
-    outs = []
-    for k in range(1, 6):  # stamped 1..5 ms, delivered from 20 ms on, one after another
-        outs.append(loop.on_state(k * 1_000_000, NAMES, q, np.zeros(6), now_ns=start + clock[0]))
-    assert [len(o) for o in outs] == [1, 0, 0, 0, 0]
-    assert loop.counts["instants"] == 1 and loop.counts["held_states"] == 4
-    cmd = _tick(loop, start + clock[0] + loop.deadline_ns)
-    rec = parse_state_record(loop.packer.layout, cmd.record)
-    assert rec["stamp_ns"][0] == 5_000_000 and loop.counts["instants"] == 2
