@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     if timing is not None:
         print(format_timing(timing, setup.steps, cpu, setup.dt))
     print(
-        f"  run time {wall:.1f} s ({sc.duration / max(wall, 1e-9):.1f}x real time); "
+        f"  run time {wall:.1f} s ({sc.duration / max(wall, 1e-9):.2f}x real time); "
         f"written to {out}/ "
         f"(metrics.json, timeseries.npz{', *.png' if not args.no_figures else ''})"
     )
