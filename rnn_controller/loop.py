@@ -391,9 +391,11 @@ class ControlLoop:
         r: FloatArray,
         rd: FloatArray,
         rdd: FloatArray,
+        now_ns: int | None = None,
     ) -> list[Command]:
-        """A horizon of reference knots: (K,) stamps, (K, m) r_d, ṙ_d, r̈_d. Checked as a
-        whole: one implausible knot drops the message."""
+        """A horizon of reference knots: (K,) stamps, (K, m) r_d, ṙ_d, r̈_d, received at
+        ``now_ns`` (as on_reference). Checked as a whole: one implausible knot drops the
+        message."""
         try:
             r, rd, rdd = (np.asarray(a, dtype=np.float64) for a in (r, rd, rdd))
             k = len(stamps_ns)
@@ -408,7 +410,7 @@ class ControlLoop:
                 raise InputError("horizon has non-finite values")
             why = self.envelope.reference(r, rd, rdd)
             if not why and not self.lockstep:
-                why = self._ahead(int(max(stamps_ns)))
+                why = self._ahead(int(max(stamps_ns)), now_ns)
             if why:
                 self.counts["implausible"] += 1
                 raise InputError(why)
@@ -420,13 +422,19 @@ class ControlLoop:
         return self._drain() if self.lockstep else []
 
     def on_reference(
-        self, stamp_ns: int, r: FloatArray, rd: FloatArray, rdd: FloatArray
+        self,
+        stamp_ns: int,
+        r: FloatArray,
+        rd: FloatArray,
+        rdd: FloatArray,
+        now_ns: int | None = None,
     ) -> list[Command]:
-        """A reference sample (r_d, ṙ_d, r̈_d at ``stamp_ns``)."""
+        """A reference sample (r_d, ṙ_d, r̈_d at ``stamp_ns``), received at ``now_ns`` on the
+        node's clock (default: the clock of the last state or tick)."""
         try:
             why = self.envelope.reference(r, rd, rdd) if np.all(np.isfinite(r)) else ""
             if not why and not self.lockstep:
-                why = self._ahead(int(stamp_ns))
+                why = self._ahead(int(stamp_ns), now_ns)
             if why:
                 self.counts["implausible"] += 1
                 raise InputError(why)
@@ -436,8 +444,10 @@ class ControlLoop:
             return []
         return self._drain() if self.lockstep else []
 
-    def on_disturbance(self, stamp_ns: int, omega: FloatArray) -> list[Command]:
-        """A disturbance sample ω(stamp) [m/s²]."""
+    def on_disturbance(
+        self, stamp_ns: int, omega: FloatArray, now_ns: int | None = None
+    ) -> list[Command]:
+        """A disturbance sample ω(stamp) [m/s²], received at ``now_ns`` (as on_reference)."""
         try:
             w = np.asarray(omega, dtype=np.float64)
             why = (
@@ -446,7 +456,7 @@ class ControlLoop:
                 else ""
             )
             if not why and not self.lockstep:
-                why = self._ahead(int(stamp_ns))
+                why = self._ahead(int(stamp_ns), now_ns)
             if why:
                 self.counts["implausible"] += 1
                 raise InputError(why)
@@ -456,9 +466,11 @@ class ControlLoop:
             return []
         return self._drain() if self.lockstep else []
 
-    def _ahead(self, stamp_ns: int) -> str:
-        """Real-time: a stamp ahead of the node's clock by more than the tolerance."""
-        now = self._clock_ns()
+    def _ahead(self, stamp_ns: int, now_ns: int | None = None) -> str:
+        """Real-time: a stamp ahead of the node's clock (at ``now_ns``, the sample's arrival,
+        when the shell gives it: a starved loop's last state or tick can be seconds old, and
+        judged against that every fresh sample would look ahead) by more than the tolerance."""
+        now = self._clock_ns() if now_ns is None else now_ns
         if now and stamp_ns - now > self.envelope.stamp_tolerance_ns:
             return f"stamp {(stamp_ns - now) * 1e-9:.3g} s ahead of the node's clock"
         return ""

@@ -422,9 +422,9 @@ class RnnControllerNode(Awaits):
             self.loop.dropped_sample("/reference", exc)
             return
         if len(points) > 1:
-            cmds = self.loop.on_references(stamps, r, rd, rdd)
+            cmds = self.loop.on_references(stamps, r, rd, rdd, self._now())
         else:
-            cmds = self.loop.on_reference(stamp, r, rd, rdd)
+            cmds = self.loop.on_reference(stamp, r, rd, rdd, self._now())
         for cmd in cmds:
             self._publish(cmd)
 
@@ -435,7 +435,7 @@ class RnnControllerNode(Awaits):
         except Exception as exc:
             self.loop.dropped_sample("/disturbance", exc)
             return
-        for cmd in self.loop.on_disturbance(stamp, w):
+        for cmd in self.loop.on_disturbance(stamp, w, self._now()):
             self._publish(cmd)
 
     def on_timer(self) -> None:

@@ -395,6 +395,23 @@ def test_references_beyond_reach_or_far_ahead_are_dropped(puma: RobotModel) -> N
     assert _tick(loop, 2_000_000).safe  # no usable reference: safe, not 1e308
 
 
+def test_a_fresh_reference_is_judged_against_its_arrival_not_the_last_state(
+    puma: RobotModel,
+) -> None:
+    """A starved loop whose last state arrived 1.8 s ago still takes a reference stamped now:
+    "ahead" is measured from the sample's own arrival on the node's clock."""
+    loop = _loop(puma, lockstep=False)
+    loop.on_state(1_000_000, NAMES, np.full(6, 0.2), np.zeros(6), now_ns=1_000_000)
+    now = 1_801_000_000
+    r = np.zeros(3) + 0.3
+    loop.on_reference(now, r, np.zeros(3), np.zeros(3), now_ns=now)
+    loop.on_disturbance(now, np.zeros(3), now_ns=now)
+    assert loop.counts["implausible"] == 0 and len(loop.refs) == 1 and len(loop.omegas) == 1
+    # Without the arrival clock the same samples are judged against the state's: ahead.
+    loop.on_reference(now + 1_000_000, r, np.zeros(3), np.zeros(3))
+    assert loop.counts["implausible"] == 1
+
+
 def test_realtime_stepper_brakes_by_default_once_the_command_is_stale() -> None:
     """The default, as real arms do on loss of command: the posture is held (θ̇ = 0), the
     actuators apply nothing — the arm neither falls nor coasts."""
