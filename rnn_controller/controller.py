@@ -83,6 +83,7 @@ FloatArray = NDArray[np.float64]
 _PROGRESS = 0.8  # recovery progresses while ‖e‖ drops below this fraction of its last mark
 _ON_PATH = 1e-3  # [m] below this error the recovery counts as progressing
 _HOME_TOL = 0.05  # [rad], [rad/s] homing ends within this of the range's middle, at rest
+_SETTLED = 0.5  # [s] on the path this long, a posture that cannot follow it any more goes home
 
 
 @dataclass(frozen=True)
@@ -200,6 +201,7 @@ class Controller:
         self._warm: QPResult | None = None
         self._warm_buf: FloatArray | None = None  # self._warm as one (θ̈, λ1, λ2, λ3) vector
         self._homing = False
+        self._tracked_since: float | None = None  # stamp [s] since which (10) keeps ‖e‖ < 1 mm
         self._progress: tuple[float, float] | None = (
             None  # (‖e‖ [m], stamp [s]) of the last progress
         )
@@ -328,6 +330,7 @@ class Controller:
         self._warm, self._warm_buf = res, warm_next
         self.e_int = e_int
         self._t_prev = t
+        self._tracking(t, e)
         return ControlOutput(
             tau,
             qdd,
@@ -456,6 +459,7 @@ class Controller:
                 self._warm = res
                 if cfg.recovery:
                     self.e_int = e_int
+                    self._tracking(t, e)
             assert res is not None  # solved by (10) or by the recovery above
             qdd = res.qdd
         solve_us = (time.perf_counter_ns() - t0) / 1e3
@@ -504,6 +508,14 @@ class Controller:
             res = ex
         return res
 
+    def _tracking(self, t: float, e: FloatArray) -> None:
+        """Note an instant that sent (10)'s solution: since when the tip has been on the path."""
+        if float(e @ e) < _ON_PATH * _ON_PATH:
+            if self._tracked_since is None:
+                self._tracked_since = t
+        else:
+            self._tracked_since = None
+
     def _recover(
         self,
         t: float,
@@ -551,4 +563,13 @@ class Controller:
         else:
             a_ref = -k * v
         res = solve_recovery(qp, b_ff, u, a_ref, hard, tau_pd, terms.h, task=not self._homing)
+        if res.fallback == "recovery_ls":
+            # Not even the path's feed-forward is reachable. Right after a tracked stretch this
+            # is the posture, not the start: the null space has drifted to where the path runs
+            # into the limits, and going back to it would only repeat the relapse. Go home.
+            if self._tracked_since is not None and t - self._tracked_since >= _SETTLED:
+                self._homing, self._progress = True, None
+            self._tracked_since = None
+        elif err >= _ON_PATH:
+            self._tracked_since = None
         return res, adjusted, (lo, hi)

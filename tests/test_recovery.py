@@ -42,7 +42,7 @@ PAPER = {
 # angle limits for good within REPORTED_INSIDE_S and on the path for good within REPORTED_ON_PATH_S
 # (measured 7.9 s and 10.0 s); a random far-off start reaches the path within SWEEP_ON_PATH_S.
 REPORTED_RUN_S, REPORTED_INSIDE_S, REPORTED_ON_PATH_S = 15.0, 10.0, 12.0
-SWEEP_RUN_S, SWEEP_ON_PATH_S = 30.0, 20.0
+SWEEP_RUN_S, SWEEP_ON_PATH_S, SWEEP_FOR_GOOD_S = 60.0, 20.0, 58.0
 TOL = 1e-6  # solver tolerance on the commanded bounds [rad/s²], [Nm]
 
 
@@ -202,9 +202,28 @@ def test_the_reported_puma_start_recovers(joint2: float) -> None:
 
 
 @pytest.mark.slow
+def test_the_fast_reported_start_stays_on_the_path_after_its_relapse() -> None:
+    # From θ̇2 = 5.08 rad/s the tip is on the path by 10 s, but in a posture whose null space
+    # drifts to where the butterfly runs into joint 4's limit: (10) relapses into the recovery
+    # at ≈ 27 s with the path's own feed-forward out of reach. The posture goes home, and the
+    # arm comes back to the path for good (before the relapse rule it ended 5.3 mm off).
+    v0 = np.zeros(6)
+    v0[1] = 5.08
+    run = run_from(PUMA, REPORTED_START, v0, SWEEP_RUN_S)
+    _bounds_held(run)
+    assert run.time_inside <= SWEEP_FOR_GOOD_S
+    assert run.time_on_path_for_good <= SWEEP_FOR_GOOD_S
+    assert run.final_error < 1e-3
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("k", range(5))
 def test_random_far_off_puma_starts_reach_the_path_within_the_bounds(k: int) -> None:
     q0, v0 = random_starts(PUMA, 4, 1, outside=1)[k]  # the README sweep's seed
     run = run_from(PUMA, q0, v0, SWEEP_RUN_S)
     _bounds_held(run)
     assert run.time_on_path <= SWEEP_ON_PATH_S
+    # ... and stays there: a posture that relapses goes home and comes back (README).
+    assert run.time_inside <= SWEEP_FOR_GOOD_S
+    assert run.time_on_path_for_good <= SWEEP_FOR_GOOD_S
+    assert run.final_error < 1e-3
