@@ -43,6 +43,7 @@ def run_suite(
     env: dict,
     diag_out: Path | None,
     priority: int = 0,
+    trigger: str = "state",
 ) -> str:
     common = [
         "--ros-args",
@@ -62,7 +63,7 @@ def run_suite(
     for exe in ("rnn_controller", "trajectory_publisher", "disturbance_injector"):
         # The controller runs its own wall-clock timer (as on a real arm); the publishers follow
         # the plant's wall-paced /clock.
-        extra = [] if exe == "rnn_controller" else sim
+        extra = ["-p", f"command_trigger:={trigger}"] if exe == "rnn_controller" else sim
         procs.append(
             subprocess.Popen(
                 [str(BIN / exe), *common, *extra],
@@ -125,6 +126,12 @@ def main() -> int:
         default=0,
         help="SCHED_FIFO priority for every node (0: normal scheduling; needs root)",
     )
+    ap.add_argument(
+        "--command-trigger",
+        choices=("state", "timer"),
+        default="state",
+        help="the controller's command_trigger parameter (real-time run)",
+    )
     args = ap.parse_args()
     env = dict(os.environ)
     env.setdefault("CYCLONEDDS_URI", LOOPBACK)
@@ -138,7 +145,8 @@ def main() -> int:
     t0 = time.monotonic()
     sched = f"SCHED_FIFO priority {args.sched_fifo}" if args.sched_fifo else "normal (CFS)"
     print(f"  scheduling: {sched}")
-    log = run_suite(scenario, True, args.duration, env, diag, args.sched_fifo)
+    print(f"  command_trigger: {args.command_trigger}")
+    log = run_suite(scenario, True, args.duration, env, diag, args.sched_fifo, args.command_trigger)
     d = last_controller_diag(diag)
     diag.unlink(missing_ok=True)
     m = re.search(

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol, Sequence
+from typing import Any, Callable, Literal, Protocol, Sequence, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -500,15 +500,21 @@ class ControlLoop:
         self.counts["dropped_samples"] += 1
         self.log.error(f"dropped {topic} sample: {reason}", throttle_duration_sec=1.0)
 
-    def on_tick(self, now_ns: int) -> Command | None:
+    @overload
+    def on_tick(self, now_ns: int, every: Literal[True]) -> Command: ...
+    @overload
+    def on_tick(self, now_ns: int, every: bool = False) -> Command | None: ...
+    def on_tick(self, now_ns: int, every: bool = False) -> Command | None:
         """Real-time deadline at ``now_ns`` (node clock): None if a command went out within
         the last period (it is this period's); otherwise the deadline's command (module doc):
         for a state not answered yet its control command, else the last command again while
-        its state is fresh, else the safe command — blended (:meth:`_blend`)."""
+        its state is fresh, else the safe command — blended (:meth:`_blend`). ``every``: a
+        fixed-rate tick (``command_trigger: timer``, states never answered on arrival) that
+        always sends."""
         self._last_now_ns = now_ns
         entry = self._mono()
         last = self._last_cmd_ns
-        if last is not None and now_ns - last < self.period_ns:
+        if not every and last is not None and now_ns - last < self.period_ns:
             return None
         self.counts["deadline_commands"] += 1
         prev = self._last_cmd

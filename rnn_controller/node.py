@@ -103,6 +103,16 @@ _NODE_SPECS = [
         low=0.0,
     ),
     Spec(
+        "command_trigger",
+        "state",
+        "",
+        "real-time: 'state' computes each command when its joint state arrives, the timer a "
+        "deadline; 'timer' computes on a free-running control_rate_hz timer, on the newest "
+        "state (steadier periods, a longer wait for the tick)",
+        choices=("state", "timer"),
+        read_only=True,
+    ),
+    Spec(
         "safe_resume_periods",
         10,
         "",
@@ -203,6 +213,7 @@ class RnnControllerNode(Awaits):
         controller = Controller(self.model, self.config)
         controller.warm_up()
         self.lockstep = bool(p["lockstep"])
+        self.on_arrival = str(p["command_trigger"]) == "state"
         self.match_timeout = float(p["match_timeout"])
         envelope = Envelope.for_controller(
             controller,
@@ -355,7 +366,10 @@ class RnnControllerNode(Awaits):
         msg = self.String()
         msg.data = json.dumps(self.meta)
         self.config_pub.publish(msg)
-        if not self.lockstep:  # the deadline (re-armed by every command: loop module doc)
+        if not self.lockstep and not self.on_arrival:  # command_trigger 'timer': the tick
+            self.tick_timer = self.node.create_timer(self.loop.period_ns * 1e-9, self.on_fixed_tick)
+            self.loop.armed = True
+        elif not self.lockstep:  # the deadline (re-armed by every command: loop module doc)
             self.timer = self.node.create_timer(self.loop.deadline_ns * 1e-9, self.on_timer)
             # Due at once whenever a state came in: the executor runs it after it has delivered
             # every waiting message, so the command answers the newest state of the batch.
@@ -437,6 +451,10 @@ class RnnControllerNode(Awaits):
             return
         for cmd in self.loop.on_disturbance(stamp, w, self._now()):
             self._publish(cmd)
+
+    def on_fixed_tick(self) -> None:
+        """command_trigger 'timer': one command per tick, on the newest state."""
+        self._publish(self.loop.on_tick(self._now(), every=True))
 
     def on_timer(self) -> None:
         cmd = self.loop.on_tick(self._now())

@@ -395,6 +395,24 @@ def test_references_beyond_reach_or_far_ahead_are_dropped(puma: RobotModel) -> N
     assert _tick(loop, 2_000_000).safe  # no usable reference: safe, not 1e308
 
 
+def test_a_fixed_rate_tick_always_sends_on_the_newest_state(puma: RobotModel) -> None:
+    """command_trigger 'timer': states are stored, never answered on arrival; every tick sends
+    one command even when ticks come closer than a period (timer jitter), computed on the
+    newest state; a tick with no new state repeats the last command while it is fresh."""
+    loop = _loop(puma, lockstep=False)
+    q = np.full(6, 0.2)
+    assert loop.on_state(1_000_000, NAMES, q, np.zeros(6), now_ns=1_000_000, answer=False) == []
+    loop.on_reference(1_000_000, np.zeros(3) + 0.3, np.zeros(3), np.zeros(3), now_ns=1_000_000)
+    first = loop.on_tick(1_100_000, every=True)
+    assert not first.safe and first.record is not None
+    again = loop.on_tick(1_900_000, every=True)  # 0.8 periods later: still sent
+    np.testing.assert_array_equal(again.tau, first.tau)
+    assert loop.on_tick(1_950_000) is None  # the deadline rule itself still holds back
+    loop.on_state(2_000_000, NAMES, q + 0.01, np.zeros(6), now_ns=2_000_000, answer=False)
+    newer = loop.on_tick(2_050_000, every=True)
+    assert not np.array_equal(newer.tau, first.tau)
+
+
 def test_a_fresh_reference_is_judged_against_its_arrival_not_the_last_state(
     puma: RobotModel,
 ) -> None:
