@@ -320,9 +320,10 @@ class ControlLoop:
         self._last_now_ns = 0  # the node's clock as of the last joint state or tick [ns]
         self.blend_ns = int(blend_s * 1e9)
         self.resume_ticks = int(resume_ticks)
-        self._safe_weight = 0.0
+        self._in_safe = False  # the safe command is due (hysteresis: see _blend)
         self._fresh = 0
-        self._last_control: FloatArray | None = None
+        self._ramp_from: FloatArray | None = None  # torque published when the last switch began
+        self._ramp_w = 0.0  # its weight, 1 → 0 over blend_ns
         # real-time: the command rule (module doc)
         self.period_ns = int(round(self.config.dt * 1e9))
         if not deadline_periods > 1.0:
@@ -549,38 +550,45 @@ class ControlLoop:
         return cmd
 
     def _blend(self, cmd: Command, now_ns: int | None = None) -> Command:
-        """τ = (1 − a)·τ_control + a·τ_safe, with a ramping to 1 over ``blend_ns`` while the
-        safe command is due and back to 0 once control has resumed for ``resume_ticks``
-        commands in a row (hysteresis: one late state does not toggle it); a moves by the time
-        since the previous command (at most ``deadline_periods`` periods) over ``blend_ns``.
-        τ_control is the last controlled command while the safe one is due. A convex mix of
-        two commands inside [τ⁻, τ⁺] stays inside. ``blend_ns = 0``: no blending."""
+        """Switch between control and the safe command without a torque step. The safe command
+        is entered as soon as it is due and left once control has held for ``resume_ticks``
+        commands in a row (hysteresis: one late state does not toggle it; until then the target
+        stays the safe torque at the newest good state). Each switch starts a ramp from the
+        torque last published: τ = w·τ_from + (1 − w)·τ_target, w falling from 1 to 0 by the
+        time since the previous command (at most ``deadline_periods`` periods) over
+        ``blend_ns``. So two consecutive commands differ by at most the ramp's share of
+        |τ_from − τ_target| plus the target's own change, whatever the control law did across
+        a long gap of states (ramping from the last *control* torque instead stepped by the
+        whole change of the control law at the first fresh state). A convex mix of two commands
+        inside [τ⁻, τ⁺] stays inside. ``blend_ns = 0``: no blending."""
         if self.blend_ns <= 0:
             return cmd
         elapsed = self.period_ns
         if now_ns is not None and self._last_cmd_ns is not None:
             elapsed = min(max(now_ns - self._last_cmd_ns, 0), self.deadline_ns)
-        step = elapsed / self.blend_ns
+        published = self._last_cmd.tau if self._last_cmd is not None else None
         if cmd.safe:
             self._fresh = 0
-            if self._safe_weight == 0.0:
+            if not self._in_safe:
+                self._in_safe = True
                 self.counts["safe_episodes"] += 1
-            self._safe_weight = min(1.0, self._safe_weight + step)
-            base = self._last_control
-            safe_tau = cmd.tau
+                self._ramp_from, self._ramp_w = published, 1.0
         else:
             self._fresh += 1
-            self._last_control = cmd.tau
-            if self._safe_weight == 0.0:
-                return cmd
-            if self._fresh >= self.resume_ticks:
-                self._safe_weight = max(0.0, self._safe_weight - step)
-            base = cmd.tau
-            safe_tau = self.controller.safe_torque(*self._last_safe_state())
-        a = self._safe_weight
-        if base is None or a >= 1.0:
-            return cmd if cmd.safe else Command(safe_tau)
-        tau = self._gate((1.0 - a) * base + a * safe_tau)
+            if self._in_safe and self._fresh >= self.resume_ticks:
+                self._in_safe = False
+                self._ramp_from, self._ramp_w = published, 1.0
+        target = cmd.tau
+        if self._in_safe and not cmd.safe:
+            target = self.controller.safe_torque(*self._last_safe_state())
+        self._ramp_w = max(0.0, self._ramp_w - elapsed / self.blend_ns)
+        if self._ramp_from is None or self._ramp_w <= 0.0:
+            self._ramp_from = None
+            tau = target
+        else:
+            tau = self._gate(self._ramp_w * self._ramp_from + (1.0 - self._ramp_w) * target)
+        if tau is cmd.tau:
+            return cmd
         record = cmd.record
         if record is not None:  # the record carries what was published
             record = record.copy()

@@ -508,6 +508,57 @@ def test_entering_and_leaving_the_safe_command_is_blended_with_hysteresis(puma: 
         assert np.all(np.abs(tau) <= 40.0)
 
 
+def test_a_short_gap_with_a_changed_control_law_is_no_torque_step(puma: RobotModel) -> None:
+    """A stale spell shorter than blend_s, after which the control torque is far from the
+    one before the gap (here the reference moved): every command differs from the previous
+    one by the ramp's share, not by the control law's whole change. (Ramping from the last
+    control torque instead stepped by (1 − a)·|τ_after − τ_before| at the first fresh state.)"""
+    config = ControllerConfig.from_params(puma, {})
+    loop = ControlLoop(
+        Controller(puma, config),
+        lockstep=False,
+        state_timeout_ns=5_000_000,
+        reference_timeout_ns=50_000_000,
+        await_omega=False,
+        diagnostics_window_ns=10**9,
+        blend_s=0.02,
+        resume_ticks=5,
+        monotonic_ns=_no_time,
+    )
+    q = np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
+    r = puma.forward_kinematics(q)
+    t = 0
+    taus = []
+
+    def tick(ref: np.ndarray | None) -> Command:
+        nonlocal t
+        t += 1_000_000
+        if ref is None:
+            cmd = _tick(loop, t)
+        else:
+            loop.on_reference(t, ref, np.zeros(3), np.zeros(3))
+            (cmd,) = loop.on_state(t, NAMES, q, np.zeros(6), now_ns=t)
+        taus.append(cmd.tau)
+        return cmd
+
+    for _ in range(20):
+        tick(r + 0.05)
+    tau_before = taus[-1]
+    for _ in range(7):  # stale after 5 ms: two commands into the blend
+        tick(None)
+    assert loop.counts["safe_episodes"] == 1
+    for _ in range(60):
+        tick(r - 0.05)
+    tau_after = taus[-1]
+    change = np.max(np.abs(tau_after - tau_before))
+    assert change > 5.0  # the premise: a large change of the control law across the gap
+    safe = loop.controller.safe_torque(q, np.zeros(6))
+    spread = change + np.max(np.abs(safe - tau_after))
+    jumps = np.max(np.abs(np.diff(np.array(taus[20:]), axis=0)), axis=1)
+    assert jumps.max() <= spread / 20 + 0.5, jumps.max()
+    assert not loop._in_safe and loop._ramp_from is None  # back to plain control
+
+
 def test_the_plant_refuses_an_absurd_but_finite_torque_and_keeps_its_state() -> None:
     """A corrupted command (1e308 N·m, a bit flip in an exponent) would overflow the
     simulation: it is refused like a NaN, counted, and the state is untouched."""
