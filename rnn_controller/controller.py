@@ -84,6 +84,7 @@ _PROGRESS = 0.8  # recovery progresses while ‖e‖ drops below this fraction o
 _ON_PATH = 1e-3  # [m] below this error the recovery counts as progressing
 _HOME_TOL = 0.05  # [rad], [rad/s] homing ends within this of the range's middle, at rest
 _SETTLED = 0.5  # [s] on the path this long, a posture that cannot follow it any more goes home
+_RELAPSE_HOLD = 0.3  # [s] ... if it is not back on the path within this time (a blip is not)
 
 
 @dataclass(frozen=True)
@@ -202,6 +203,7 @@ class Controller:
         self._warm_buf: FloatArray | None = None  # self._warm as one (θ̈, λ1, λ2, λ3) vector
         self._homing = False
         self._tracked_since: float | None = None  # stamp [s] since which (10) keeps ‖e‖ < 1 mm
+        self._relapse_since: float | None = None  # stamp [s] of a relapse not recovered yet
         self._progress: tuple[float, float] | None = (
             None  # (‖e‖ [m], stamp [s]) of the last progress
         )
@@ -512,7 +514,7 @@ class Controller:
         """Note an instant that sent (10)'s solution: since when the tip has been on the path."""
         if float(e @ e) < _ON_PATH * _ON_PATH:
             if self._tracked_since is None:
-                self._tracked_since = t
+                self._tracked_since, self._relapse_since = t, None
         else:
             self._tracked_since = None
 
@@ -566,10 +568,15 @@ class Controller:
         if res.fallback == "recovery_ls":
             # Not even the path's feed-forward is reachable. Right after a tracked stretch this
             # is the posture, not the start: the null space has drifted to where the path runs
-            # into the limits, and going back to it would only repeat the relapse. Go home.
+            # into the limits, and going back to it would only repeat the relapse. If (10)
+            # does not have the tip back on the path within _RELAPSE_HOLD, go home.
             if self._tracked_since is not None and t - self._tracked_since >= _SETTLED:
-                self._homing, self._progress = True, None
+                self._relapse_since = t
             self._tracked_since = None
         elif err >= _ON_PATH:
             self._tracked_since = None
+        if self._homing:
+            self._relapse_since = None
+        elif self._relapse_since is not None and t - self._relapse_since >= _RELAPSE_HOLD:
+            self._homing, self._progress, self._relapse_since = True, None, None
         return res, adjusted, (lo, hi)
