@@ -327,7 +327,10 @@ def test_partition_safe_hold_and_recovery(two_hosts: None, tmp_path: Path) -> No
     # another one.
     last_cmd = max(t for t in ta if t < t_cut + 0.5)
     states_a = _samples(tmp_path / "probe_a.log", "/joint_states")
-    during = [v for t, v in states_a if last_cmd + 0.2 < t < t_up]
+    # ... and until the first command back (which may precede t_up, as above; 10 ms for the
+    # probe's two topics to be logged out of order) the plant holds the arm braked.
+    next_cmd = min((t for t in ta if t > t_cut + 0.5), default=t_up)
+    during = [v for t, v in states_a if last_cmd + 0.2 < t < min(t_up, next_cmd - 0.01)]
     assert during, "the plant stopped publishing during the cut"
     # Nor do the plant's: its states go on on host A through the cut.
     sa = [t for t, _ in states_a if t_down < t < t_up + 0.5]
