@@ -41,9 +41,9 @@ DECLINED_NON_FINITE = 4  # θ̈ or τ not finite
 
 # The configuration is one float64 vector (fewer arguments: each costs at every call):
 # ``lim`` (8, n) row by row, then ``par``, then ``perm`` (n) — see :func:`pack_config`.
-# Rows of ``lim``:
-POS_LO, POS_HI, VEL_LO, VEL_HI, ACC_LO, ACC_HI, TAU_LO, TAU_HI = range(8)
-N_LIM = 8
+# Rows of ``lim`` (REST: θ_rest of the posture term):
+POS_LO, POS_HI, VEL_LO, VEL_HI, ACC_LO, ACC_HI, TAU_LO, TAU_HI, REST = range(9)
+N_LIM = 9
 # Entries of ``par`` (flags and counts as exact small integers):
 (
     P_ALPHA,
@@ -63,12 +63,13 @@ N_LIM = 8
     F_POLISH_EVERY,
     F_MAX_ITER,
     F_CLIP,
-) = range(17)
-N_PAR = 17
+    P_NULL,
+) = range(18)
+N_PAR = 18
 
 
 def pack_config(lim: np.ndarray, par: np.ndarray, perm: np.ndarray) -> np.ndarray:
-    """The configuration vector of :func:`control_instant` from ``lim`` (8, n), ``par``
+    """The configuration vector of :func:`control_instant` from ``lim`` (N_LIM, n), ``par``
     (``N_PAR``) and ``perm`` (n,)."""
     return np.concatenate((np.ravel(lim), par, perm)).astype(np.float64)
 
@@ -261,7 +262,27 @@ def control_instant(x, r_pin, J_pin, a_pin, M_pin, h_pin, cfg, dt_int, out):
             mid = 0.5 * (lo[j] + hi[j])
             lo[j] = mid
             hi[j] = mid
-    if check_instance(J, b0, M, b1, b2, lo, hi) != CHECK_OK:
+    # 3b. The posture term (controller._solve_with_posture): (10) in x = θ̈ − a_n, its data
+    # shifted; lo/hi stay the box of θ̈ (what the record shows), xlo/xhi are x's.
+    k_n = par[P_NULL]
+    a_n = np.zeros(n)
+    xlo = lo
+    xhi = hi
+    if k_n > 0.0:
+        for j in range(n):
+            a_n[j] = (-2.0 * k_n) * v[j] - (k_n * k_n) * (q[j] - lim[REST, j])
+        Ja = np.dot(J, a_n)
+        Ma = np.dot(M, a_n)
+        for i in range(m):
+            b0[i] = b0[i] - Ja[i]
+        xlo = np.empty(n)
+        xhi = np.empty(n)
+        for j in range(n):
+            b1[j] = b1[j] - Ma[j]
+            b2[j] = b2[j] + Ma[j]
+            xlo[j] = lo[j] - a_n[j]
+            xhi[j] = hi[j] - a_n[j]
+    if check_instance(J, b0, M, b1, b2, xlo, xhi) != CHECK_OK:
         return DECLINED_INSTANCE, 0, 0.0, False, adjusted
 
     # 4. The network (15), warm-started, to its equilibrium.
@@ -281,8 +302,8 @@ def control_instant(x, r_pin, J_pin, a_pin, M_pin, h_pin, cfg, dt_int, out):
         M,
         b1,
         b2,
-        lo,
-        hi,
+        xlo,
+        xhi,
         qdd,
         l1,
         l2,
@@ -294,6 +315,9 @@ def control_instant(x, r_pin, J_pin, a_pin, M_pin, h_pin, cfg, dt_int, out):
     )
     if code != CODE_SOLVED:
         return DECLINED_UNCONVERGED, iters, res, polished, adjusted
+    if k_n > 0.0:
+        for j in range(n):
+            qdd[j] = qdd[j] + a_n[j]
 
     # 5. τ = M θ̈ + h, clipped into [τ⁻, τ⁺].
     Mq = np.dot(M, qdd)

@@ -100,6 +100,17 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
         "recovery without progress for this long [s] homes the joints to "
         "the middle of their angle range, then resumes the task",
     ),
+    "null_space_rate": (
+        0.0,
+        "k_n [1/s] of a posture term: (10) minimises ½‖θ̈ − a_n‖², a_n = −2k_n θ̇ − "
+        "k_n²(θ − rest_posture), so that the redundant joints do not drift over a repeated "
+        "path (the task and every bound as before); 0: (10) as the paper writes it",
+    ),
+    "rest_posture": (
+        None,
+        "posture [rad] the posture term pulls the redundant joints to (n values); "
+        "empty: the middle of the angle range",
+    ),
 }
 
 
@@ -179,6 +190,8 @@ class ControllerConfig:
     recovery: bool = True
     recovery_rate: float = 2.0
     recovery_stall_time: float = 5.0
+    null_space_rate: float = 0.0
+    rest_posture: FloatArray | None = None  # (n,) [rad]; None: the middle of the angle range
 
     @property
     def n(self) -> int:
@@ -272,7 +285,28 @@ class ControllerConfig:
             recovery=_bool("recovery", get("recovery")) and get("scheme") == "scheme10",
             recovery_rate=_positive("recovery_rate", get("recovery_rate")),
             recovery_stall_time=_positive("recovery_stall_time", get("recovery_stall_time")),
+            null_space_rate=_non_negative("null_space_rate", get("null_space_rate")),
+            rest_posture=_rest_posture(get("rest_posture"), n),
         )
+
+
+def _non_negative(name: str, value: Any) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"parameter {name!r}: expected a number ≥ 0, got {value!r}") from None
+    if not (np.isfinite(x) and x >= 0):
+        raise ConfigError(f"parameter {name!r}: expected a finite number ≥ 0, got {value!r}")
+    return x
+
+
+def _rest_posture(value: Any, n: int) -> FloatArray | None:
+    if value is None or (isinstance(value, (list, tuple)) and len(value) == 0):
+        return None
+    arr = per_joint("rest_posture", value, n)
+    if np.size(value) != n:
+        raise ConfigError(f"parameter 'rest_posture': expected {n} angles, got {np.size(value)}")
+    return arr
 
 
 def run_meta(config: ControllerConfig, model, **extra: Any) -> dict[str, Any]:

@@ -169,6 +169,7 @@ class Controller:
                     b.acceleration_upper,
                     config.tau_lower,
                     config.tau_upper,
+                    self._rest(config),
                 )
             ),
             dtype=np.float64,
@@ -185,6 +186,7 @@ class Controller:
         par[I.F_POLISH_EVERY] = s.polish_every
         par[I.F_MAX_ITER] = min(s.max_iter, _WATCHDOG_ITER)  # as solve()'s first chunk
         par[I.F_CLIP] = config.clip_torque
+        par[I.P_NULL] = config.null_space_rate
         self._cfg = I.pack_config(lim, par, self._perm)
         # The compiled instant covers scheme (10)/(22) with the network in converge mode.
         self._compiled = (
@@ -452,7 +454,10 @@ class Controller:
                 )
                 box_adj = inst.box_adjusted
                 xi = (qp.lower, qp.upper)
-                res = self._solve10(qp)
+                if cfg.null_space_rate > 0.0:
+                    res = self._solve_with_posture(qp, q, v)
+                else:
+                    res = self._solve10(qp)
             if cfg.recovery and (res is None or res.status == Status.INFEASIBLE or self._homing):
                 res, box_adj, xi = self._recover(t, terms, q, v, e, edot, rdd_d, w)
                 recovering = True
@@ -489,6 +494,34 @@ class Controller:
             tau_preclip=None if safe else tau_preclip,
             recovering=recovering,
         )
+
+    def _solve_with_posture(self, qp: QP10, q: FloatArray, v: FloatArray) -> QPResult:
+        """(10) with the posture term (``null_space_rate`` k_n > 0): minimise ½‖θ̈ − a_n‖²,
+        a_n = −2k_n θ̇ − k_n²(θ − θ_rest), under (10)'s constraints. With x = θ̈ − a_n this is
+        (10) itself in x, its data shifted: J x = b0 − J a_n, M x ≤ b1 − M a_n,
+        −M x ≤ b2 + M a_n, ξ⁻ − a_n ≤ x ≤ ξ⁺ − a_n — the same solvers, the same feasible set
+        (shifted), the multipliers unchanged; θ̈ = x + a_n. Among the accelerations that meet
+        the task and every bound, it takes the one nearest a critically damped return of the
+        joints to θ_rest, so the self-motion a repeated path leaves behind decays (time constant
+        1/k_n) instead of drifting into a joint limit or a singularity."""
+        cfg = self.config
+        k = cfg.null_space_rate
+        a_n = (-2.0 * k) * v - (k * k) * (q - self._rest(cfg))
+        Ma = qp.M @ a_n
+        shifted = QP10(
+            qp.J, qp.b0 - qp.J @ a_n, qp.M, qp.b1 - Ma, qp.b2 + Ma, qp.lower - a_n, qp.upper - a_n
+        )
+        res = self._solve10(shifted)
+        res.qdd = res.qdd + a_n
+        return res
+
+    @staticmethod
+    def _rest(cfg: ControllerConfig) -> FloatArray:
+        """θ_rest of the posture term: ``rest_posture``, or the middle of the angle range."""
+        if cfg.rest_posture is not None:
+            return cfg.rest_posture
+        b = cfg.bounds
+        return 0.5 * (b.position_lower + b.position_upper)
 
     def _solve10(self, qp: QP10) -> QPResult:
         """(10) (or (22)) by the configured solver, with the exact solver behind the RNN."""

@@ -163,7 +163,7 @@ NODE_PARAMETERS: dict[str, Any] = {s.name: s.default for s in _NODE_SPECS}
 
 
 def _control_spec(name: str, default: Any, doc: str) -> Spec:
-    if name in PER_JOINT:
+    if name in PER_JOINT or name == "rest_posture":
         return Spec(name, [] if default is None else default, description=doc, type="double[]")
     return Spec(name, default, description=doc, read_only=name == "control_rate_hz")
 

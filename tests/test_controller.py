@@ -218,8 +218,18 @@ def _outputs(o) -> list:
         ({"position_bound": "viability"}, False),
         ({"recovery": False, "position_upper": 1.0}, False),
         ({}, True),
+        ({"null_space_rate": 1.5}, False),
+        ({"null_space_rate": 0.7, "rest_posture": [0.1, 0.5, -0.5, 0.2, 0.3, -0.1]}, True),
     ],
-    ids=["scheme10", "scheme22", "viability", "recovery-off-outside", "joints-reordered"],
+    ids=[
+        "scheme10",
+        "scheme22",
+        "viability",
+        "recovery-off-outside",
+        "joints-reordered",
+        "posture-term",
+        "posture-term-rest-reordered",
+    ],
 )
 def test_compiled_instant_equals_the_general_path_bit_for_bit(
     puma: RobotModel, over: dict, reorder: bool
@@ -319,3 +329,79 @@ def test_a_new_configuration_takes_effect_on_the_compiled_instant(puma: RobotMod
         q = q + 0.001 * v
     assert not general  # every instant was a compiled one
     assert fast.config is new and np.all(a.xi_upper <= 3.0)
+
+
+# -- the posture term (null_space_rate) ------------------------------------------------------
+def test_the_posture_term_takes_the_feasible_acceleration_nearest_a_n(puma: RobotModel) -> None:
+    """With null_space_rate k_n > 0 the command is argmin ½‖θ̈ − a_n‖² over (10)'s constraints,
+    a_n = −2k_n θ̇ − k_n²(θ − θ_rest), as an independent solver (quadprog, linear term a_n)
+    finds it; the task row J θ̈ = b0 holds as in (10) itself, and every bound holds."""
+    import quadprog
+
+    from rnn_controller.scheme import build_qp
+
+    rest = np.array([0.2, -0.4, 0.6, 0.0, 0.5, -0.3])
+    ctl = make(puma, null_space_rate=1.3, rest_posture=rest.tolist())
+    cfg = ctl.config
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(40):
+        q, v = rng.uniform(-1.5, 1.5, 6), rng.uniform(-0.5, 0.5, 6)
+        ref = Reference(puma.forward_kinematics(q) + rng.uniform(-1e-3, 1e-3, 3), *rng.uniform(
+            -0.2, 0.2, (2, 3)))  # fmt: skip
+        ctl.reset()
+        out = ctl.step(0.0, q, v, ref)
+        terms = puma.terms(q, v)
+        qp, _ = build_qp(
+            "scheme10", terms, v, q, ref.r, ref.rd, ref.rdd, np.zeros(3), np.zeros(3),
+            cfg.gains, cfg.bounds, cfg.tau_lower, cfg.tau_upper,
+        )  # fmt: skip
+        if out.status != Status.SOLVED:
+            continue
+        a_n = -2.6 * v - 1.69 * (q - rest)
+        eye = np.eye(6)
+        C = np.vstack([qp.J, -qp.M, qp.M, eye, -eye]).T
+        b = np.concatenate([qp.b0, -qp.b1, -qp.b2, qp.lower, -qp.upper])
+        want = quadprog.solve_qp(eye, a_n, C, b, 3)[0]
+        np.testing.assert_allclose(out.qdd, want, atol=1e-7)
+        np.testing.assert_allclose(qp.J @ out.qdd, qp.b0, atol=1e-9)
+        assert np.all(out.qdd >= qp.lower - 1e-9) and np.all(out.qdd <= qp.upper + 1e-9)
+        assert np.all(out.tau_preclip >= cfg.tau_lower - 1e-9)
+        assert np.all(out.tau_preclip <= cfg.tau_upper + 1e-9)
+        # and not the paper's (10) alone: the null space is used
+        plain = make(puma).step(0.0, q, v, ref)
+        assert np.linalg.norm(plain.qdd - out.qdd) > 1e-6
+        checked += 1
+    assert checked >= 15  # the others are infeasible instants (recovery: another test)
+
+
+def test_the_posture_term_makes_the_butterfly_repeat_in_joint_space() -> None:
+    """The PUMA butterfly (period 4π s) over three periods in-process: with (10) as the paper
+    writes it the redundant joints end each period elsewhere (the self-motion that, over
+    minutes, runs a joint into its limit: README "Recovery"); with null_space_rate 1 they come
+    back to the same posture and the tip tracks as well."""
+    import dataclasses
+
+    from experiments.scenario import load_scenario
+    from experiments.sim import build_setup, run
+
+    period = 4 * np.pi
+    sc = load_scenario("scenarios/puma_butterfly.yaml")
+    drift, err = {}, {}
+    for k_n in (0.0, 1.0):
+        sections = {
+            name: ({**sec, "null_space_rate": k_n} if name.endswith("rnn_controller") else sec)
+            for name, sec in sc.sections.items()
+        }
+        s = dataclasses.replace(
+            sc, common={**sc.common, "duration": 3 * period + 0.1}, sections=sections
+        )
+        ts = run(build_setup(s))
+        t, q = ts.t, ts.q
+        at = [int(np.searchsorted(t, k * period)) for k in (1, 2, 3)]
+        drift[k_n] = max(np.linalg.norm(q[at[1]] - q[at[0]]), np.linalg.norm(q[at[2]] - q[at[1]]))
+        e = np.linalg.norm(ts.r - ts.r_d, axis=1)
+        err[k_n] = float(e[t > 5.0].max())
+    assert drift[0.0] > 0.1  # rad: the paper's scheme wanders in the null space
+    assert drift[1.0] < 1e-3
+    assert err[1.0] < 1e-3 and err[1.0] < 10 * err[0.0] + 1e-6
