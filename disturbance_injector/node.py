@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 import ros2_runtime as rt
-from node_suite import QOS_RELIABLE, GridPublisher, run_node, set_stamp
+from node_suite import QOS_RELIABLE, GridPublisher, GridSamples, run_node, set_stamp
 from robot_model import ROBOT_PARAMETERS, model_from_params
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
@@ -118,6 +118,9 @@ class DisturbanceInjectorNode:
         self.Accel = rt.get_message_type("geometry_msgs/msg/AccelStamped")
         self.pub = node.create_publisher(self.Accel, "disturbance", QOS_RELIABLE(100))
         self.published = 0
+        self.samples = (
+            GridSamples(self.disturbance.sample, self.period_ns) if p["lockstep"] else None
+        )
         node.get_logger().info(
             f"disturbance {self.disturbance.kind!r} ({self.disturbance.dim}-D) at "
             f"{rate:g} Hz on /disturbance"
@@ -139,7 +142,11 @@ class DisturbanceInjectorNode:
         )
 
     def publish_at(self, t_ns: int, t: float) -> None:
-        w = self.disturbance(t)
+        if self.samples is not None:  # lock-step: the grid's samples, a chunk at a time
+            ws, j = self.samples.at(t_ns)
+            w = ws[j]
+        else:
+            w = self.disturbance(t)
         msg = self.Accel()
         set_stamp(msg.header.stamp, t_ns)
         msg.accel.linear.x = float(w[0])

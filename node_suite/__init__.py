@@ -38,6 +38,7 @@ __all__ = [
     "Ready",
     "ReadyWatch",
     "ClockTicks",
+    "GridSamples",
     "READY_TOPIC",
     "stamp_ns",
     "set_stamp",
@@ -210,6 +211,48 @@ class GridPublisher(Awaits):
 
             self.timer = self.node.create_timer(self.period_ns * 1e-9, tick)
         self.ready.announce()
+
+
+class GridSamples:
+    """``sample(ts)`` (a vectorised function of times [s] returning arrays with one row per
+    time, e.g. ``Path.sample``) on a lock-step grid, computed ``chunk`` instants at a time: the
+    publishers ask for one instant after the other, and one call for a thousand instants costs
+    about what one call for one instant does. The times are ``max(0, t_ns − origin_ns)·1e-9``
+    exactly as for a single instant (integer ns, then one multiplication), so the rows are the
+    values ``rnn-sim`` computes the same way.
+
+    ``at(t_ns)`` → (arrays, row): the chunk holding ``t_ns`` (a new one starting at ``t_ns``
+    when it is not on the current chunk's grid)."""
+
+    def __init__(
+        self,
+        sample: Callable[[Any], Any],
+        period_ns: int,
+        origin_ns: int = 0,
+        chunk: int = 1000,
+    ) -> None:
+        self.sample = sample
+        self.period_ns = int(period_ns)
+        self.origin_ns = int(origin_ns)
+        self.chunk = int(chunk)
+        self.start_ns: int | None = None
+        self.rows: Any = None
+
+    def at(self, t_ns: int) -> tuple[Any, int]:
+        if self.start_ns is not None:
+            j, off = divmod(t_ns - self.start_ns, self.period_ns)
+            if off == 0 and 0 <= j < self.chunk:
+                return self.rows, j
+        import numpy as np
+
+        ks = int(t_ns) + np.arange(self.chunk, dtype=np.int64) * self.period_ns
+        try:
+            self.rows = self.sample(np.maximum(ks - self.origin_ns, 0) * 1e-9)
+            self.start_ns = int(t_ns)
+        except Exception:  # e.g. a path that fails later on: this instant alone, as before
+            self.start_ns = None
+            return self.sample(np.array([max(0, int(t_ns) - self.origin_ns) * 1e-9])), 0
+        return self.rows, 0
 
 
 ROBOT_DESCRIPTION_TOPIC = "robot_description"  # relative, as robot_state_publisher has it

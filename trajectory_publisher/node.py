@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 import ros2_runtime as rt
-from node_suite import QOS_LATCHED, QOS_RELIABLE, GridPublisher, run_node, set_stamp
+from node_suite import QOS_LATCHED, QOS_RELIABLE, GridPublisher, GridSamples, run_node, set_stamp
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
 
@@ -168,6 +168,7 @@ class TrajectoryPublisherNode:
         }
         self.pub = node.create_publisher(self.types["msg"], "reference", QOS_RELIABLE(100))
         self.published = 0
+        self.samples = GridSamples(self.path.sample, self.period_ns) if p["lockstep"] else None
         self.match_timeout = float(p["match_timeout"])
         self.grid = GridPublisher(
             node,
@@ -214,7 +215,10 @@ class TrajectoryPublisherNode:
         return msg
 
     def publish_at(self, t_ns: int, t: float) -> None:
-        if self.knots == 1:
+        if self.samples is not None:  # lock-step: the grid's samples, a chunk at a time
+            (r, rd, rdd), j = self.samples.at(t_ns)
+            msg = fill_reference(self.types["msg"](), t_ns, r[j], rd[j], rdd[j], self.types)
+        elif self.knots == 1:
             s = self.path(t)
             msg = fill_reference(self.types["msg"](), t_ns, s.r, s.rd, s.rdd, self.types)
         else:
