@@ -74,7 +74,7 @@ class JointMap:
             )
         idx = self.indices(names)
         q, qd = p[idx], v[idx]
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        if not (np.isfinite(q).all() and np.isfinite(qd).all()):
             bad = [self.joints[i] for i in np.flatnonzero(~(np.isfinite(q) & np.isfinite(qd)))]
             raise InputError(f"joint state has non-finite values for {bad}")
         return q, qd
@@ -93,8 +93,9 @@ class StampedBuffer:
         self._stamps: list[int] = []  # sorted
 
     def put(self, stamp_ns: int, *arrays: FloatArray) -> None:
-        if not all(np.all(np.isfinite(a)) for a in arrays):
-            raise InputError(f"sample stamped {stamp_ns} ns has non-finite values")
+        for a in arrays:
+            if not np.isfinite(a).all():
+                raise InputError(f"sample stamped {stamp_ns} ns has non-finite values")
         stamp_ns = int(stamp_ns)
         if stamp_ns not in self._data:
             if not self._stamps or stamp_ns > self._stamps[-1]:

@@ -220,6 +220,8 @@ class Envelope:
 
     def state(self, q: FloatArray, v: FloatArray) -> str:
         """Why (θ, θ̇) is implausible, or ''."""
+        if not (((q < self.q_lower) | (q > self.q_upper)).any() or (np.abs(v) > self.v_max).any()):
+            return ""  # the common case, without the search for the first bad joint
         bad = np.flatnonzero((q < self.q_lower) | (q > self.q_upper))
         if bad.size:
             i = int(bad[0])
@@ -237,13 +239,16 @@ class Envelope:
 
     def reference(self, r: FloatArray, rd: FloatArray, rdd: FloatArray) -> str:
         """Why a reference sample (m,) or a horizon of them (K, m) is implausible, or ''."""
-        if float(np.max(np.abs(r))) > self.reach or (
-            float(np.max(np.linalg.norm(r, axis=-1))) > self.reach
+        big = float(np.abs(r).max())
+        # ‖r‖ ≤ √m·max|rᵢ|: the norms are needed only when that bound exceeds the reach
+        if big > self.reach or (
+            big * np.sqrt(np.shape(r)[-1]) > self.reach
+            and float(np.max(np.linalg.norm(r, axis=-1))) > self.reach
         ):
             far = r if r.ndim == 1 else r[int(np.argmax(np.max(np.abs(r), axis=-1)))]
             where = ", ".join(f"{x:.4g}" for x in far)
             return f"r_d [{where}] m is beyond the robot's reach ({self.reach:.3g} m)"
-        if max(float(np.max(np.abs(rd))), float(np.max(np.abs(rdd)))) > self.max_rate:
+        if max(float(np.abs(rd).max()), float(np.abs(rdd).max())) > self.max_rate:
             return f"ṙ_d or r̈_d beyond ±{self.max_rate:g}"
         return ""
 
@@ -405,9 +410,7 @@ class ControlLoop:
                     f"a horizon needs (K, m) r_d, ṙ_d, r̈_d for its {k} stamps, got "
                     f"{r.shape}, {rd.shape}, {rdd.shape}"
                 )
-            if not (
-                np.all(np.isfinite(r)) and np.all(np.isfinite(rd)) and np.all(np.isfinite(rdd))
-            ):
+            if not (np.isfinite(r).all() and np.isfinite(rd).all() and np.isfinite(rdd).all()):
                 raise InputError("horizon has non-finite values")
             why = self.envelope.reference(r, rd, rdd)
             if not why and not self.lockstep:
@@ -433,7 +436,7 @@ class ControlLoop:
         """A reference sample (r_d, ṙ_d, r̈_d at ``stamp_ns``), received at ``now_ns`` on the
         node's clock (default: the clock of the last state or tick)."""
         try:
-            why = self.envelope.reference(r, rd, rdd) if np.all(np.isfinite(r)) else ""
+            why = self.envelope.reference(r, rd, rdd) if np.isfinite(r).all() else ""
             if not why and not self.lockstep:
                 why = self._ahead(int(stamp_ns), now_ns)
             if why:
@@ -453,7 +456,7 @@ class ControlLoop:
             w = np.asarray(omega, dtype=np.float64)
             why = (
                 f"ω beyond ±{self.envelope.max_rate:g} m/s²"
-                if np.any(np.abs(w) > self.envelope.max_rate)
+                if (np.abs(w) > self.envelope.max_rate).any()
                 else ""
             )
             if not why and not self.lockstep:

@@ -163,6 +163,9 @@ def parse_state_record(
     return out
 
 
+_SCALARS = (float, int, bool, np.float64)
+
+
 class StatePacker:
     """The hot-path twin of :func:`state_record` for a fixed (n, m): the layout is computed once
     and each record is written into preallocated slices (a wrong-size field still raises)."""
@@ -178,16 +181,25 @@ class StatePacker:
             self.slices[label] = slice(i, i + size)
             i += size
         self.size = i
+        # (label, slice, size, index of a one-value field or -1)
+        self._fields = [
+            (label, self.slices[label], size, self.slices[label].start if size == 1 else -1)
+            for label, size in self.layout
+        ]
 
     def pack(self, fields: Mapping[str, Any]) -> FloatArray:
         """A new flat record (the caller may keep it) from every field of STATE_FIELDS."""
         out = np.empty(self.size)
-        for label, sl in self.slices.items():
-            value = np.asarray(fields[label], dtype=np.float64).reshape(-1)
-            if value.size != sl.stop - sl.start:  # no silent broadcast of a scalar
-                raise StateRecordError(
-                    f"state record field {label!r}: expected "
-                    f"{sl.stop - sl.start} value(s), got {value.size}"
-                )
+        for label, sl, size, at in self._fields:
+            value = fields[label]
+            if at >= 0 and type(value) in _SCALARS:  # the hot path's scalars
+                out[at] = value
+                continue
+            if type(value) is not np.ndarray or value.shape != (size,):
+                value = np.asarray(value, dtype=np.float64).reshape(-1)
+                if value.size != size:  # no silent broadcast of a scalar
+                    raise StateRecordError(
+                        f"state record field {label!r}: expected {size} value(s), got {value.size}"
+                    )
             out[sl] = value
         return out

@@ -330,6 +330,14 @@ def test_state_packer_refuses_a_field_of_the_wrong_size() -> None:
     fields["q"] = 0.0  # a scalar where 6 values belong: no silent broadcast
     with pytest.raises(StateRecordError, match="'q': expected 6"):
         packer.pack(fields)
+    fields["q"] = np.zeros(6)
+    fields["residual"] = [1.0, 2.0]  # two values where one belongs
+    with pytest.raises(StateRecordError, match="'residual': expected 1"):
+        packer.pack(fields)
+    fields["residual"], fields["iterations"], fields["status"] = 1e-7, 12, True  # Python scalars
+    rec = packer.pack(fields)
+    assert rec[packer.slices["residual"]] == 1e-7 and rec[packer.slices["iterations"]] == 12
+    assert rec[packer.slices["status"]] == 1.0
 
 
 # -- plausibility ---------------------------------------------------------------------------
