@@ -27,6 +27,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -44,6 +45,7 @@ def run_suite(
     diag_out: Path | None,
     priority: int = 0,
     trigger: str = "state",
+    cpu_out: dict[str, float] | None = None,
 ) -> str:
     common = [
         "--ros-args",
@@ -86,14 +88,22 @@ def run_suite(
             stdout=open(diag_out, "w"),
             stderr=subprocess.DEVNULL,
         )
-    plant = subprocess.run(
-        [str(BIN / "plant_sim"), *common],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=duration * 20 + 120,
-        check=False,
-    )
+    with tempfile.TemporaryFile("w+") as log:
+        plant = subprocess.Popen([str(BIN / "plant_sim"), *common], env=env, stderr=log, text=True)
+        names = ["rnn_controller", "trajectory_publisher", "disturbance_injector", "plant_sim"]
+        cpu = CpuWindow(dict(zip(names, [p.pid for p in procs] + [plant.pid])), duration)
+        deadline = time.monotonic() + duration * 20 + 120
+        while plant.poll() is None:
+            if time.monotonic() > deadline:
+                plant.kill()
+                break
+            log.seek(0)
+            cpu.observe(log.read())
+            time.sleep(0.2)
+        log.seek(0)
+        stderr = log.read()
+    if cpu_out is not None:
+        cpu_out.update(cpu.per_period_us())
     for p in procs + ([spy] if spy else []):
         p.send_signal(signal.SIGINT)
     for p in procs + ([spy] if spy else []):
@@ -102,8 +112,58 @@ def run_suite(
         except subprocess.TimeoutExpired:
             p.kill()
     if plant.returncode != 0:
-        raise SystemExit(f"plant_sim failed ({plant.returncode}):\n{plant.stderr[-2000:]}")
-    return plant.stderr
+        raise SystemExit(f"plant_sim failed ({plant.returncode}):\n{stderr[-2000:]}")
+    return stderr
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time [s] of a live process (its threads included), from /proc."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class CpuWindow:
+    """CPU time of each process over the steady part of a real-time run: from the plant's
+    progress line at ≥ 20 % of the run (start-up, matching and compilation are over) to its
+    last progress line before the end."""
+
+    PROGRESS = re.compile(r"t = +([0-9.]+) / ([0-9.]+) s")
+
+    def __init__(self, pids: dict[str, int], duration: float) -> None:
+        self.pids, self.duration = pids, duration
+        self.first: tuple[float, dict[str, float | None]] | None = None
+        self.last: tuple[float, dict[str, float | None]] | None = None
+        self.seen = -1.0
+
+    def observe(self, log: str) -> None:
+        hits = self.PROGRESS.findall(log)
+        if not hits:
+            return
+        t = float(hits[-1][0])
+        if t == self.seen:
+            return
+        self.seen = t
+        sample = (time.monotonic(), {k: cpu_seconds(p) for k, p in self.pids.items()})
+        if self.first is None and t >= 0.2 * self.duration:
+            self.first = sample
+        elif self.first is not None and t < self.duration:
+            self.last = sample
+
+    def per_period_us(self) -> dict[str, float]:
+        """CPU [µs] each process spent per 1 ms of wall time in the window."""
+        if self.first is None or self.last is None or self.last[0] <= self.first[0]:
+            return {}
+        wall = self.last[0] - self.first[0]
+        out = {}
+        for k in self.pids:
+            a, b = self.first[1][k], self.last[1][k]
+            if a is not None and b is not None:
+                out[k] = (b - a) / wall * 1e3  # s per s of wall → µs per ms
+        return out
 
 
 def last_controller_diag(path: Path) -> dict[str, str]:
@@ -146,7 +206,10 @@ def main() -> int:
     sched = f"SCHED_FIFO priority {args.sched_fifo}" if args.sched_fifo else "normal (CFS)"
     print(f"  scheduling: {sched}")
     print(f"  command_trigger: {args.command_trigger}")
-    log = run_suite(scenario, True, args.duration, env, diag, args.sched_fifo, args.command_trigger)
+    cpu: dict[str, float] = {}
+    log = run_suite(
+        scenario, True, args.duration, env, diag, args.sched_fifo, args.command_trigger, cpu
+    )
     d = last_controller_diag(diag)
     diag.unlink(missing_ok=True)
     m = re.search(
@@ -186,6 +249,13 @@ def main() -> int:
         print(
             f"  plant: sim/wall            {m.group(1)}x; state tx → command rx {m.group(2)} µs "
             f"median, {m.group(3)} µs p99 (end to end)"
+        )
+    if cpu:
+        print(
+            "  CPU per 1 ms period        "
+            + ", ".join(f"{k} {v:.0f} µs" for k, v in cpu.items())
+            + f" (sum {sum(cpu.values()):.0f} of the {1000 * (os.cpu_count() or 1)} µs "
+            f"{os.cpu_count()} cores have; steady part of the run)"
         )
 
     sc_dur = args.lockstep_duration
