@@ -221,7 +221,28 @@ def all_scenarios() -> dict[str, str]:
     for path in ("butterfly", "triangle"):
         name, text = panda_scenario(path)
         out[name] = text
+    name, text = posture_scenario(out["puma_butterfly"])
+    out[name] = text
     return out
+
+
+def posture_scenario(base: str) -> tuple[str, str]:
+    """The PUMA butterfly with the posture term (null_space_rate 1/s): the set-up for long runs
+    (soak), where (10) as the paper writes it lets the redundant joints drift into a limit."""
+    name = "puma_butterfly_posture"
+    lines = base.splitlines()
+    lines[0] = lines[0].replace("puma_butterfly:", f"{name}:", 1)
+    lines.insert(
+        2,
+        "# With the posture term (null_space_rate): the joints repeat each period of the path "
+        "instead\n# of drifting into a limit over minutes (README, Recovery); for long runs.",
+    )
+    text = "\n".join(lines) + "\n"
+    text = text.replace("scenario: puma_butterfly\n", f"scenario: {name}\n", 1)
+    text = text.replace(
+        "    scheme: scheme10\n", "    scheme: scheme10\n    null_space_rate: 1.0\n", 1
+    )
+    return name, text
 
 
 def main() -> int:
