@@ -87,6 +87,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="simulated time [s] instead of the scenario's duration",
+    )
+    parser.add_argument(
         "--timing",
         action="store_true",
         help="also print where the run's time went, per simulated step (controller, plant, "
@@ -103,6 +110,11 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         sc = load_scenario(args.scenario)
+        if args.duration is not None:
+            if not (args.duration > 0 and args.duration < float("inf")):
+                raise ValueError(f"--duration must be a positive number of seconds, got "
+                                 f"{args.duration:g}")  # fmt: skip
+            sc = type(sc)(sc.file, {**sc.common, "duration": args.duration}, sc.sections)
         setup = build_setup(sc)
     except (ExperimentError, RobotModelError, ControllerError, ValueError) as exc:
         print(f"rnn-sim: error: {exc}", file=sys.stderr)

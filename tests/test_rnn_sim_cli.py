@@ -161,3 +161,17 @@ def test_rows_written_through_columns_count_once_marked() -> None:
     for bad in (5, -1, True):
         with pytest.raises(TimeSeriesError, match="mark_filled"):
             b.mark_filled(bad)
+
+
+def test_duration_replaces_the_scenarios_and_a_bad_one_is_refused(tmp_path: Path, capsys) -> None:
+    import numpy as np
+
+    out = tmp_path / "out"
+    args = [str(short(tmp_path)), "--out", str(out), "--quiet", "--no-figures"]
+    assert main([*args, "--duration", "0.05"]) == 0
+    ts = np.load(out / "timeseries.npz")
+    assert ts["t"].size == 50  # 50 instants of 1 ms, whatever the file says
+    capsys.readouterr()
+    assert main([*args[:2], str(tmp_path / "o2"), "--quiet", "--duration", "-1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rnn-sim: error: --duration must be a positive") and "-1" in err
