@@ -1,6 +1,7 @@
 """Recovery from far-off starts: a seeded sweep, printed as the README's table.
 
-    .venv/bin/python benchmarks/recovery_sweep.py --runs 20 --outside 5 --duration 30
+    .venv/bin/python benchmarks/recovery_sweep.py --runs 20 --outside 5 --duration 30 \
+        [--param null_space_rate=1.0]
 
 Per robot (PUMA butterfly, planar circle): ``--runs`` starts uniform inside the angle and
 velocity limits plus ``--outside`` starts with one joint beyond an angle limit, each run in
@@ -31,8 +32,24 @@ SCENARIOS = {
 
 
 def _one(job: tuple) -> tuple:
-    robot, q0, v0, duration = job
-    return robot, run_from(SCENARIOS[robot], q0, v0, duration)
+    robot, q0, v0, duration, params = job
+    return robot, run_from(SCENARIOS[robot], q0, v0, duration, params=params)
+
+
+def _param(text: str) -> tuple[str, object]:
+    """``NAME=VALUE`` (VALUE read as YAML, as a scenario file would have it)."""
+    import yaml
+
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    from rnn_controller.config import PARAMETERS
+
+    if name not in PARAMETERS:
+        raise argparse.ArgumentTypeError(
+            f"unknown controller parameter {name!r}; known: {', '.join(sorted(PARAMETERS))}"
+        )
+    return name, yaml.safe_load(value)
 
 
 def _p(x: list[float], q: float) -> str:
@@ -59,7 +76,19 @@ def main(argv: list[str] | None = None) -> int:
         default=0.1,
         help="planar starts: velocities uniform in this fraction of θ̇± (see README)",
     )
+    ap.add_argument(
+        "--param",
+        type=_param,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a controller parameter over the scenario's, e.g. null_space_rate=1.0 (repeatable)",
+    )
     a = ap.parse_args(argv)
+    params = dict(a.param)
+    if params:
+        print("controller parameters over the scenarios': " + ", ".join(
+            f"{k} = {v}" for k, v in params.items()))  # fmt: skip
     jobs = []
     for robot in a.robots.split(","):
         if robot not in SCENARIOS:
@@ -72,12 +101,12 @@ def main(argv: list[str] | None = None) -> int:
             v_fast = np.zeros(6)
             v_fast[1] = 5.08
             jobs += [
-                (robot, np.array(REPORTED_START), np.zeros(6), a.duration),
-                (robot, np.array(REPORTED_START), v_fast, a.duration),
+                (robot, np.array(REPORTED_START), np.zeros(6), a.duration, params),
+                (robot, np.array(REPORTED_START), v_fast, a.duration, params),
             ]
         speed = a.planar_speed if robot == "planar" else 1.0
         starts = random_starts(SCENARIOS[robot], a.runs, a.seed, outside=a.outside, speed=speed)
-        jobs += [(robot, q, v, a.duration) for q, v in starts]
+        jobs += [(robot, q, v, a.duration, params) for q, v in starts]
     with ProcessPoolExecutor(max_workers=max(1, a.jobs)) as pool:
         results = list(pool.map(_one, jobs))
     print(
