@@ -411,10 +411,12 @@ class PlantSimNode(Awaits):
                     f"({sim / max(now - self.t_start, 1e-9):.2f}x real time)"
                 )
                 self._next_report = now + 2.0
-        if self.lockstep or self.publish_clock:
-            c = self.Clock()
-            set_stamp(c.clock, t)
-            self.clock_pub.publish(c)
+        # Lock-step: /clock first (the publishers answer it with the instant's samples while
+        # the state travels). Real-time: the state first — it is what the controller waits
+        # for, and /clock only paces use_sim_time nodes.
+        clock = self.lockstep or self.publish_clock
+        if clock and self.lockstep:
+            self._publish_clock(t)
         if st.k % self.publish_every == 0 or self.lockstep:
             msg = joint_state_from_numpy(
                 self.JointState,
@@ -426,8 +428,15 @@ class PlantSimNode(Awaits):
             )
             self.state_pub.publish(msg)
             self._state_tx_ns = time.monotonic_ns()
+        if clock and not self.lockstep:
+            self._publish_clock(t)
         st.published()
         self.wait_since = time.monotonic()
+
+    def _publish_clock(self, t_ns: int) -> None:
+        c = self.Clock()
+        set_stamp(c.clock, t_ns)
+        self.clock_pub.publish(c)
 
     def _send_change(self, change: ParameterChange) -> None:
         assert self._set_srv is not None

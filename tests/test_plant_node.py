@@ -104,3 +104,43 @@ def test_realtime_stale_command_falls_back_to_zero_torque() -> None:
         assert wait_until(lambda: plant.k > k0 + 400, nodes, PATIENCE)
         assert e1 > 1e-4
         assert abs(energy() - e1) < 2e-3 * e1
+
+
+def _order(plant) -> list[str]:
+    """What the plant publishes, in order: 'state' and 'clock' (instance-level wrappers)."""
+    sent: list[str] = []
+    for name, pub in (("state", plant.state_pub), ("clock", plant.clock_pub)):
+        inner = pub.publish
+
+        def publish(msg, _inner=inner, _name=name) -> None:
+            sent.append(_name)
+            _inner(msg)
+
+        pub.publish = publish  # type: ignore[method-assign]
+    return sent
+
+
+def test_realtime_sends_the_state_before_clock_lockstep_clock_first() -> None:
+    """Real-time: the joint state (what the controller waits for) leaves before /clock (which
+    only paces use_sim_time nodes); lock-step: /clock first, so the publishers answer it while
+    the state travels. Both carry the same stamp."""
+    with runtime():
+        nodes, plant, fake = _plant(
+            "-p", "lockstep:=false", "-p", "publish_clock:=true", "-p", "duration:=5.0"
+        )
+        sent = _order(plant)
+        stamps: list[tuple[str, int]] = []
+        clock = Collector(nodes[-1], "rosgraph_msgs/msg/Clock", "/clock")
+        fake.send([0.0, 0.0, 0.0, 0.0])
+        assert wait_until(lambda: len(sent) >= 40 and len(clock.msgs) >= 5, nodes, PATIENCE)
+        assert sent[:40] == ["state", "clock"] * 20
+        for c in clock.msgs[:5]:
+            stamps.append(("clock", c.clock.sec * 10**9 + c.clock.nanosec))
+        got = {s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in fake.states.msgs}
+        assert all(ns in got for _, ns in stamps)  # /clock carries a state's own stamp
+    with runtime():
+        nodes, plant, fake = _plant("-p", "duration:=1.0")
+        sent = _order(plant)
+        fake.send([0.0, 0.0, 0.0, 0.0])
+        assert wait_until(lambda: len(sent) >= 2, nodes, PATIENCE)
+        assert sent[:2] == ["clock", "state"]
