@@ -84,7 +84,7 @@ _PROGRESS = 0.8  # recovery progresses while ‖e‖ drops below this fraction o
 _ON_PATH = 1e-3  # [m] below this error the recovery counts as progressing
 _HOME_TOL = 0.05  # [rad], [rad/s] homing ends within this of the range's middle, at rest
 _SETTLED = 0.5  # [s] on the path this long, a posture that cannot follow it any more goes home
-_RELAPSE_HOLD = 0.3  # [s] ... if it is not back on the path within this time (a blip is not)
+_RELAPSE_HOLD = 0.3  # [s] ... unless (10) has it back on the path for this long (a blip)
 
 
 @dataclass(frozen=True)
@@ -547,7 +547,13 @@ class Controller:
         """Note an instant that sent (10)'s solution: since when the tip has been on the path."""
         if float(e @ e) < _ON_PATH * _ON_PATH:
             if self._tracked_since is None:
-                self._tracked_since, self._relapse_since = t, None
+                self._tracked_since = t
+            elif self._relapse_since is not None and t - self._tracked_since >= _RELAPSE_HOLD:
+                # back on the path and staying there: the relapse was a blip. (Forgiving it at
+                # the first instant under 1 mm let a posture that runs into its limits once per
+                # period of the path alternate with (10) for good: the error at the onset of each
+                # episode is still small.)
+                self._relapse_since = None
         else:
             self._tracked_since = None
 
@@ -601,8 +607,8 @@ class Controller:
         if res.fallback == "recovery_ls":
             # Not even the path's feed-forward is reachable. Right after a tracked stretch this
             # is the posture, not the start: the null space has drifted to where the path runs
-            # into the limits, and going back to it would only repeat the relapse. If (10)
-            # does not have the tip back on the path within _RELAPSE_HOLD, go home.
+            # into the limits, and going back to it would only repeat the relapse. Unless (10)
+            # has the tip back on the path for _RELAPSE_HOLD (_tracking), go home.
             if self._tracked_since is not None and t - self._tracked_since >= _SETTLED:
                 self._relapse_since = t
             self._tracked_since = None

@@ -227,3 +227,19 @@ def test_random_far_off_puma_starts_reach_the_path_within_the_bounds(k: int) -> 
     assert run.time_inside <= SWEEP_FOR_GOOD_S
     assert run.time_on_path_for_good <= SWEEP_FOR_GOOD_S
     assert run.final_error < 1e-3
+
+
+@pytest.mark.slow
+def test_a_posture_that_runs_into_its_limits_every_period_goes_home() -> None:
+    # With the posture term the fourth sweep start tracks in the other arm configuration (base
+    # and shoulder turned by ≈ π): once per period of the butterfly the path runs into joints
+    # 1–3's limits, (10) alternates with the least-squares recovery for ≈ 1.5 s, and the tip is
+    # back under 1 mm for a few ms at the onset of each episode. A relapse is forgiven only
+    # after 0.3 s back on the path; forgiven at the first instant under 1 mm, this run stayed
+    # 3e-5–4e-2 m off the path for the whole minute (on the path for good only at 59.97 s).
+    q0, v0 = random_starts(PUMA, 4, 1, outside=1)[3]
+    run = run_from(PUMA, q0, v0, 40.0, params={"null_space_rate": 1.0})
+    _bounds_held(run)
+    assert run.time_inside <= 5.0
+    assert run.time_on_path_for_good <= 30.0
+    assert run.final_error < 1e-3
