@@ -50,6 +50,12 @@ joint beyond its limit into an undamped spring. Instead (:func:`.solve.solve_rec
   and at rest (0.05 rad/s); then the task recovery resumes. This gets the arm out of postures
   from which no straight task-space approach respects the angle limits.
 
+Posture term (``null_space_rate`` k_n, default 0: (10) as the paper writes it): (10)'s
+objective becomes ½‖θ̈ − a_n‖², a_n = −2k_n θ̇ − k_n²(θ − θ_rest) (``rest_posture``, default
+the middle of the angle range) — solved as (10) in x = θ̈ − a_n with shifted data
+(:meth:`Controller._solve_with_posture`, and the compiled instant), so that the redundant
+joints return to a posture instead of drifting over a repeated path.
+
 The integral ∫₀ᵗ e dt of (10) is accumulated with the stamps of the states it acts on
 (e_int += e·(t − t_prev)); a backward jump of the stamps resets it and the warm start. With
 ``recovery`` on it is frozen (not accumulated) on every instant that does not send (10)'s
@@ -84,7 +90,8 @@ _PROGRESS = 0.8  # recovery progresses while ‖e‖ drops below this fraction o
 _ON_PATH = 1e-3  # [m] below this error the recovery counts as progressing
 _HOME_TOL = 0.05  # [rad], [rad/s] homing ends within this of the range's middle, at rest
 _SETTLED = 0.5  # [s] on the path this long, a posture that cannot follow it any more goes home
-_RELAPSE_HOLD = 0.3  # [s] ... unless (10) has it back on the path for this long (a blip)
+_RELAPSE_HOLD = 0.3  # [s] ... unless (10) has it back on the path (for this long with the
+# posture term: _tracking)
 
 
 @dataclass(frozen=True)
@@ -548,11 +555,14 @@ class Controller:
         if float(e @ e) < _ON_PATH * _ON_PATH:
             if self._tracked_since is None:
                 self._tracked_since = t
-            elif self._relapse_since is not None and t - self._tracked_since >= _RELAPSE_HOLD:
-                # back on the path and staying there: the relapse was a blip. (Forgiving it at
-                # the first instant under 1 mm let a posture that runs into its limits once per
-                # period of the path alternate with (10) for good: the error at the onset of each
-                # episode is still small.)
+            # Back on the path: the relapse was a blip — at once without the posture term (the
+            # posture drifts on and may leave the limits by itself; holding out for 0.3 s sent a
+            # real-time run home three times as often, up to 1.6 m off), only after 0.3 s on the
+            # path with it (the posture then repeats every period of the path, so a relapse
+            # that comes back every period never goes away: the error at each onset is still
+            # small, and forgiving it at once let one sweep start alternate for good).
+            hold = _RELAPSE_HOLD if self._config.null_space_rate > 0.0 else 0.0
+            if self._relapse_since is not None and t - self._tracked_since >= hold:
                 self._relapse_since = None
         else:
             self._tracked_since = None
@@ -608,7 +618,7 @@ class Controller:
             # Not even the path's feed-forward is reachable. Right after a tracked stretch this
             # is the posture, not the start: the null space has drifted to where the path runs
             # into the limits, and going back to it would only repeat the relapse. Unless (10)
-            # has the tip back on the path for _RELAPSE_HOLD (_tracking), go home.
+            # has the tip back on the path within _RELAPSE_HOLD (_tracking), go home.
             if self._tracked_since is not None and t - self._tracked_since >= _SETTLED:
                 self._relapse_since = t
             self._tracked_since = None
