@@ -16,6 +16,7 @@ import bisect
 from typing import Sequence
 
 import numpy as np
+from numba import guvectorize
 from numpy.typing import NDArray
 
 from .errors import ControllerError
@@ -137,6 +138,27 @@ def advance_reference(
     return r + rd * dt + 0.5 * rdd * dt * dt, rd + rdd * dt, rdd
 
 
+@guvectorize(
+    ["void(f8, f8, f8, f8, f8, f8, f8, f8, f8[:], f8[:], f8[:])"],
+    "(),(),(),(),(),(),(),()->(),(),()",
+    nopython=True,
+    cache=True,
+)
+def _hermite(h, p0, v0, a0, p1, v1, a1, dt, r, rd, rdd):  # pragma: no cover - compiled
+    hv0, hv1 = h * v0, h * v1
+    h2a0, h2a1 = h * h * a0, h * h * a1
+    dp = p1 - p0
+    c3 = 10.0 * dp - 6.0 * hv0 - 4.0 * hv1 - 1.5 * h2a0 + 0.5 * h2a1
+    c4 = -15.0 * dp + 8.0 * hv0 + 7.0 * hv1 + 1.5 * h2a0 - h2a1
+    c5 = 6.0 * dp - 3.0 * (hv0 + hv1) - 0.5 * (h2a0 - h2a1)
+    s = dt / h
+    s2 = s * s
+    s3 = s2 * s
+    r[0] = p0 + s * hv0 + s2 * (0.5 * h2a0) + s3 * (c3 + s * c4 + s2 * c5)
+    rd[0] = (hv0 + s * h2a0 + s2 * (3.0 * c3 + s * 4.0 * c4 + s2 * 5.0 * c5)) / h
+    rdd[0] = (h2a0 + s * (6.0 * c3 + s * 12.0 * c4 + s2 * 20.0 * c5)) / (h * h)
+
+
 def hermite_reference(
     h: float,
     before: tuple[FloatArray, ...],
@@ -147,21 +169,12 @@ def hermite_reference(
     ``after`` ``h`` [s] apart: the quintic that matches position, velocity and acceleration at
     both (C² across knots). Its error is at most h⁶/46080 · max|r⁽⁶⁾| in r_d (the Hermite
     remainder at mid-interval), ≈ 1e-18 m for the paper's paths at 1 ms knots; at dt = 0 it
-    returns the first knot's values exactly."""
+    returns the first knot's values exactly. Element by element (numpy broadcasting), compiled:
+    with s = dt/h, c3..c5 the quintic's coefficients from the knots' differences, r_d =
+    p0 + s·h·v0 + s²·h²a0/2 + s³(c3 + s·c4 + s²·c5) and its two derivatives."""
     p0, v0, a0 = before
     p1, v1, a1 = after
-    hv0, hv1 = h * v0, h * v1
-    h2a0, h2a1 = h * h * a0, h * h * a1
-    dp = p1 - p0
-    c3 = 10.0 * dp - 6.0 * hv0 - 4.0 * hv1 - 1.5 * h2a0 + 0.5 * h2a1
-    c4 = -15.0 * dp + 8.0 * hv0 + 7.0 * hv1 + 1.5 * h2a0 - h2a1
-    c5 = 6.0 * dp - 3.0 * (hv0 + hv1) - 0.5 * (h2a0 - h2a1)
-    s = dt / h
-    s2 = s * s
-    s3 = s2 * s
-    r = p0 + s * hv0 + s2 * (0.5 * h2a0) + s3 * (c3 + s * c4 + s2 * c5)
-    rd = (hv0 + s * h2a0 + s2 * (3.0 * c3 + s * 4.0 * c4 + s2 * 5.0 * c5)) / h
-    rdd = (h2a0 + s * (6.0 * c3 + s * 12.0 * c4 + s2 * 20.0 * c5)) / (h * h)
+    r, rd, rdd = _hermite(h, p0, v0, a0, p1, v1, a1, dt)
     return r, rd, rdd
 
 
