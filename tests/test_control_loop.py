@@ -458,12 +458,10 @@ def test_realtime_stepper_brakes_by_default_once_the_command_is_stale() -> None:
     assert np.any(st.plant.v != 0) and st.braked == 50
 
 
-def test_entering_and_leaving_the_safe_command_is_blended_with_hysteresis(puma: RobotModel) -> None:
-    """Real-time: a lost state stream ramps the torque to the safe command over blend_s (no
-    step), one fresh state does not switch back, resume_ticks in a row ramp it back out."""
-    config = ControllerConfig.from_params(puma, {})
+def _blending_loop(puma: RobotModel) -> tuple[ControlLoop, np.ndarray]:
+    """Real-time, stale after 5 ms, blended over 20 ms, back to control after 5 fresh states."""
     loop = ControlLoop(
-        Controller(puma, config),
+        Controller(puma, ControllerConfig.from_params(puma, {})),
         lockstep=False,
         state_timeout_ns=5_000_000,
         reference_timeout_ns=50_000_000,
@@ -473,7 +471,13 @@ def test_entering_and_leaving_the_safe_command_is_blended_with_hysteresis(puma: 
         resume_ticks=5,
         monotonic_ns=_no_time,
     )
-    q = np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
+    return loop, np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
+
+
+def test_entering_and_leaving_the_safe_command_is_blended_with_hysteresis(puma: RobotModel) -> None:
+    """Real-time: a lost state stream ramps the torque to the safe command over blend_s (no
+    step), one fresh state does not switch back, resume_ticks in a row ramp it back out."""
+    loop, q = _blending_loop(puma)
     r = puma.forward_kinematics(q)
     t = 0
     taus = []
@@ -521,19 +525,7 @@ def test_a_short_gap_with_a_changed_control_law_is_no_torque_step(puma: RobotMod
     one before the gap (here the reference moved): every command differs from the previous
     one by the ramp's share, not by the control law's whole change. (Ramping from the last
     control torque instead stepped by (1 − a)·|τ_after − τ_before| at the first fresh state.)"""
-    config = ControllerConfig.from_params(puma, {})
-    loop = ControlLoop(
-        Controller(puma, config),
-        lockstep=False,
-        state_timeout_ns=5_000_000,
-        reference_timeout_ns=50_000_000,
-        await_omega=False,
-        diagnostics_window_ns=10**9,
-        blend_s=0.02,
-        resume_ticks=5,
-        monotonic_ns=_no_time,
-    )
-    q = np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
+    loop, q = _blending_loop(puma)
     r = puma.forward_kinematics(q)
     t = 0
     taus = []

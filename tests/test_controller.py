@@ -210,6 +210,19 @@ def _outputs(o) -> list:
     ]  # fmt: skip
 
 
+def _count_general(ctl: Controller) -> list[int]:
+    """A list that grows by one at every instant ``ctl`` takes its general (numpy) path."""
+    calls: list[int] = []
+    inner = ctl._step_general
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return inner(*args, **kwargs)
+
+    ctl._step_general = counted  # type: ignore[method-assign]
+    return calls
+
+
 @pytest.mark.parametrize(
     ("over", "reorder"),
     [
@@ -242,14 +255,7 @@ def test_compiled_instant_equals_the_general_path_bit_for_bit(
         names = list(puma.joint_names)
         model = RobotModel.from_name("puma560", joint_names=names[3:] + names[:3])
     fast, slow = make(model, **over), make(model, **over)
-    general_calls = []
-    inner = fast._step_general
-
-    def counted(*args, **kwargs):
-        general_calls.append(1)
-        return inner(*args, **kwargs)
-
-    fast._step_general = counted  # type: ignore[method-assign]
+    general_calls = _count_general(fast)
     rng = np.random.default_rng(7)
     q, v = rng.uniform(-1.0, 1.0, 6), np.zeros(6)
     q[0] = 0.95  # close to joint 1's upper bound in the recovery-off case
@@ -305,14 +311,7 @@ def test_a_new_configuration_takes_effect_on_the_compiled_instant(puma: RobotMod
     """Assigning Controller.config (a retune) repacks what the compiled instant reads: its
     outputs after the change equal the general path's under the new configuration."""
     fast, slow = make(puma), make(puma)
-    general = []
-    inner = fast._step_general
-
-    def counted(*args, **kwargs):
-        general.append(1)
-        return inner(*args, **kwargs)
-
-    fast._step_general = counted  # type: ignore[method-assign]
+    general = _count_general(fast)
     q, v = np.array([0.0, 1.0, -1.0, 0.0, 1.0, 0.0]), np.zeros(6)
     r0 = puma.forward_kinematics(q)
     new = ControllerConfig.from_params(puma, {**PAPER, "alpha": 40.0, "acceleration_upper": 3.0})
