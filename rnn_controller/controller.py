@@ -556,8 +556,8 @@ class Controller:
             if self._tracked_since is None:
                 self._tracked_since = t
             # Back on the path: the relapse was a blip — at once without the posture term (the
-            # posture drifts on and may leave the limits by itself; holding out for 0.3 s sent a
-            # real-time run home three times as often, up to 1.6 m off), only after 0.3 s on the
+            # posture drifts on and may leave the limits by itself; holding out for 0.3 s let a
+            # real-time run relapse 9 times instead of 4, up to 1.6 m off), only after 0.3 s on the
             # path with it (the posture then repeats every period of the path, so a relapse
             # that comes back every period never goes away: the error at each onset is still
             # small, and forgiving it at once let one sweep start alternate for good).
