@@ -11,7 +11,8 @@ NaN, ±inf and 1e308 values, wrong joint counts, duplicate names, far-future and
 (decoded, changed, re-serialized: valid CDR, absurd content). Prints a table per topic and
 kind, the crashes, every controller command outside its limits / non-finite / of the wrong
 length, the nodes' drop counters and log lines, and the time from the end of the fuzz to
-normal tracking (|e| back under its pre-fuzz level and staying there for 0.5 s).
+normal tracking (|e| back under twice its pre-fuzz p99, at least 2 mm, and staying there for
+0.5 s).
 Needs the loopback DDS environment (``source scripts/dds_env.sh`` with a private domain).
 """
 
@@ -240,8 +241,12 @@ def run_fuzz(
                 if lag > 0:
                     time.sleep(lag)
         t_end = time.monotonic()
-        # Time to normal tracking: |e| under max(baseline, 1e-3 m) for 0.5 s without a break.
-        level = max(baseline, 1e-3) if math.isfinite(baseline) else 1e-3
+        # Time to normal tracking: |e| under max(2 × baseline, 2 mm) for 0.5 s without a break.
+        # 2 mm is the bar the run had to meet before the fuzz (settled); the factor 2 because the
+        # p99 of a one-second window of real-time tracking varies about that much from window to
+        # window when other jobs load the machine (a loaded run stayed above the bare p99 of the
+        # second before the fuzz, 1.9 mm, for 20 s; losing the path is cm to m).
+        level = max(2.0 * baseline, 2e-3) if math.isfinite(baseline) else 2e-3
 
         def recovered() -> float | None:
             post = [(t, e) for t, e in errors if t >= t_end]
