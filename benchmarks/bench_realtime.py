@@ -4,15 +4,22 @@
     .venv/bin/python benchmarks/bench_realtime.py [--duration 60] \
         [--scenario scenarios/puma_butterfly.yaml]
 
+0. The machine's floor (``--floor-duration``, 30 s): a bare Python loop sleeping to each 1 ms
+   deadline, nothing of the suite running; its periods > 1.5 ms are what no software here keeps.
 1. Real-time mode at 1 kHz for ``--duration`` s: the plant integrates on a wall-clock timer and
-   publishes ``/clock`` + ``/joint_states``; the controller acts on each state as it arrives,
-   its timer the deadline (msgs_conventions.md, "Real-time"); the trajectory publisher sends a
-   horizon of 1 ms knots every ``horizon_period`` (10 ms). Printed from the controller's own
-   measurements (its last ``/diagnostics``): achieved command rate, period p50/p99/max and
-   |period − 1 ms| p99 (intervals between consecutive commands), periods longer than 1.5 ms
-   ("missed deadlines"), commands the deadline sent and states superseded, state-receive→
-   command-publish latency inside the controller; and from the plant: end-to-end
-   state-publish→command-receive latency; and the load average before and after.
+   publishes ``/joint_states``; the controller acts on each state as it arrives, its timer the
+   deadline (msgs_conventions.md, "Real-time"); the trajectory publisher sends a horizon of
+   1 ms knots every ``horizon_period`` (10 ms). ``--clock wall`` (default, as on a real arm):
+   every node on the wall clock, the publishers' and the plant's t = 0 one shared ``epoch``
+   (``--lead`` s after launch), no ``/clock``; ``--clock sim``: the publishers on the plant's
+   ``/clock`` (use_sim_time, as ``run_scenario.sh --realtime``), a wake-up per /clock. Printed
+   from the controller's own measurements (its last ``/diagnostics``; periods while its joint
+   state was fresh): achieved command rate, period p50/p99/max and |period − 1 ms| p99
+   (intervals between consecutive commands), periods longer than 1.5 ms ("missed
+   deadlines"), commands the deadline sent and states superseded, state-receive→
+   command-publish latency inside the controller; from the plant: end-to-end
+   state-publish→command-receive latency and its own late periods; each process's CPU per
+   period; and the load average before and after.
 2. Lock-step mode over the scenario's duration: sim time / wall time (the plant's "done" line).
 
 Times are wall clock on whatever machine runs it; on a shared 2-core machine other load shows
@@ -31,6 +38,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ros2_runtime.dds.config import LOOPBACK_XML as LOOPBACK
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -46,6 +55,8 @@ def run_suite(
     priority: int = 0,
     trigger: str = "state",
     cpu_out: dict[str, float] | None = None,
+    clock: str = "wall",
+    lead: float = 8.0,
 ) -> str:
     common = [
         "--ros-args",
@@ -60,11 +71,18 @@ def run_suite(
         "-p",
         f"sched_fifo_priority:={priority}",
     ]
-    sim = ["-p", "use_sim_time:=true"] if realtime else []
+    if realtime and clock == "sim":  # the publishers follow the plant's wall-paced /clock
+        sim = ["-p", "use_sim_time:=true"]
+        plant_extra: list[str] = []
+    elif realtime:  # every node on the wall clock, t = 0 at one shared epoch (no /clock)
+        epoch = ["-p", f"epoch:={time.time() + lead:.6f}"]
+        sim = epoch
+        plant_extra = [*epoch, "-p", "publish_clock:=false"]
+    else:
+        sim = plant_extra = []
     procs = []
     for exe in ("rnn_controller", "trajectory_publisher", "disturbance_injector"):
-        # The controller runs its own wall-clock timer (as on a real arm); the publishers follow
-        # the plant's wall-paced /clock.
+        # The controller runs its own wall-clock timer (as on a real arm).
         extra = ["-p", f"command_trigger:={trigger}"] if exe == "rnn_controller" else sim
         procs.append(
             subprocess.Popen(
@@ -89,7 +107,9 @@ def run_suite(
             stderr=subprocess.DEVNULL,
         )
     with tempfile.TemporaryFile("w+") as log:
-        plant = subprocess.Popen([str(BIN / "plant_sim"), *common], env=env, stderr=log, text=True)
+        plant = subprocess.Popen(
+            [str(BIN / "plant_sim"), *common, *plant_extra], env=env, stderr=log, text=True
+        )
         names = ["rnn_controller", "trajectory_publisher", "disturbance_injector", "plant_sim"]
         cpu = CpuWindow(dict(zip(names, [p.pid for p in procs] + [plant.pid])), duration)
         deadline = time.monotonic() + duration * 20 + 120
@@ -166,6 +186,31 @@ class CpuWindow:
         return out
 
 
+def machine_floor(duration: float, period_ns: int = 1_000_000) -> dict[str, float]:
+    """The machine's own 1 kHz timer, nothing of the suite running: a bare loop that sleeps to
+    each period's deadline (absolute, no drift) for ``duration`` s, and the intervals between
+    its wake-ups measured as the controller measures its periods. On a VM the hypervisor
+    takes the vCPU away now and then (ms at a time); this is the share of periods no
+    software on this machine can keep."""
+    n = max(int(duration * 1e9 / period_ns), 2)
+    wake = np.zeros(n, dtype=np.int64)
+    t0 = time.monotonic_ns()
+    for k in range(n):
+        left = t0 + (k + 1) * period_ns - time.monotonic_ns()
+        if left > 0:
+            time.sleep(left * 1e-9)
+        wake[k] = time.monotonic_ns()
+    per = np.diff(wake) / 1e3
+    late = (wake - (t0 + period_ns * np.arange(1, n + 1))) / 1e3
+    return {
+        "late_pct": 100.0 * float(np.mean(per > 1.5 * period_ns / 1e3)),
+        "period_p99_us": float(np.percentile(per, 99)),
+        "period_max_us": float(per.max()),
+        "wake_p50_us": float(np.percentile(late, 50)),
+        "wake_p999_us": float(np.percentile(late, 99.9)),
+    }
+
+
 def last_controller_diag(path: Path) -> dict[str, str]:
     text = path.read_text()
     docs = [d for d in text.split("\n---") if "rnn_controller" in d and "timer_rate_hz" in d]
@@ -187,6 +232,27 @@ def main() -> int:
         help="SCHED_FIFO priority for every node (0: normal scheduling; needs root)",
     )
     ap.add_argument(
+        "--clock",
+        choices=("wall", "sim"),
+        default="wall",
+        help="real-time run: the publishers and the plant on the wall clock with one shared "
+        "epoch, as on a real arm (default), or the publishers on the plant's /clock "
+        "(use_sim_time, as run_scenario.sh --realtime does): a wake-up per /clock, 1 kHz",
+    )
+    ap.add_argument(
+        "--lead",
+        type=float,
+        default=8.0,
+        help="--clock wall: the shared epoch is this many seconds after launch (the nodes load "
+        "and match before it; the plant says if they were late)",
+    )
+    ap.add_argument(
+        "--floor-duration",
+        type=float,
+        default=30.0,
+        help="first measure the machine's own 1 kHz timer alone for this long [s] (0: skip)",
+    )
+    ap.add_argument(
         "--command-trigger",
         choices=("state", "timer"),
         default="state",
@@ -200,16 +266,52 @@ def main() -> int:
     scenario = Path(args.scenario).resolve()
     diag = Path(f"/tmp/bench_realtime_diag_{os.getpid()}.yaml")
 
+    if args.floor_duration > 0:
+        print(
+            f"machine floor: a bare 1 kHz sleep loop, nothing else of the suite, "
+            f"{args.floor_duration:g} s ...",
+            flush=True,
+        )
+        print("  load average before        " + " / ".join(f"{x:.2f}" for x in os.getloadavg()))
+        f = machine_floor(args.floor_duration)
+        print(
+            f"  periods > 1.5 ms           {f['late_pct']:.3f} %; on time "
+            f"{100 - f['late_pct']:.3f} % (the most any 1 kHz loop here can keep)"
+        )
+        print(
+            f"  period p99 / max           {f['period_p99_us']:.1f} / {f['period_max_us']:.1f} µs; "
+            f"wake-up late p50 {f['wake_p50_us']:.0f} µs, p99.9 {f['wake_p999_us']:.0f} µs"
+        )
     print(f"real-time run: {scenario.name}, {args.duration:g} s at 1 kHz ...", flush=True)
     print("  load average before        " + " / ".join(f"{x:.2f}" for x in os.getloadavg()))
     t0 = time.monotonic()
     sched = f"SCHED_FIFO priority {args.sched_fifo}" if args.sched_fifo else "normal (CFS)"
     print(f"  scheduling: {sched}")
     print(f"  command_trigger: {args.command_trigger}")
+    print(
+        "  clock: "
+        + (
+            f"wall, one epoch {args.lead:g} s after launch for the publishers and the plant"
+            if args.clock == "wall"
+            else "sim (the publishers on the plant's /clock)"
+        )
+    )
     cpu: dict[str, float] = {}
     log = run_suite(
-        scenario, True, args.duration, env, diag, args.sched_fifo, args.command_trigger, cpu
+        scenario,
+        True,
+        args.duration,
+        env,
+        diag,
+        args.sched_fifo,
+        args.command_trigger,
+        cpu,
+        args.clock,
+        args.lead,
     )
+    late = re.search(r"peers ready ([0-9.]+) s after the epoch", log)
+    if late:
+        print(f"  (the nodes were ready {late.group(1)} s after the epoch: raise --lead)")
     d = last_controller_diag(diag)
     diag.unlink(missing_ok=True)
     m = re.search(
@@ -223,7 +325,7 @@ def main() -> int:
         missed = int(d.get("missed_deadlines", "0"))
         print(
             f"  controller timer rate      {float(d['timer_rate_hz']):8.1f} Hz over {periods} "
-            f"periods (start-up included)"
+            f"periods (while its joint state was fresh)"
         )
         print(
             f"  period p50 / p99 / max     {d['period_p50_us']} / {d['period_p99_us']} / "
@@ -249,6 +351,13 @@ def main() -> int:
         print(
             f"  plant: sim/wall            {m.group(1)}x; state tx → command rx {m.group(2)} µs "
             f"median, {m.group(3)} µs p99 (end to end)"
+        )
+    arm = re.search(r"; ([0-9]+) of ([0-9]+) state periods > ([0-9.]+) ms", log)
+    if arm:
+        late, n = int(arm.group(1)), int(arm.group(2))
+        print(
+            f"  plant: its own periods     {late} of {n} joint-state intervals > "
+            f"{arm.group(3)} ms ({100.0 * late / max(n, 1):.3f} %: the arm stand-in's share)"
         )
     if cpu:
         print(

@@ -1,6 +1,8 @@
 """ROS 2 node ``disturbance_injector``: publishes ω(t) on ``/disturbance``
 (geometry_msgs/AccelStamped, accel.linear [m/s²]), stamped, at ``publish_rate_hz`` on the
 node's clock; lock-step: one sample per ``/clock`` value on its period grid (t = 0 included).
+Real-time with ``kind: none`` the zero goes out at ``idle_rate_hz`` (10 Hz) only: its consumers
+hold the newest ω, and a 1 kHz stream of zeros costs a wake-up per period in three processes.
 
     disturbance_injector --ros-args --params-file scenarios/puma_butterfly_linear.yaml
     disturbance_injector --help
@@ -68,6 +70,15 @@ SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "s
         Spec("start_time", 0.0, "s", "ω = 0 before this time", read_only=True, low=0.0),
         Spec("publish_rate_hz", 1000.0, "Hz", "samples per second", read_only=True, **_POS),
         Spec(
+            "idle_rate_hz",
+            10.0,
+            "Hz",
+            "real-time, kind none (ω ≡ 0): samples per second instead of publish_rate_hz (the "
+            "controller and the plant hold the newest ω, so a zero needs no 1 kHz stream)",
+            read_only=True,
+            **_POS,
+        ),
+        Spec(
             "lockstep",
             True,
             "",
@@ -114,6 +125,8 @@ class DisturbanceInjectorNode:
             )
         self.disturbance: Disturbance = disturbance_from_params(p, dim)
         rate = float(p["publish_rate_hz"])
+        if not p["lockstep"] and self.disturbance.kind == "none":
+            rate = min(rate, float(p["idle_rate_hz"]))
         self.period_ns = int(round(1e9 / rate))
         self.Accel = rt.get_message_type("geometry_msgs/msg/AccelStamped")
         self.pub = node.create_publisher(self.Accel, "disturbance", QOS_RELIABLE(100))

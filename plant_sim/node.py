@@ -12,8 +12,11 @@ whether it is gone from the graph, and, when that node is still there, which of 
 lost their publisher), integrate to t_{k+1}. Real-time: a wall-clock timer at the step
 integrates under the newest valid command; a command older than ``stale_command_timeout`` is
 replaced by zero torque (``stale_command: zero``) or kept (``hold``). Either way the run starts
-only once every node of ``expected_nodes`` has announced on ``/sim/ready`` that it is matched,
-and ends (exit 0) after ``duration`` s of sim time.
+only once every node of ``expected_nodes`` has announced on ``/sim/ready`` that it is matched
+(real-time with ``epoch``: and that instant of the node's clock has come, the publishers' t = 0),
+and ends (exit 0) after ``duration`` s of sim time. Real-time, the final line also counts the
+plant's own late periods (joint states more than 1.5 periods apart: the arm stand-in's share of
+a late control period).
 
 The stepping is :class:`~plant_sim.stepper.PlantStepper`; this shell declares the parameters
 (:data:`SCHEMA`), converts messages and owns the timers.
@@ -169,6 +172,16 @@ SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "s
             **_POS,
         ),
         Spec(
+            "epoch",
+            0.0,
+            "s",
+            "real-time: take the first step at this time of the node's clock (the publishers' "
+            "`epoch`, e.g. `date +%s.%N` plus a few seconds), so that the arm and the path start "
+            "together without /clock; 0: as soon as the peers are ready",
+            low=0.0,
+            read_only=True,
+        ),
+        Spec(
             "publish_clock",
             True,
             "",
@@ -264,6 +277,7 @@ class PlantSimNode(Awaits):
         self._changing: ParameterChange | None = None
         self.match_timeout = float(p["match_timeout"])
         self.publish_clock = bool(p["publish_clock"])
+        self.epoch_ns = int(round(float(p["epoch"]) * 1e9))
 
         T = rt.get_message_type
         self.JointState = T("sensor_msgs/msg/JointState")
@@ -300,6 +314,9 @@ class PlantSimNode(Awaits):
         self.latency_us = np.zeros(100_000)  # ring of state publish → command receive [µs]
         self.n_latency = 0
         self._state_tx_ns = 0
+        # real-time: intervals between published states, and those > 1.5 publish periods
+        self.n_state_periods = self.late_state_periods = 0
+        self.late_ns = int(1.5e9 * self.publish_every * self.dt)
         self.log.info(
             f"{self.model.urdf_path.stem}: {n} joints, step {self.dt * 1e3:g} ms, "
             f"{self.steps} steps, {'lock-step' if self.lockstep else 'real-time'}, "
@@ -345,6 +362,26 @@ class PlantSimNode(Awaits):
     def start(self) -> None:
         if self.lockstep:
             self._note_feeders()
+        elif self.epoch_ns > 0:
+            wait_ns = self.epoch_ns - self.node.get_clock().now().nanoseconds
+            if wait_ns > 0:
+                self.log.info(
+                    f"peers ready; the first step at the epoch, in {wait_ns * 1e-9:.2f} s"
+                )
+
+                def at_epoch() -> None:
+                    self._epoch_timer.cancel()
+                    self._begin()
+
+                self._epoch_timer = self.node.create_timer(wait_ns * 1e-9, at_epoch)
+                return
+            self.log.warning(
+                f"peers ready {-wait_ns * 1e-9:.2f} s after the epoch: the publishers' path "
+                "started that much before the arm's first step"
+            )
+        self._begin()
+
+    def _begin(self) -> None:
         self.t_start = time.monotonic()
         self._next_report = self.t_start + 2.0
         self.watchdog = self.node.create_timer(0.05, self.on_watchdog)
@@ -427,7 +464,11 @@ class PlantSimNode(Awaits):
                 stamp_ns=t,
             )
             self.state_pub.publish(msg)
-            self._state_tx_ns = time.monotonic_ns()
+            tx = time.monotonic_ns()
+            if self._state_tx_ns and not self.lockstep:  # the arm's own period
+                self.n_state_periods += 1
+                self.late_state_periods += tx - self._state_tx_ns > self.late_ns
+            self._state_tx_ns = tx
         if clock and not self.lockstep:
             self._publish_clock(t)
         st.published()
@@ -565,6 +606,11 @@ class PlantSimNode(Awaits):
             if lat.size
             else ""
         )
+        if self.n_state_periods:
+            lat_txt += (
+                f"; {self.late_state_periods} of {self.n_state_periods} state periods "
+                f"> {self.late_ns / 1e6:g} ms"
+            )
         self.log.info(
             f"done: {self.k} steps, {sim:.3f} s of sim time in {wall:.2f} s of wall "
             f"time ({sim / max(wall, 1e-9):.2f}x real time); {self.ignored} commands "

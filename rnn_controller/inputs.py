@@ -110,6 +110,31 @@ class StampedBuffer:
                 del self._data[s]
             del self._stamps[:drop]
 
+    def put_many(self, stamps_ns: Sequence[int], *arrays: FloatArray) -> None:
+        """``put`` for each row: ``arrays`` (K, …) with one row per stamp of ``stamps_ns``,
+        checked for finiteness as a whole (a horizon of knots: one call, not K)."""
+        for a in arrays:
+            if not np.isfinite(a).all():
+                raise InputError("samples with non-finite values")
+        data, stamps = self._data, self._stamps
+        new = []
+        for i, st in enumerate(stamps_ns):
+            st = int(st)
+            if st not in data:
+                new.append(st)
+            data[st] = tuple(a[i] for a in arrays)
+        if new:
+            new.sort()
+            if not stamps or new[0] > stamps[-1]:
+                stamps.extend(new)
+            else:
+                stamps[:] = sorted(stamps + new)
+        if len(stamps) > self.capacity:
+            drop = len(stamps) - self.capacity
+            for st in stamps[:drop]:
+                del data[st]
+            del stamps[:drop]
+
     def exact(self, stamp_ns: int) -> tuple[FloatArray, ...] | None:
         return self._data.get(stamp_ns)
 

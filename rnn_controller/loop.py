@@ -33,6 +33,7 @@ raised while computing an instant escapes: that instant gets the safe command.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Literal, Protocol, Sequence, overload
@@ -121,53 +122,86 @@ class Health:
 
 
 class Timing:
-    """Wall-clock timing of the loop: timer periods and state→command latency [µs]."""
+    """Wall-clock timing of the loop: command periods and state→command latency [µs].
 
-    def __init__(self, period_s: float, keep: int = 200_000) -> None:
+    A period is the interval between two consecutive commands sent while the arm is talking
+    (the newest joint state came within ``state_timeout``): ``tick(t, counted=False)`` — a
+    command with no fresh state, e.g. the safe commands before the first state or after the
+    last — is no period and breaks the chain, so the first counted command after it starts a
+    new one. A stall of the controller itself is counted (its next command answers a fresh
+    state from the backlog: one long period).
+
+    Kept as 1 µs histograms up to ``span_us`` (longer values share the last bin; the maxima
+    are exact), so that a summary costs the same after an hour as after a second — the
+    diagnostics run inside the control loop's process, once a second. Percentiles are the
+    value of rank ⌈q·n⌉ to 1 µs; one in the last bin is reported as the exact maximum."""
+
+    def __init__(self, period_s: float, span_us: int = 20_000) -> None:
         self.period_ns = period_s * 1e9
-        self.ticks = np.zeros(keep, dtype=np.int64)
-        self.lat = np.zeros(keep, dtype=np.int64)
-        self.nt = 0
-        self.nl = 0
+        self.span = int(span_us)
+        self.per_hist = np.zeros(self.span + 1, dtype=np.int64)
+        self.lat_hist = np.zeros(self.span + 1, dtype=np.int64)
+        self.nt = self.nl = 0
+        self.missed = 0
+        self.per_sum_ns = 0
+        self.per_max_ns = self.lat_max_ns = 0
+        self._late_ns = 1.5 * self.period_ns
+        self._prev: int | None = None
+        period_us = self.period_ns / 1e3
+        #: the bins ordered by |value − period| (for the jitter percentile)
+        self._dev = np.abs(np.arange(self.span + 1) + 0.5 - period_us)
+        self._by_dev = np.argsort(self._dev, kind="stable")
 
-    def tick(self, t_ns: int) -> None:
-        self.ticks[self.nt % self.ticks.size] = t_ns
-        self.nt += 1
+    def tick(self, t_ns: int, counted: bool = True) -> None:
+        if counted and self._prev is not None:
+            d = t_ns - self._prev
+            self.per_hist[min(d // 1000, self.span)] += 1
+            self.nt += 1
+            self.per_sum_ns += d
+            if d > self.per_max_ns:
+                self.per_max_ns = d
+            if d > self._late_ns:
+                self.missed += 1
+        self._prev = t_ns if counted else None
 
     def latency(self, dt_ns: int) -> None:
-        self.lat[self.nl % self.lat.size] = dt_ns
+        self.lat_hist[min(max(dt_ns, 0) // 1000, self.span)] += 1
         self.nl += 1
+        if dt_ns > self.lat_max_ns:
+            self.lat_max_ns = dt_ns
+
+    def _pct(self, hist: np.ndarray, n: int, q: float, max_ns: int) -> float:
+        i = int(np.searchsorted(np.cumsum(hist), max(1, math.ceil(q * n))))
+        return max_ns / 1e3 if i >= self.span else i + 0.5
 
     def summary(self) -> dict[str, str]:
         out: dict[str, str] = {}
-        n = min(self.nt, self.ticks.size)
-        t = np.sort(self.ticks[:n]) if self.nt > self.ticks.size else self.ticks[:n]
-        span = (t[-1] - t[0]) / 1e9 if n > 2 else 0.0
-        if span > 0:  # (a clock that did not move has no rate)
-            per = np.diff(t) / 1e3
+        n = self.nt
+        if n and self.per_sum_ns > 0:  # (a clock that did not move has no rate)
+            h = self.per_hist
+            jit = int(np.searchsorted(np.cumsum(h[self._by_dev]), max(1, math.ceil(0.99 * n))))
+            jitter = self._dev[self._by_dev[min(jit, self.span)]]
+            if self._by_dev[min(jit, self.span)] >= self.span:  # beyond the histogram
+                jitter = self.per_max_ns / 1e3 - self.period_ns / 1e3
             out.update(
                 {
-                    "timer_rate_hz": f"{(n - 1) / span:.2f}",
-                    "period_p50_us": f"{np.percentile(per, 50):.1f}",
-                    "period_p99_us": f"{np.percentile(per, 99):.1f}",
-                    "period_max_us": f"{per.max():.1f}",
-                    "period_jitter_p99_us": (
-                        f"{np.percentile(np.abs(per - self.period_ns / 1e3), 99):.1f}"
-                    ),
-                    "missed_deadlines": str(
-                        int(np.count_nonzero(per > 1.5 * self.period_ns / 1e3))
-                    ),
-                    "periods": str(n - 1),
+                    "timer_rate_hz": f"{n / (self.per_sum_ns * 1e-9):.2f}",
+                    "period_p50_us": f"{self._pct(h, n, 0.5, self.per_max_ns):.1f}",
+                    "period_p99_us": f"{self._pct(h, n, 0.99, self.per_max_ns):.1f}",
+                    "period_max_us": f"{self.per_max_ns / 1e3:.1f}",
+                    "period_jitter_p99_us": f"{jitter:.1f}",
+                    "missed_deadlines": str(self.missed),
+                    "periods": str(n),
                 }
             )
-        m = min(self.nl, self.lat.size)
+        m = self.nl
         if m:
-            lat = self.lat[:m] / 1e3
+            h = self.lat_hist
             out.update(
                 {
-                    "latency_p50_us": f"{np.percentile(lat, 50):.1f}",
-                    "latency_p99_us": f"{np.percentile(lat, 99):.1f}",
-                    "latency_max_us": f"{lat.max():.1f}",
+                    "latency_p50_us": f"{self._pct(h, m, 0.5, self.lat_max_ns):.1f}",
+                    "latency_p99_us": f"{self._pct(h, m, 0.99, self.lat_max_ns):.1f}",
+                    "latency_max_us": f"{self.lat_max_ns / 1e3:.1f}",
                 }
             )
         return out
@@ -418,8 +452,7 @@ class ControlLoop:
             if why:
                 self.counts["implausible"] += 1
                 raise InputError(why)
-            for i, stamp in enumerate(stamps_ns):
-                self.refs.put(int(stamp), r[i], rd[i], rdd[i])
+            self.refs.put_many(stamps_ns, r, rd, rdd)
         except InputError as exc:
             self.dropped_sample("/reference", exc)
             return []
@@ -549,7 +582,7 @@ class ControlLoop:
         (the callback's start) plus the time the callback took."""
         done = self._mono()
         self._last_cmd, self._last_cmd_ns = cmd, now_ns + max(done - entry_mono_ns, 0)
-        self.timing.tick(done)
+        self.timing.tick(done, self.latest is not None and not self.stale.stale(now_ns))
         return cmd
 
     def _blend(self, cmd: Command, now_ns: int | None = None) -> Command:

@@ -424,9 +424,19 @@ class RnnControllerNode(Awaits):
             points = msg.points
             if len(points) > 1:  # a horizon: knots at stamp + time_from_start
                 stamps = [stamp + stamp_ns(p.time_from_start) for p in points]
-                r = np.array([_vec(p.transforms[0].translation, m) for p in points])
-                rd = np.array([_vec(p.velocities[0].linear, m) for p in points])
-                rdd = np.array([_vec(p.accelerations[0].linear, m) for p in points])
+                vals = [
+                    (t.x, t.y, t.z, v.x, v.y, v.z, a.x, a.y, a.z)
+                    for t, v, a in (
+                        (
+                            p.transforms[0].translation,
+                            p.velocities[0].linear,
+                            p.accelerations[0].linear,
+                        )
+                        for p in points
+                    )
+                ]
+                knots = np.array(vals, dtype=np.float64).reshape(len(points), 3, 3)[:, :, :m]
+                r, rd, rdd = (np.ascontiguousarray(knots[:, j]) for j in range(3))
             else:
                 pt = points[0]
                 r = _vec(pt.transforms[0].translation, m)

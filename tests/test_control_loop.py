@@ -12,7 +12,7 @@ from plant_sim.stepper import PlantStepper, Step
 from rnn_controller.config import ControllerConfig
 from rnn_controller.controller import Controller, Reference
 from rnn_controller.inputs import hermite_reference
-from rnn_controller.loop import Command, ControlLoop, Health
+from rnn_controller.loop import Command, ControlLoop, Health, Timing
 from rnn_controller.state_record import parse_state_record
 from robot_model import RobotModel
 from trajectory_publisher.paths import make_path
@@ -126,7 +126,58 @@ def test_realtime_answers_each_state_as_it_arrives_and_the_timer_adds_nothing(
         np.testing.assert_array_equal(out[0].tau, want)
         assert loop.on_tick(now_ns=t + 400_000) is None  # the period has its command
     assert loop.counts["deadline_commands"] == 0 and loop.counts["instants"] == 39
-    assert loop.timing.nt == 39  # one timed command per state
+    assert loop.timing.nt == 38  # one period between each two commands, one per state
+
+
+def test_periods_are_counted_while_the_arm_is_talking_and_a_stall_counts(
+    puma: RobotModel,
+) -> None:
+    """The timing's periods: the safe commands the deadline sends before the first state and
+    once the states have stopped are no periods (nothing to be late for), and the first
+    command after such a gap starts a new chain; a stall of the controller itself, answered
+    from a fresh state, is one long period."""
+    now = [0]
+    config = ControllerConfig.from_params(puma, {})
+    loop = ControlLoop(
+        Controller(puma, config),
+        lockstep=False,
+        state_timeout_ns=50_000_000,
+        reference_timeout_ns=50_000_000,
+        await_omega=False,
+        diagnostics_window_ns=1_000_000_000,
+        monotonic_ns=lambda: now[0],
+    )
+    q = np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
+    r = puma.forward_kinematics(q)
+    for k in range(1, 20):  # no state yet: safe commands, every deadline
+        now[0] = k * loop.deadline_ns
+        assert _tick(loop, now[0]).safe
+    assert loop.timing.nt == 0 and loop.timing.summary().get("periods") is None
+
+    def state(t: int) -> None:
+        now[0] = t
+        loop.on_reference(t, r, np.zeros(3), np.zeros(3))
+        (cmd,) = loop.on_state(t, NAMES, q, np.zeros(6), now_ns=t)
+
+    t0 = 100_000_000
+    for k in range(10):  # 10 states 1 ms apart: 9 periods of 1 ms
+        state(t0 + k * 1_000_000)
+    assert loop.timing.summary()["periods"] == "9"
+    state(t0 + 30_000_000)  # the controller stalled 21 ms (the state is fresh): one period
+    s = loop.timing.summary()
+    assert s["periods"] == "10" and s["missed_deadlines"] == "1"
+    assert float(s["period_max_us"]) == 21_000.0
+    t = t0 + 30_000_000
+    while t < t0 + 200_000_000:  # the states stop: resent, then safe once stale
+        t += loop.deadline_ns
+        now[0] = t
+        _tick(loop, t)
+    n_gap = loop.timing.nt
+    assert n_gap < 10 + 50_000_000 // loop.deadline_ns + 1  # none counted once stale
+    state(t0 + 300_000_000)  # the arm is back: a new chain, no 100 ms period
+    state(t0 + 301_000_000)
+    s = loop.timing.summary()
+    assert int(s["periods"]) == n_gap + 1 and float(s["period_max_us"]) == 21_000.0
 
 
 def test_realtime_deadline_resends_the_last_command_while_fresh_then_goes_safe(
@@ -621,3 +672,39 @@ def test_an_implausible_knot_drops_the_whole_horizon(puma: RobotModel) -> None:
     loop.on_references([0, 1, 2, 3, 4], r, np.zeros((5, 3)), np.zeros((5, 3)))
     loop.on_references([0, 1], np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)))
     assert len(loop.refs) == 0 and loop.counts["dropped_samples"] == 2
+
+
+def test_timing_summary_matches_the_exact_statistics_to_a_microsecond() -> None:
+    """The histogram summary (constant cost however long the run) against numpy on the raw
+    periods: percentiles within 1 µs, counts and maxima exact, a value beyond the histogram
+    reported as the exact maximum."""
+    rng = np.random.default_rng(5)
+    per = np.concatenate(
+        [rng.normal(1e6, 8e4, 5000), rng.uniform(1.5e6, 9e6, 60), [35e6, 120e6]]
+    ).astype(np.int64)
+    rng.shuffle(per)
+    timing = Timing(1e-3)
+    t = np.concatenate([[0], np.cumsum(per)])
+    for x in t:
+        timing.tick(int(x))
+    lat = rng.gamma(4.0, 40_000.0, 3000).astype(np.int64)
+    for x in lat:
+        timing.latency(int(x))
+    s = timing.summary()
+    us = per / 1e3
+    assert s["periods"] == str(per.size)
+    assert s["missed_deadlines"] == str(int(np.count_nonzero(per > 1.5e6)))
+    assert float(s["period_max_us"]) == round(us.max(), 1)
+    for key, q in (("period_p50_us", 50), ("period_p99_us", 99)):
+        assert abs(float(s[key]) - np.percentile(us, q, method="inverted_cdf")) <= 1.0
+    dev = np.abs(us - 1000.0)
+    assert (
+        abs(float(s["period_jitter_p99_us"]) - np.percentile(dev, 99, method="inverted_cdf")) <= 1.0
+    )
+    assert abs(float(s["timer_rate_hz"]) - per.size / (per.sum() * 1e-9)) < 1e-2
+    for key, q in (("latency_p50_us", 50), ("latency_p99_us", 99)):
+        assert abs(float(s[key]) - np.percentile(lat / 1e3, q, method="inverted_cdf")) <= 1.0
+    big = Timing(1e-3)
+    for x in (0, 50_000_000, 100_000_000):  # both periods beyond the 20 ms histogram
+        big.tick(x)
+    assert big.summary()["period_p50_us"] == "50000.0"

@@ -95,6 +95,28 @@ def _levels(arm: Arm) -> list[int]:
     return out
 
 
+@pytest.mark.parametrize("scenario", ["puma_butterfly", "puma_butterfly_constant"])
+def test_realtime_injector_sends_a_zero_omega_at_the_idle_rate_only(scenario: str) -> None:
+    """Real-time, ``kind: none``: ω ≡ 0 goes out at ``idle_rate_hz`` (10 Hz), not at
+    ``publish_rate_hz`` (1 kHz) — its consumers hold the newest ω; any other kind keeps its
+    rate (here a constant ω: the samples are 1 ms apart)."""
+    with runtime():
+        nodes, objs = make_suite(
+            scenario_args(scenario, "-p", "lockstep:=false"), which=("disturbance_injector",)
+        )
+        spy_node = rt.create_node("omega_spy")
+        spy = Collector(spy_node, "geometry_msgs/msg/AccelStamped", "/disturbance")
+        nodes = nodes + [spy_node]
+        start_nodes([objs["disturbance_injector"]], nodes, timeout=PATIENCE)
+        assert wait_until(lambda: len(spy.msgs) >= 6, nodes, PATIENCE)
+        stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in spy.msgs])
+        gap_ms = float(np.median(np.diff(stamps))) / 1e6
+        if scenario == "puma_butterfly":  # 100 ms apart (a late tick only widens a gap)
+            assert gap_ms >= 50.0, gap_ms
+        else:  # 1 ms apart on an idle machine; far below the idle 100 ms on a loaded one
+            assert gap_ms <= 20.0, gap_ms
+
+
 def test_realtime_controller_runs_without_any_disturbance_publisher_and_diagnostics_clear() -> None:
     """The real-arm case: no /disturbance on the graph. The controller starts, controls (ω = 0),
     and /diagnostics goes back to OK once a bad joint state is a second in the past."""
@@ -358,6 +380,30 @@ def test_stamped_buffer_survives_a_far_future_stamp() -> None:
     assert buf.latest_at_or_before(1899 * 1_000_000) is None  # evicted: the oldest stamps go
     buf.put(1950 * 1_000_000 + 5, np.ones(3))  # out of order: kept sorted
     assert buf.latest_at_or_before(1950 * 1_000_000 + 6)[0] == 1950 * 1_000_000 + 5
+
+
+def test_stamped_buffer_put_many_keeps_what_put_one_at_a_time_keeps() -> None:
+    """Horizons overlapping, out of order, with a far-future stamp, past the capacity: the
+    buffer filled a horizon at a time holds exactly what one ``put`` per row holds."""
+    from rnn_controller.inputs import InputError, StampedBuffer
+
+    rng = np.random.default_rng(2)
+    one, many = StampedBuffer(capacity=60), StampedBuffer(capacity=60)
+    for h in [*range(0, 200, 10), 95, 3, 10**9]:
+        stamps = [(h + k) * 1_000_000 for k in range(21)]
+        arrs = rng.normal(size=(3, 21, 3))
+        for i, st in enumerate(stamps):
+            one.put(st, *(a[i] for a in arrs))
+        many.put_many(stamps, *arrs)
+        assert one._stamps == many._stamps
+    for st in one._stamps:
+        for a, b in zip(one.exact(st), many.exact(st)):
+            np.testing.assert_array_equal(a, b)
+    bad = np.zeros((2, 3))
+    bad[1, 2] = np.nan
+    with pytest.raises(InputError):
+        many.put_many([1, 2], bad)
+    assert many.exact(1) is None  # nothing of a rejected horizon is kept
 
 
 def test_a_failing_control_instant_still_sends_the_safe_command() -> None:

@@ -144,3 +144,24 @@ def test_realtime_sends_the_state_before_clock_lockstep_clock_first() -> None:
         fake.send([0.0, 0.0, 0.0, 0.0])
         assert wait_until(lambda: len(sent) >= 2, nodes, PATIENCE)
         assert sent[:2] == ["clock", "state"]
+
+
+def test_realtime_first_step_waits_for_the_epoch() -> None:
+    """``epoch``: the publishers' t = 0 on the wall clock; the plant's first state is stamped at
+    it or after it, not when the peers happened to be ready (the arm and the path start
+    together without /clock). An epoch already past starts at once."""
+    import time
+
+    epoch = time.time() + 0.8
+    with runtime():
+        nodes, plant, fake = _plant(
+            "-p", "lockstep:=false", "-p", f"epoch:={epoch:.6f}", "-p", "duration:=5.0"
+        )
+        assert wait_until(lambda: len(fake.states.msgs) >= 3, nodes, PATIENCE)
+        first = fake.states.msgs[0].header.stamp
+        assert first.sec * 10**9 + first.nanosec >= int(epoch * 1e9)
+    with runtime():
+        nodes, plant, fake = _plant(
+            "-p", "lockstep:=false", "-p", f"epoch:={time.time() - 5.0:.6f}", "-p", "duration:=5.0"
+        )
+        assert wait_until(lambda: len(fake.states.msgs) >= 3, nodes, PATIENCE)
