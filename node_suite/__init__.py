@@ -29,6 +29,7 @@ from ros2_runtime.convert import stamp_from_ns, stamp_to_ns
 __all__ = [
     "Awaits",
     "run_node",
+    "set_timer_slack",
     "start_nodes",
     "robot_description_from_graph",
     "wait_until",
@@ -462,18 +463,34 @@ def tune_for_realtime(node: Any, priority: int = 0) -> None:
     """Once a node runs: move everything allocated so far out of the garbage collector's way
     (``gc.freeze``: collections then only scan what the loop allocates), and, if ``priority`` >
     0, ask for SCHED_FIFO at that priority (as ros2_control does for its loop; needs root or
-    CAP_SYS_NICE, logged and skipped otherwise)."""
+    CAP_SYS_NICE, logged and skipped otherwise). On Linux the thread's timer slack goes from
+    the default 50 µs to 1 µs (``PR_SET_TIMERSLACK``): the kernel may otherwise wake a timed
+    wait up to 50 µs late, which is a twentieth of a 1 kHz period on every deadline."""
     import gc
     import os
 
     gc.collect()
     gc.freeze()
+    set_timer_slack(1_000)
     if priority > 0:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
             node.get_logger().info(f"SCHED_FIFO priority {priority}")
         except (OSError, AttributeError) as exc:
             node.get_logger().warning(f"could not set SCHED_FIFO priority {priority}: {exc}")
+
+
+def set_timer_slack(ns: int) -> bool:
+    """The calling thread's timer slack [ns] (Linux ``prctl(PR_SET_TIMERSLACK)``); False where
+    there is none (another OS, no libc)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        return ctypes.CDLL(None, use_errno=True).prctl(29, int(ns), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 def flush(node: Any, timeout: float = 5.0) -> bool:

@@ -170,8 +170,9 @@ class Timing:
         if dt_ns > self.lat_max_ns:
             self.lat_max_ns = dt_ns
 
-    def _pct(self, hist: np.ndarray, n: int, q: float, max_ns: int) -> float:
-        i = int(np.searchsorted(np.cumsum(hist), max(1, math.ceil(q * n))))
+    def _pct(self, cum: np.ndarray, n: int, q: float, max_ns: int) -> float:
+        """The value of rank ⌈q·n⌉ from a histogram's cumulative counts ``cum``."""
+        i = int(np.searchsorted(cum, max(1, math.ceil(q * n))))
         return max_ns / 1e3 if i >= self.span else i + 0.5
 
     def summary(self) -> dict[str, str]:
@@ -179,6 +180,7 @@ class Timing:
         n = self.nt
         if n and self.per_sum_ns > 0:  # (a clock that did not move has no rate)
             h = self.per_hist
+            cum = np.cumsum(h)
             jit = int(np.searchsorted(np.cumsum(h[self._by_dev]), max(1, math.ceil(0.99 * n))))
             jitter = self._dev[self._by_dev[min(jit, self.span)]]
             if self._by_dev[min(jit, self.span)] >= self.span:  # beyond the histogram
@@ -186,8 +188,8 @@ class Timing:
             out.update(
                 {
                     "timer_rate_hz": f"{n / (self.per_sum_ns * 1e-9):.2f}",
-                    "period_p50_us": f"{self._pct(h, n, 0.5, self.per_max_ns):.1f}",
-                    "period_p99_us": f"{self._pct(h, n, 0.99, self.per_max_ns):.1f}",
+                    "period_p50_us": f"{self._pct(cum, n, 0.5, self.per_max_ns):.1f}",
+                    "period_p99_us": f"{self._pct(cum, n, 0.99, self.per_max_ns):.1f}",
                     "period_max_us": f"{self.per_max_ns / 1e3:.1f}",
                     "period_jitter_p99_us": f"{jitter:.1f}",
                     "missed_deadlines": str(self.missed),
@@ -196,11 +198,11 @@ class Timing:
             )
         m = self.nl
         if m:
-            h = self.lat_hist
+            cum = np.cumsum(self.lat_hist)
             out.update(
                 {
-                    "latency_p50_us": f"{self._pct(h, m, 0.5, self.lat_max_ns):.1f}",
-                    "latency_p99_us": f"{self._pct(h, m, 0.99, self.lat_max_ns):.1f}",
+                    "latency_p50_us": f"{self._pct(cum, m, 0.5, self.lat_max_ns):.1f}",
+                    "latency_p99_us": f"{self._pct(cum, m, 0.99, self.lat_max_ns):.1f}",
                     "latency_max_us": f"{self.lat_max_ns / 1e3:.1f}",
                 }
             )

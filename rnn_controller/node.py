@@ -283,6 +283,7 @@ class RnnControllerNode(Awaits):
         self.cmd_layout = _layout([("joints", n)])
         self.state_layout = _layout(self.loop.packer.layout)
         self.started = False
+        self._diagnostics_due = False  # real-time: publish right after the next command
         cfg = self.config
         mode = f" ({cfg.rnn.mode})" if cfg.solver == "rnn" else ""
         self.log.info(
@@ -376,7 +377,7 @@ class RnnControllerNode(Awaits):
             self.kick = self.node.create_timer(1e-9, self.on_batch)
             self.kick.cancel()
             self.loop.armed = True
-        self.diag_timer = self.node.create_timer(1.0, self.publish_diagnostics)
+        self.diag_timer = self.node.create_timer(1.0, self.on_diagnostics_timer)
         self.started = True
         self.loop.health.phase("running")
         self.ready.announce()
@@ -481,6 +482,19 @@ class RnnControllerNode(Awaits):
             rec = float64_multi_array_from_numpy(self.Float64MultiArray, cmd.record)
             rec.layout = self.state_layout
             self.state_pub.publish(rec)
+        if self._diagnostics_due:  # in the gap before the next state, not in its way
+            self._diagnostics_due = False
+            self.publish_diagnostics()
+
+    def on_diagnostics_timer(self) -> None:
+        """Once a second. Real-time: the status goes out right after the next command (a
+        summary costs ≈ 0.5 ms; inside that gap it delays no state), or at the next tick if no
+        command went out within the second."""
+        if self.lockstep or self._diagnostics_due:
+            self._diagnostics_due = False
+            self.publish_diagnostics()
+        else:
+            self._diagnostics_due = True
 
     def _on_level_rise(self) -> None:
         if self.started:  # a worse condition is published at once, not at the next 1 Hz tick

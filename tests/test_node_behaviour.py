@@ -726,3 +726,29 @@ def test_realtime_references_come_as_a_horizon_of_1ms_knots_every_10ms() -> None
             ),
             which=("trajectory_publisher",),
         )
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_TIMERSLACK is Linux's")
+def test_a_running_node_waits_with_a_1_us_timer_slack() -> None:
+    """tune_for_realtime (every node, once it runs) sets the thread's timer slack to 1 µs: the
+    kernel's default 50 µs would let every timed wait — the controller's deadline, the
+    plant's step — wake up to 50 µs late. Read back with PR_GET_TIMERSLACK in a fresh thread."""
+    import ctypes
+    import threading
+
+    from node_suite import tune_for_realtime
+
+    libc = ctypes.CDLL(None)
+    got: list[int] = []
+
+    def body() -> None:
+        libc.prctl(29, 50_000, 0, 0, 0)  # the kernel's default (threads inherit theirs)
+        got.append(libc.prctl(30, 0, 0, 0, 0))
+        with runtime():
+            tune_for_realtime(rt.create_node("slack_probe"))
+        got.append(libc.prctl(30, 0, 0, 0, 0))
+
+    t = threading.Thread(target=body)
+    t.start()
+    t.join()
+    assert got == [50_000, 1000], got
