@@ -188,10 +188,13 @@ class CpuWindow:
 
 def machine_floor(duration: float, period_ns: int = 1_000_000) -> dict[str, float]:
     """The machine's own 1 kHz timer, nothing of the suite running: a bare loop that sleeps to
-    each period's deadline (absolute, no drift) for ``duration`` s, and the intervals between
-    its wake-ups measured as the controller measures its periods. On a VM the hypervisor
-    takes the vCPU away now and then (ms at a time); this is the share of periods no
-    software on this machine can keep."""
+    each period's deadline (absolute, no drift; the nodes' 1 µs timer slack) for ``duration``
+    s, and the intervals between its wake-ups measured as the controller measures its periods.
+    On a VM the hypervisor takes the vCPU away now and then (ms at a time); this is the share
+    of periods no software on this machine can keep."""
+    from node_suite import set_timer_slack
+
+    set_timer_slack(1_000)  # as every node runs (node_suite.tune_for_realtime)
     n = max(int(duration * 1e9 / period_ns), 2)
     wake = np.zeros(n, dtype=np.int64)
     t0 = time.monotonic_ns()
