@@ -31,7 +31,9 @@ def _no_time() -> int:
     return 0
 
 
-def _loop(model: RobotModel, lockstep: bool, await_omega: bool = False, **cfg) -> ControlLoop:
+def _loop(
+    model: RobotModel, lockstep: bool, await_omega: bool = False, monotonic_ns=_no_time, **cfg
+) -> ControlLoop:
     config = ControllerConfig.from_params(model, cfg)
     return ControlLoop(
         Controller(model, config),
@@ -40,7 +42,7 @@ def _loop(model: RobotModel, lockstep: bool, await_omega: bool = False, **cfg) -
         reference_timeout_ns=50_000_000,
         await_omega=await_omega,
         diagnostics_window_ns=1_000_000_000,
-        monotonic_ns=_no_time,
+        monotonic_ns=monotonic_ns,
     )
 
 
@@ -137,16 +139,7 @@ def test_periods_are_counted_while_the_arm_is_talking_and_a_stall_counts(
     command after such a gap starts a new chain; a stall of the controller itself, answered
     from a fresh state, is one long period."""
     now = [0]
-    config = ControllerConfig.from_params(puma, {})
-    loop = ControlLoop(
-        Controller(puma, config),
-        lockstep=False,
-        state_timeout_ns=50_000_000,
-        reference_timeout_ns=50_000_000,
-        await_omega=False,
-        diagnostics_window_ns=1_000_000_000,
-        monotonic_ns=lambda: now[0],
-    )
+    loop = _loop(puma, lockstep=False, monotonic_ns=lambda: now[0])
     q = np.array([0.3, 0.5, -0.4, 0.2, 0.3, 0.1])
     r = puma.forward_kinematics(q)
     for k in range(1, 20):  # no state yet: safe commands, every deadline
