@@ -203,6 +203,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         try:
             node = rt.create_node("bag_recorder", args=args)
+            from node_suite import warn_stray_arguments
+
+            warn_stray_arguments(node, "rnn-record", args)
             ns = node.get_namespace()
             topics_param = node.declare_parameter(
                 "topics",

@@ -30,6 +30,7 @@ __all__ = [
     "Awaits",
     "run_node",
     "set_timer_slack",
+    "warn_stray_arguments",
     "start_nodes",
     "robot_description_from_graph",
     "wait_until",
@@ -368,6 +369,24 @@ def warn_undeclared(node: Any, name: str) -> None:
         )
 
 
+def warn_stray_arguments(node: Any, name: str, args: Sequence[str]) -> None:
+    """One warning line when the command line has arguments outside ``--ros-args … [--]``:
+    the node takes none of its own, and ROS 2 would ignore them silently — typically
+    ``-p name:=value`` written without ``--ros-args`` in front, which then sets nothing."""
+    from ros2_runtime.arguments import parse_ros_args
+
+    try:
+        stray = parse_ros_args(list(args)).user_args[1:]
+    except Exception:  # the runtime has refused these arguments already
+        return
+    if stray:
+        hint = " (a parameter needs --ros-args before it)" if "-p" in stray else ""
+        node.get_logger().warning(
+            f"{name}: ignored {' '.join(stray)!r}: not ROS arguments, and the node takes none "
+            f"of its own{hint}; e.g. `{name} --ros-args -p name:=value`"
+        )
+
+
 def wants_help(args: Sequence[str]) -> bool:
     """``-h``/``--help`` among the user arguments (before ``--ros-args``)."""
     for a in args[1:]:
@@ -414,6 +433,7 @@ def run_node(
                     "sched_fifo_priority", 0, validators=[rt.in_range(0, 99)]
                 ).value
                 warn_undeclared(node, name)
+                warn_stray_arguments(node, name, args)
                 took = start_nodes([obj], [node], float(getattr(obj, "match_timeout", 30.0)))
             except StartupInterrupted:
                 raise

@@ -63,3 +63,31 @@ def test_start_up_errors_are_one_clear_line(exe: str, args: list[str], match: st
     assert len(err) == 1, r.stderr
     assert err[0].startswith(f"{exe}: error: ") and match in err[0], err[0]
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("argv", "stray"),
+    [
+        (["-p", "kind:=sine", "--ros-args", "-p", "match_timeout:=0.5"], "-p kind:=sine"),
+        (["--ros-args", "-p", "match_timeout:=0.5", "--", "fast"], "fast"),
+    ],
+)
+def test_arguments_outside_ros_args_are_named_not_ignored_silently(
+    argv: list[str], stray: str
+) -> None:
+    """ROS 2 ignores what is not a ROS argument; a ``-p`` without ``--ros-args`` in front then
+    sets nothing. The node says so in one warning line (and still runs: here it stops at its
+    match time-out, nobody listening)."""
+    r = subprocess.run(
+        [str(BIN / "disturbance_injector"), *argv],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ROOT,
+        check=False,
+    )
+    warn = [ln for ln in r.stderr.splitlines() if "[WARN]" in ln and "not ROS arguments" in ln]
+    assert len(warn) == 1, r.stderr
+    assert repr(stray) in warn[0]
+    assert ("--ros-args before it" in warn[0]) == stray.startswith("-p"), warn[0]
+    assert r.returncode == 2 and "not matched within 0.5 s" in r.stderr
