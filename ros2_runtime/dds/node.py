@@ -423,6 +423,38 @@ class Subscription:
         self._reader.__del__()
 
 
+#: A use_sim_time node with a sim-time timer looks at /clock at least this often [ns].
+_SIM_POLL_NS = 10_000_000
+
+
+class _SimRate:
+    """Sim time per wall time, as /clock shows it: over a window of at least 20 ms of wall
+    time (a new window every 200 ms); None until known, or when time stood still or jumped
+    back. ``wall_ns(sim)``: the wall time until ``sim`` ns of sim time have passed, at most
+    :data:`_SIM_POLL_NS`."""
+
+    def __init__(self) -> None:
+        self._anchor: tuple[int, int] | None = None
+        self.rate: float | None = None
+
+    def observe(self, wall_ns: int, sim_ns: int) -> None:
+        a = self._anchor
+        if a is None or sim_ns < a[1]:
+            self._anchor, self.rate = (wall_ns, sim_ns), None
+            return
+        dw = wall_ns - a[0]
+        if dw >= 20_000_000:
+            self.rate = (sim_ns - a[1]) / dw
+            if dw >= 200_000_000:
+                self._anchor = (wall_ns, sim_ns)
+
+    def wall_ns(self, sim_ns: int) -> int:
+        r = self.rate
+        if r is None or r <= 1e-6:
+            return _SIM_POLL_NS
+        return max(0, min(int(sim_ns / r), _SIM_POLL_NS))
+
+
 class Timer:
     """Calls ``callback()`` every ``period_ns`` of the node's clock (sim time included)."""
 
@@ -543,15 +575,38 @@ class DdsNode:
 
     # -- time -------------------------------------------------------------------------
     def _enable_sim_time(self) -> None:
+        """Follow /clock, read lazily: its reader is not in the executor's waitset, so a
+        /clock message wakes nobody (at 1 kHz that was a wake-up per millisecond in every
+        use_sim_time node). The newest /clock is taken at the start of every executor pass and
+        before the executor decides how long to sleep; it sleeps until the wall time at which
+        the next sim-time timer is due by /clock's observed rate (:class:`_SimRate`), 10 ms at
+        the most. So ``now()`` in a callback is the newest /clock at that pass (rclpy's is the
+        last one its executor processed) and a sim-time timer fires at the first pass that
+        sees /clock past its time."""
         from ..msgs import Clock as ClockMsg
 
         self._clock.enable_sim_time()
         clock = self._clock
+        rate = self._sim_rate = _SimRate()
 
         def on_clock(msg: Any) -> None:
-            clock.set_sim_time(int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec))
+            ns = int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec)
+            clock.set_sim_time(ns)
+            rate.observe(time.monotonic_ns(), ns)
 
-        self._clock_sub = self.create_subscription(ClockMsg, "/clock", on_clock, qos_profile_clock)
+        sub = self.create_subscription(ClockMsg, "/clock", on_clock, qos_profile_clock)
+        self._clock_sub = sub
+        try:
+            self.context.detach(sub.condition)
+        except Exception:  # a waitset without it: the reader stays attached (eager)
+            pass
+
+    def _refresh_sim_time(self) -> None:
+        """Take the /clock messages waiting (sim time: the newest)."""
+        sub = self._clock_sub
+        if sub is not None:
+            for msg in sub.take():
+                self._guard("/clock", sub.callback, msg)
 
     def _enable_rosout(self) -> None:
         """Publish every shown log line on /rosout (rcl_interfaces/Log), as rcl does."""
@@ -747,6 +802,7 @@ class DdsNode:
         readers not among them are not asked (None: ask every reader)."""
         done = 0
         guard = self._guard
+        self._refresh_sim_time()
         for sub in list(self.subscriptions):
             if ready is not None and not sub.intra_queue and sub.condition._ref not in ready:
                 continue
@@ -774,14 +830,20 @@ class DdsNode:
         best = None
         if any(s.pending for s in self.services):
             best = round(REPLY_RETRY_S * 1e9)
+        refreshed = False
         for timer in self.timers:
             if timer.canceled:
                 continue
             if not timer.clock.uses_wall_time():
+                if not refreshed:
+                    self._refresh_sim_time()
+                    refreshed = True
                 if timer.is_ready():
                     return 0
-                continue
-            left = timer.schedule.time_until_ns(timer.clock.now_ns())
+                left_sim = timer.schedule.time_until_ns(timer.clock.now_ns())
+                left = self._sim_rate.wall_ns(left_sim) if self._clock_sub else _SIM_POLL_NS
+            else:
+                left = timer.schedule.time_until_ns(timer.clock.now_ns())
             best = left if best is None else min(best, left)
         return best
 

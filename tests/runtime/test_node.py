@@ -56,6 +56,51 @@ def test_sim_time_timer_fires_by_clock_not_wall(runtime) -> None:
     assert len(fired) == 2
 
 
+def test_sim_time_node_is_not_woken_by_every_clock_message(runtime) -> None:
+    """/clock at 1 kHz (wall-paced, from another thread) and a 20 ms sim-time timer: the timer
+    fires at the pace of /clock, while the node's executor passes stay near the timer's rate —
+    it reads /clock when it wakes, it is not woken once per /clock (rclpy is: 1000 passes/s)."""
+    import threading
+    import time
+
+    node = rt.create_node("lazy_sim", args=["p", "--ros-args", "-p", "use_sim_time:=true"])
+    src = rt.create_node("clock_source_1khz")
+    pub = src.create_publisher(Clock, "/clock", rt.qos_profile_clock)
+    assert pub.wait_for_subscribers(1, timeout=10.0)
+    fired: list[int] = []
+    node.create_timer(0.02, lambda: fired.append(node.get_clock().now_ns()))
+    passes = [0]
+    inner = node._execute_ready
+
+    def counted(ready=None) -> int:
+        passes[0] += 1
+        return inner(ready)
+
+    node._execute_ready = counted
+    stop = threading.Event()
+
+    def feed() -> None:
+        t0 = time.monotonic_ns()
+        k = 0
+        while not stop.is_set():
+            k += 1
+            pub.publish(_clock_msg(k * 1_000_000))
+            time.sleep(max(0.0, (t0 + k * 1_000_000 - time.monotonic_ns()) * 1e-9))
+
+    th = threading.Thread(target=feed)
+    th.start()
+    try:
+        assert rt.spin_until(lambda: len(fired) >= 25, [node], timeout_sec=30.0)
+    finally:
+        stop.set()
+        th.join()
+    sim_s = (fired[-1] - fired[0]) * 1e-9
+    assert abs(len(fired) - 1 - sim_s / 0.02) <= 2, (len(fired), sim_s)  # by sim time
+    # ≈ 50 timer passes per second of sim time plus polls and /clock catch-ups; eager: ~1000
+    print(f"{passes[0]} passes, {len(fired)} firings in {sim_s:.3f} s of sim time")
+    assert passes[0] < 300 * max(sim_s, 0.1), (passes[0], sim_s)
+
+
 def test_raising_callbacks_do_not_take_the_node_down(runtime, capfd) -> None:
     node = rt.create_node("fragile")
     ticks: list[int] = []
