@@ -344,5 +344,7 @@ def test_partition_safe_hold_and_recovery(two_hosts: None, tmp_path: Path) -> No
     back = resumed[0] - t_up
     print(f"fresh commands at the plant {back * 1e3:.0f} ms after the link returned")
     assert back < 2.0
-    assert any("control resumed" in m for t, m in ctrl if t > t_up)
+    # After the safe hold of the cut (not after t_up: like the commands, control may be back
+    # a few ms before `ip link set up` has returned).
+    assert any("control resumed" in m for t, m in ctrl if t > safe[0])
     assert cap.hits == [], cap.hits[:10]
