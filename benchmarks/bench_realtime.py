@@ -5,7 +5,9 @@
         [--scenario scenarios/puma_butterfly.yaml]
 
 0. The machine's floor (``--floor-duration``, 30 s): a bare Python loop sleeping to each 1 ms
-   deadline, nothing of the suite running; its periods > 1.5 ms are what no software here keeps.
+   deadline, nothing of the suite running (its periods > 1.5 ms are what no software here
+   keeps); a spinning loop's gaps > 0.5 ms (the vCPU taken away); the median
+   ``Controller.step`` back to back and after each 1 ms sleep (cooled caches).
 1. Real-time mode at 1 kHz for ``--duration`` s: the plant integrates on a wall-clock timer and
    publishes ``/joint_states``; the controller acts on each state as it arrives, its timer the
    deadline (msgs_conventions.md, "Real-time"); the trajectory publisher sends a horizon of
@@ -214,6 +216,54 @@ def machine_floor(duration: float, period_ns: int = 1_000_000) -> dict[str, floa
     }
 
 
+def spin_gaps(duration: float) -> tuple[int, float]:
+    """A loop that never sleeps, reading the clock for ``duration`` s: (gaps > 0.5 ms, the
+    longest [µs]) — the times the vCPU was taken away, which no scheduling setting inside the
+    VM prevents."""
+    end = time.monotonic_ns() + int(duration * 1e9)
+    prev = time.monotonic_ns()
+    n, longest = 0, 0
+    while prev < end:
+        t = time.monotonic_ns()
+        if t - prev > 500_000:
+            n += 1
+            longest = max(longest, t - prev)
+        prev = t
+    return n, longest / 1e3
+
+
+def paced_step_us(scenario: Path, n: int = 2000) -> tuple[float, float]:
+    """Median ``Controller.step`` [µs] of the scenario's controller on one state, back to back
+    and with a 1 ms sleep before each call (the 1 kHz duty cycle): how much slower the same
+    work is when the caches have cooled for a period."""
+    import yaml
+
+    from rnn_controller.config import ControllerConfig
+    from rnn_controller.controller import Controller, Reference
+    from robot_model import RobotModel
+
+    doc = yaml.safe_load(scenario.read_text())
+    common = doc["/**"]["ros__parameters"]
+    params = doc.get("/**/rnn_controller", {}).get("ros__parameters", {})
+    model = RobotModel.from_name(common["robot"])
+    ctrl = Controller(model, ControllerConfig.from_params(model, params))
+    q = np.zeros(model.n)
+    m = model.forward_kinematics(q).size
+    ref = Reference(model.forward_kinematics(q), np.zeros(m), np.zeros(m))
+    out = []
+    for pause in (0.0, 1e-3):
+        ts = np.zeros(n)
+        for k in range(n + 200):  # 200 to warm up
+            if pause:
+                time.sleep(pause)
+            a = time.perf_counter_ns()
+            ctrl.step(k * 1e-3, q, q, ref, None)
+            if k >= 200:
+                ts[k - 200] = time.perf_counter_ns() - a
+        out.append(float(np.median(ts)) / 1e3)
+    return out[0], out[1]
+
+
 def last_controller_diag(path: Path) -> dict[str, str]:
     text = path.read_text()
     docs = [d for d in text.split("\n---") if "rnn_controller" in d and "timer_rate_hz" in d]
@@ -284,6 +334,16 @@ def main() -> int:
         print(
             f"  period p99 / max           {f['period_p99_us']:.1f} / {f['period_max_us']:.1f} µs; "
             f"wake-up late p50 {f['wake_p50_us']:.0f} µs, p99.9 {f['wake_p999_us']:.0f} µs"
+        )
+        gaps, longest = spin_gaps(min(10.0, args.floor_duration))
+        print(
+            f"  a spinning loop, {min(10.0, args.floor_duration):g} s: {gaps} gaps > 0.5 ms, "
+            f"longest {longest:.0f} µs (the vCPU taken away)"
+        )
+        hot, cold = paced_step_us(scenario)
+        print(
+            f"  Controller.step median     {hot:.1f} µs back to back, {cold:.1f} µs after each "
+            f"1 ms sleep ({cold / max(hot, 1e-9):.1f}x: a 1 kHz loop runs on cold caches)"
         )
     print(f"real-time run: {scenario.name}, {args.duration:g} s at 1 kHz ...", flush=True)
     print("  load average before        " + " / ".join(f"{x:.2f}" for x in os.getloadavg()))

@@ -425,18 +425,15 @@ class RnnControllerNode(Awaits):
             points = msg.points
             if len(points) > 1:  # a horizon: knots at stamp + time_from_start
                 stamps = [stamp + stamp_ns(p.time_from_start) for p in points]
-                vals = [
-                    (t.x, t.y, t.z, v.x, v.y, v.z, a.x, a.y, a.z)
-                    for t, v, a in (
-                        (
-                            p.transforms[0].translation,
-                            p.velocities[0].linear,
-                            p.accelerations[0].linear,
-                        )
-                        for p in points
+                rows = []  # one (r_d, ṙ_d, r̈_d) row of 9 numbers per knot
+                for p in points:
+                    t, v, a = (
+                        p.transforms[0].translation,
+                        p.velocities[0].linear,
+                        p.accelerations[0].linear,
                     )
-                ]
-                knots = np.array(vals, dtype=np.float64).reshape(len(points), 3, 3)[:, :, :m]
+                    rows.append((t.x, t.y, t.z, v.x, v.y, v.z, a.x, a.y, a.z))
+                knots = np.array(rows, dtype=np.float64).reshape(len(points), 3, 3)[:, :, :m]
                 r, rd, rdd = (np.ascontiguousarray(knots[:, j]) for j in range(3))
             else:
                 pt = points[0]
