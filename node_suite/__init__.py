@@ -428,12 +428,12 @@ def run_node(
         with interruptible_startup():
             try:
                 node = rt.create_node(name, args=args)
+                warn_stray_arguments(node, name, args)  # before loading: that may wait or fail
                 obj = factory(node)
                 prio = node.declare_parameter(
                     "sched_fifo_priority", 0, validators=[rt.in_range(0, 99)]
                 ).value
                 warn_undeclared(node, name)
-                warn_stray_arguments(node, name, args)
                 took = start_nodes([obj], [node], float(getattr(obj, "match_timeout", 30.0)))
             except StartupInterrupted:
                 raise
