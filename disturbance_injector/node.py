@@ -1,6 +1,7 @@
 """ROS 2 node ``disturbance_injector``: publishes ω(t) on ``/disturbance``
 (geometry_msgs/AccelStamped, accel.linear [m/s²]), stamped, at ``publish_rate_hz`` on the
-node's clock; lock-step: one sample per ``/clock`` value on its period grid (t = 0 included).
+node's clock; lock-step: at each ``/clock`` value the samples of its period grid up to
+``lookahead`` ahead of it (t = 0 included), a burst per ``/clock``.
 Real-time with ``kind: none`` the zero goes out at ``idle_rate_hz`` (10 Hz) only: its consumers
 hold the newest ω, and a 1 kHz stream of zeros costs a wake-up per period in three processes.
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 import ros2_runtime as rt
-from node_suite import QOS_RELIABLE, GridPublisher, GridSamples, run_node, set_stamp
+from node_suite import QOS_RELIABLE, GridPublisher, GridSamples, lookahead_spec, run_node, set_stamp
 from robot_model import ROBOT_PARAMETERS, model_from_params
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
@@ -78,11 +79,13 @@ SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "s
             read_only=True,
             **_POS,
         ),
+        lookahead_spec(),
         Spec(
             "lockstep",
             True,
             "",
-            "one sample per /clock value, one period ahead; false: a timer on the node's clock",
+            "samples per /clock value, up to `lookahead` ahead of it; false: a timer on the "
+            "node's clock",
             read_only=True,
         ),
         Spec(
@@ -147,6 +150,7 @@ class DisturbanceInjectorNode:
             self.publish_at,
             bool(p["lockstep"]),
             epoch_ns=int(round(float(p["epoch"]) * 1e9)),
+            ahead_ns=int(round(float(p["lookahead"]) * 1e9)) if p["lockstep"] else 0,
         )
         self.matched, self.unmatched, self.start = (
             self.grid.matched,

@@ -40,6 +40,7 @@ __all__ = [
     "Ready",
     "ReadyWatch",
     "ClockTicks",
+    "lookahead_spec",
     "GridSamples",
     "READY_TOPIC",
     "stamp_ns",
@@ -153,9 +154,25 @@ class ClockTicks:
             k += self.period_ns
 
 
+def lookahead_spec() -> Any:
+    """The ``lookahead`` parameter of the lock-step publishers (one definition for both)."""
+    from ros2_runtime.schema import Spec
+
+    return Spec(
+        "lookahead",
+        0.02,
+        "s",
+        "lock-step: samples go out this far ahead of /clock, so that they are at their "
+        "subscribers before the states they belong to (at least plant_sim's clock_period)",
+        low=0.0,
+        read_only=True,
+    )
+
+
 class GridPublisher(Awaits):
     """Publishing one sample per instant of a ``period_ns`` grid: in lock-step mode per ``/clock``
-    value (:class:`ClockTicks`, one period ahead; its /clock subscription exists from the start so
+    value (:class:`ClockTicks`, up to ``ahead_ns`` ahead (at least one period); its /clock
+    subscription exists from the start so
     that it is matched before the plant's first tick), otherwise on a timer of the node's clock.
     Provides the ``matched``/``unmatched``/``start`` protocol of :func:`start_nodes` for the node
     that owns it, and announces the node on ``/sim/ready`` when started.
@@ -177,6 +194,7 @@ class GridPublisher(Awaits):
         publish_at: Callable[[int, float], None],
         lockstep: bool,
         epoch_ns: int = 0,
+        ahead_ns: int = 0,
     ) -> None:
         self.node = node
         self.pub = publisher
@@ -185,7 +203,8 @@ class GridPublisher(Awaits):
         self.publish_at = publish_at
         self.origin_ns = 0
         self.epoch_ns = int(epoch_ns)
-        self.ticks = ClockTicks(node, self.period_ns, self._at) if lockstep else None
+        ahead = max(1, -(-int(ahead_ns) // self.period_ns))  # whole periods, at least one
+        self.ticks = ClockTicks(node, self.period_ns, self._at, ahead) if lockstep else None
         self.ready = Ready(node)
 
     def _at(self, stamp_ns: int) -> None:

@@ -5,9 +5,10 @@ order, as a JointGroupEffortController would apply it) and, when ω acts on the 
 ``/disturbance``; publishes ``/joint_states`` and ``/clock`` (it owns sim time) and
 ``/diagnostics``. Contract: msgs_conventions.md.
 
-Lock-step (``lockstep: true``): per step publish ``/clock`` = t_k and the state stamped t_k,
-wait for one command (``command_timeout`` s of wall time at most, then exit 1 with one line
-naming what did not arrive: the topic, the node that published it when the run started and
+Lock-step (``lockstep: true``): per step publish ``/clock`` = t_k (every ``clock_period`` of sim
+time, and at a step it has waited 0.2 s for) and the state stamped t_k, wait for one command
+(``command_timeout`` s of wall time at most, then exit 1 with one line naming what did not
+arrive: the topic, the node that published it when the run started and
 whether it is gone from the graph, and, when that node is still there, which of its own inputs
 lost their publisher), integrate to t_{k+1}. Real-time: a wall-clock timer at the step
 integrates under the newest valid command; a command older than ``stale_command_timeout`` is
@@ -182,6 +183,16 @@ SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "s
             read_only=True,
         ),
         Spec(
+            "clock_period",
+            0.01,
+            "s",
+            "lock-step: /clock every this much sim time (whole steps; 0: every step) — the "
+            "publishers send their samples `lookahead` ahead of it — and at any step the plant "
+            "has waited 0.2 s for",
+            low=0.0,
+            read_only=True,
+        ),
+        Spec(
             "publish_clock",
             True,
             "",
@@ -277,6 +288,9 @@ class PlantSimNode(Awaits):
         self._changing: ParameterChange | None = None
         self.match_timeout = float(p["match_timeout"])
         self.publish_clock = bool(p["publish_clock"])
+        self.clock_every = max(1, int(round(float(p["clock_period"]) / self.dt)))
+        self._clock_k = -1  # lock-step: the last step whose /clock went out
+        self.nudged: list[int] = []  # lock-step: steps whose /clock went out after a wait
         self.epoch_ns = int(round(float(p["epoch"]) * 1e9))
 
         T = rt.get_message_type
@@ -452,8 +466,9 @@ class PlantSimNode(Awaits):
         # the state travels). Real-time: the state first — it is what the controller waits
         # for, and /clock only paces use_sim_time nodes.
         clock = self.lockstep or self.publish_clock
-        if clock and self.lockstep:
+        if self.lockstep and st.k % self.clock_every == 0:
             self._publish_clock(t)
+            self._clock_k = st.k
         if st.k % self.publish_every == 0 or self.lockstep:
             msg = joint_state_from_numpy(
                 self.JointState,
@@ -575,6 +590,16 @@ class PlantSimNode(Awaits):
         if self.done or not self.lockstep:
             return
         what = self.stepper.waiting_for()
+        if what and self._clock_k != self.stepper.k and time.monotonic() - self.wait_since > 0.2:
+            # a publisher may be waiting for /clock (lookahead < clock_period): this step's
+            self._publish_clock(self.stepper.t_ns)
+            self._clock_k = self.stepper.k
+            self.nudged.append(self.stepper.k)
+            if len(self.nudged) == 1:
+                self.log.warning(
+                    f"waited 0.2 s for {what} at t = {self.stepper.t_ns * 1e-9:.3f} s: /clock "
+                    "sent for this step (is a publisher's lookahead shorter than clock_period?)"
+                )
         if self._changing is not None:
             what = f"a reply of {self._changing.node}/set_parameters"
         if what and time.monotonic() - self.wait_since > self.command_timeout:
@@ -611,6 +636,8 @@ class PlantSimNode(Awaits):
                 f"; {self.late_state_periods} of {self.n_state_periods} state periods "
                 f"> {self.late_ns / 1e6:g} ms"
             )
+        if self.nudged:
+            lat_txt += f"; /clock also sent at {len(self.nudged)} steps waited on for 0.2 s"
         self.log.info(
             f"done: {self.k} steps, {sim:.3f} s of sim time in {wall:.2f} s of wall "
             f"time ({sim / max(wall, 1e-9):.2f}x real time); {self.ignored} commands "

@@ -140,10 +140,14 @@ def test_realtime_sends_the_state_before_clock_lockstep_clock_first() -> None:
         assert all(ns in got for _, ns in stamps)  # /clock carries a state's own stamp
     with runtime():
         nodes, plant, fake = _plant("-p", "duration:=1.0")
-        sent = _order(plant)
-        fake.send([0.0, 0.0, 0.0, 0.0])
-        assert wait_until(lambda: len(sent) >= 2, nodes, PATIENCE)
-        assert sent[:2] == ["clock", "state"]
+        sent = _order(plant)  # from step 1 on; /clock every clock_period = 10 steps
+        for k in range(1, 12):
+            fake.send([0.0, 0.0, 0.0, 0.0])
+            assert wait_until(lambda k=k: len(fake.states.msgs) == k + 1, nodes, PATIENCE)
+        expected = []  # (a step waited on for 0.2 s, if this process stalls, gets one after)
+        for k in range(1, 12):
+            expected += ["clock"] * (k % 10 == 0) + ["state"] + ["clock"] * (k in plant.nudged)
+        assert sent == expected
 
 
 def test_realtime_first_step_waits_for_the_epoch() -> None:
@@ -165,3 +169,31 @@ def test_realtime_first_step_waits_for_the_epoch() -> None:
             "-p", "lockstep:=false", "-p", f"epoch:={time.time() - 5.0:.6f}", "-p", "duration:=5.0"
         )
         assert wait_until(lambda: len(fake.states.msgs) >= 3, nodes, PATIENCE)
+
+
+def test_lockstep_clock_every_clock_period_and_at_a_step_it_waited_for() -> None:
+    """Lock-step /clock goes out every ``clock_period`` of sim time (the publishers run ahead of
+    it); a step the plant has waited 0.2 s for gets its /clock too (a publisher whose
+    lookahead is shorter than clock_period would otherwise wait for ever), once."""
+    with runtime():
+        nodes, plant, fake = _plant("-p", "duration:=0.045", "-p", "clock_period:=0.01")
+        stamps: list[int] = []  # [ms]
+        inner = plant.clock_pub.publish
+
+        def publish(msg) -> None:
+            stamps.append((msg.clock.sec * 10**9 + msg.clock.nanosec) // 1_000_000)
+            inner(msg)
+
+        plant.clock_pub.publish = publish  # type: ignore[method-assign]
+        for k in range(45):
+            assert wait_until(lambda k=k: len(fake.states.msgs) == k + 1, nodes, PATIENCE)
+            if k == 25:  # withhold this step's command: the plant sends its /clock
+                assert wait_until(lambda: 25 in stamps, nodes, PATIENCE)
+                assert plant.k == 25
+            fake.send([0.0, 0.0, 0.0, 0.0])
+        assert wait_until(lambda: plant.done, nodes, PATIENCE)
+        assert plant.exit_code == 0
+        # on the grid, and where the plant says it waited (step 25; any other only if this
+        # process stalled for 0.2 s)
+        assert 25 in plant.nudged
+        assert stamps == sorted({10, 20, 30, 40} | set(plant.nudged))

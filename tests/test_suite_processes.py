@@ -70,16 +70,32 @@ def test_four_process_lockstep_run_gives_rnn_sims_metrics(tmp_path: Path, name: 
     info = yaml.safe_load((out / "bag" / "metadata.yaml").read_text())
     custom = info["rosbag2_bagfile_information"]["custom_data"]
     lost = json.loads(custom["bag_recorder.missing_messages"])
-    for topic in ("/joint_states", "/clock"):
-        assert topics[topic]["count"] + lost[topic] == steps, (topic, lost)
+    assert topics["/joint_states"]["count"] + lost["/joint_states"] == steps, lost
     assert topics["/rnn_controller/state"]["count"] == steps
     if any(lost.values()):  # no stamp to count by: at most what was sent
         print(f"the recorder counted lost messages: {lost}")
         assert topics["/effort_controller/commands"]["count"] <= steps
     else:
         assert topics["/effort_controller/commands"]["count"] == steps
-    assert topics["/reference"]["count"] == steps + 1  # published one period ahead
     assert topics["/rnn_controller/config"]["count"] == 1
+    # Lock-step feeds (msgs_conventions.md): /clock every 10 ms of sim time (and at a step the
+    # plant waited 0.2 s for), /reference one horizon per 10 ms whose knots hold every
+    # instant's sample, ω one sample per instant, each sent up to 20 ms ahead of /clock.
+    got = decoded(out / "bag", ["/clock", "/reference", "/disturbance", "/joint_states"])
+    if not lost["/joint_states"]:
+        assert sorted(stamp_of(m) for m in got["/joint_states"]) == [k * DT for k in range(steps)]
+    clock = {m.clock.sec * 10**9 + m.clock.nanosec for m in got["/clock"]}
+    grid = set(range(0, steps * DT, 10 * DT))
+    assert len(clock - grid) <= 5 and grid - clock == set(), sorted(clock - grid)[:5]
+    assert len(clock) + lost["/clock"] >= len(grid)
+    knots = set()
+    for m in got["/reference"]:
+        assert len(m.points) == 21
+        knots.update(stamp_of(m) + ns(p.time_from_start) for p in m.points)
+    assert set(range(0, steps * DT, DT)) <= knots
+    w = sorted(stamp_of(m) for m in got["/disturbance"])  # (split files: any order)
+    if not lost["/disturbance"]:
+        assert w[:steps] == [k * DT for k in range(steps)] and len(w) <= steps + 40
     n = 0
     for f in sorted((out / "bag").glob("*.mcap")):
         with f.open("rb") as fh:
@@ -87,6 +103,36 @@ def test_four_process_lockstep_run_gives_rnn_sims_metrics(tmp_path: Path, name: 
             assert reader.get_header().profile == "ros2"
             n += sum(1 for _ in reader.iter_messages(topics=["/rnn_controller/state"]))
     assert n == steps
+
+
+DT = 1_000_000  # the scenarios' step [ns]
+
+
+def ns(t) -> int:  # builtin_interfaces/Time or Duration
+    return t.sec * 10**9 + t.nanosec
+
+
+def stamp_of(msg) -> int:
+    return ns(msg.header.stamp)
+
+
+def bag_files(bag: Path) -> list[Path]:
+    """The bag's files in the order they were written (bag_0, bag_1, …, bag_10, …)."""
+    return sorted(bag.glob("*.mcap"), key=lambda f: int(f.stem.rsplit("_", 1)[1]))
+
+
+def decoded(bag: Path, topics: list[str]) -> dict[str, list]:
+    """The messages of ``topics`` as mcap_ros2's decoder (no code of the project) reads them."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    got: dict[str, list] = {t: [] for t in topics}
+    for f in bag_files(bag):
+        with f.open("rb") as fh:
+            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+            for _s, channel, _m, msg in reader.iter_decoded_messages(topics=topics):
+                got[channel.topic].append(msg)
+    return got
 
 
 def run_scenario(out: Path, name: str, *extra: str) -> None:
@@ -103,7 +149,7 @@ def bag_payloads(bag: Path, topics: list[str]) -> dict[str, list[bytes]]:
     from mcap.reader import make_reader
 
     got: dict[str, list[bytes]] = {t: [] for t in topics}
-    for f in sorted(bag.glob("*.mcap")):
+    for f in bag_files(bag):
         with f.open("rb") as fh:
             for _schema, channel, message in make_reader(fh).iter_messages(topics=topics):
                 got[channel.topic].append(bytes(message.data))
@@ -125,11 +171,24 @@ def test_composed_run_equals_the_separate_process_run(tmp_path: Path) -> None:
     assert not (tmp_path / "composed" / "plant_sim.log").exists()
     # Topics whose contents are results of the run (the controller's state records also carry
     # its compute times, and the diagnostics wall-clock stamps: those are counted only).
-    exact = ["/joint_states", "/effort_controller/commands", "/reference", "/disturbance", "/clock"]
-    a, c = (bag_payloads(tmp_path / d / "bag", exact) for d in ("apart", "composed"))
+    exact = ["/joint_states", "/effort_controller/commands"]
+    feeds = ["/reference", "/disturbance", "/clock"]
+    a, c = (bag_payloads(tmp_path / d / "bag", exact + feeds) for d in ("apart", "composed"))
     for topic in exact:
         assert len(c[topic]) == len(a[topic]) > 0, topic
         assert c[topic] == a[topic], topic
+
+    # The feeds run ahead of /clock, which a plant that waited 0.2 s for a step also sends at
+    # that step: the runs agree on every message both sent (the 10 ms /clock grid, the samples
+    # up to the shorter run's last), and each sent at least the whole run's.
+    def on_grid(raws: list[bytes]) -> list[bytes]:  # /clock: CDR header, then sec, nanosec
+        return [r for r in raws if int.from_bytes(r[8:12], "little") % (10 * DT) == 0]
+
+    a["/clock"], c["/clock"] = on_grid(a["/clock"]), on_grid(c["/clock"])
+    for topic in feeds:
+        n = min(len(c[topic]), len(a[topic]))
+        assert n >= {"/reference": 150, "/disturbance": 1500, "/clock": 150}[topic], topic
+        assert c[topic][:n] == a[topic][:n], topic
     counted = ["/rnn_controller/state", "/rnn_controller/config"]
     a, c = (bag_payloads(tmp_path / d / "bag", counted) for d in ("apart", "composed"))
     assert [len(c[t]) for t in counted] == [len(a[t]) for t in counted] == [1500, 1]

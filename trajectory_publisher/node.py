@@ -1,10 +1,11 @@
 """ROS 2 node ``trajectory_publisher``: publishes r_d, ṙ_d, r̈_d of the configured path on
 ``/reference`` (trajectory_msgs/MultiDOFJointTrajectory, msgs_conventions.md), stamped, at
-``publish_rate_hz`` on the node's clock. In lock-step mode: one sample per ``/clock`` value on
-its period grid (t = 0 included); otherwise a timer — and, with ``horizon_period`` > 0 (the
-default), one message every ``horizon_period`` carrying the knots of the next two such periods,
-1/``publish_rate_hz`` apart (``time_from_start``), which the controller interpolates at its
-states' stamps (fewer messages and wake-ups at 1 kHz).
+``publish_rate_hz`` on the node's clock. With ``horizon_period`` > 0 (the default) one message
+every ``horizon_period`` carries the knots of the next two such periods, 1/``publish_rate_hz``
+apart (``time_from_start``), which the controller interpolates at its states' stamps, or, in
+lock-step, takes exactly at them (fewer messages and wake-ups at 1 kHz). In lock-step mode the
+messages of its period grid (t = 0 included) go out at each ``/clock`` value, up to
+``lookahead`` ahead of it; otherwise on a timer.
 
     trajectory_publisher --ros-args --params-file scenarios/puma_butterfly.yaml
     trajectory_publisher --help
@@ -17,7 +18,15 @@ from typing import Any
 import numpy as np
 
 import ros2_runtime as rt
-from node_suite import QOS_LATCHED, QOS_RELIABLE, GridPublisher, GridSamples, run_node, set_stamp
+from node_suite import (
+    QOS_LATCHED,
+    QOS_RELIABLE,
+    GridPublisher,
+    GridSamples,
+    lookahead_spec,
+    run_node,
+    set_stamp,
+)
 from ros2_runtime.interfaces import Node
 from ros2_runtime.schema import Schema, Spec
 
@@ -58,16 +67,18 @@ SCHEMA = Schema(
             "horizon_period",
             0.01,
             "s",
-            "real-time only: one message per this period with the knots (1/publish_rate_hz "
-            "apart) of the next two periods; 0: one sample per message at publish_rate_hz",
+            "one message per this period with the knots (1/publish_rate_hz apart) of the next "
+            "two periods; 0: one sample per message at publish_rate_hz",
             low=0.0,
             read_only=True,
         ),
+        lookahead_spec(),
         Spec(
             "lockstep",
             True,
             "",
-            "one sample per /clock value, one period ahead; false: a timer on the node's clock",
+            "samples per /clock value, up to `lookahead` ahead of it; false: a timer on the "
+            "node's clock",
             read_only=True,
         ),
         Spec(
@@ -150,7 +161,7 @@ class TrajectoryPublisherNode:
         self.period_ns = int(round(1e9 / rate))
         self.knots, grid_ns = 1, self.period_ns
         horizon = float(p["horizon_period"])
-        if horizon > 0 and not bool(p["lockstep"]):
+        if horizon > 0:
             per = horizon * rate
             if abs(per - round(per)) > 1e-6 or round(per) < 1:
                 raise ValueError(
@@ -168,7 +179,11 @@ class TrajectoryPublisherNode:
         }
         self.pub = node.create_publisher(self.types["msg"], "reference", QOS_RELIABLE(100))
         self.published = 0
-        self.samples = GridSamples(self.path.sample, self.period_ns) if p["lockstep"] else None
+        self.samples = (
+            GridSamples(self.path.sample, self.period_ns)
+            if p["lockstep"] and self.knots == 1
+            else None
+        )
         self.match_timeout = float(p["match_timeout"])
         self.grid = GridPublisher(
             node,
@@ -178,6 +193,7 @@ class TrajectoryPublisherNode:
             self.publish_at,
             bool(p["lockstep"]),
             epoch_ns=int(round(float(p["epoch"]) * 1e9)),
+            ahead_ns=int(round(float(p["lookahead"]) * 1e9)),
         )
         self.matched, self.unmatched = self.grid.matched, self.grid.unmatched
         self.preview_s = float(p["path_preview"])
