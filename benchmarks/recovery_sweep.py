@@ -7,8 +7,10 @@ Per robot (PUMA butterfly, planar circle): ``--runs`` starts uniform inside the 
 velocity limits plus ``--outside`` starts with one joint beyond an angle limit, each run in
 process for ``--duration`` s of simulated time. Columns: runs, time until every joint is
 inside [θ⁻, θ⁺] for good (p50 / max), time until ‖e‖ < 1 mm (first, p50 / max; and for
-good, max), runs that did not get there, the largest commanded θ̈ beyond its box and τ
-(before the clip) beyond [τ⁻, τ⁺].
+good, max), runs that did not get there, the largest commanded θ̈ beyond its box (over all
+instants / over those where some θ̈ inside the box had its torque inside [τ⁻, τ⁺]), the
+instants where none had (no command can respect both), and τ (before the clip) beyond
+[τ⁻, τ⁺].
 """
 
 from __future__ import annotations
@@ -112,9 +114,10 @@ def main(argv: list[str] | None = None) -> int:
     print(
         "| robot | runs | inside limits p50 / max [s] | on path (< 1 mm) p50 / max [s] "
         "| on path for good, max [s] | not on path at the end "
-        "| θ̈ beyond box [rad/s²] | τ beyond limits [Nm] |"
+        "| θ̈ beyond box [rad/s²]: all / where box and τ limits meet "
+        "| instants where they do not | τ beyond limits [Nm] |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for robot in a.robots.split(","):
         rs = [r for name, r in results if name == robot]
         ti = [r.time_inside for r in rs]
@@ -124,7 +127,9 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"| {robot} | {len(rs)} | {_p(ti, 50)} / {_p(ti, 100)} "
             f"| {_p(tp, 50)} / {_p(tp, 100)} "
-            f"| {_p(tg, 100)} | {miss} | {max(r.acceleration_excess for r in rs):.1e} "
+            f"| {_p(tg, 100)} | {miss} | {max(r.acceleration_excess for r in rs):.1e} / "
+            f"{max(r.acceleration_excess_possible for r in rs):.1e} "
+            f"| {sum(r.impossible_instants for r in rs)} "
             f"| {max(r.torque_excess for r in rs):.1e} |"
         )
     for name, r in results:

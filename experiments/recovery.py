@@ -45,6 +45,10 @@ class RecoveryRun:
     """‖e‖ at the last instant [m]."""
     acceleration_excess: float
     """Largest excess of a commanded θ̈ over [θ̈⁻, θ̈⁺] [rad/s²] (0 when inside)."""
+    acceleration_excess_possible: float
+    """The same over the instants where some θ̈ in [θ̈⁻, θ̈⁺] had its torque in [τ⁻, τ⁺]."""
+    impossible_instants: int
+    """Instants where none had (the ``pd`` fallback: no command can respect both)."""
     torque_excess: float
     """Largest excess of the commanded τ, before the clip, over [τ⁻, τ⁺] [Nm]."""
     position_excess: float
@@ -93,8 +97,8 @@ def run_from(
     err = np.empty(steps)
     outside = np.empty(steps, dtype=bool)
     e_int = np.empty(steps)
-    acc_x = tau_x = pos_x = 0.0
-    rec = 0
+    acc_x = acc_possible = tau_x = pos_x = 0.0
+    rec = impossible = 0
     for k in range(steps):
         q, v = plant.q, plant.v
         ps = setup.path(t[k])
@@ -104,10 +108,14 @@ def run_from(
         outside[k] = bool(np.any(pos > 0.0))
         pos_x = max(pos_x, float(np.max(pos)))
         e_int[k] = np.linalg.norm(ctrl.e_int)
-        acc_x = max(
-            acc_x,
-            float(np.max(np.maximum(o.qdd - b.acceleration_upper, b.acceleration_lower - o.qdd))),
+        beyond = float(
+            np.max(np.maximum(o.qdd - b.acceleration_upper, b.acceleration_lower - o.qdd))
         )
+        acc_x = max(acc_x, beyond)
+        if getattr(o.result, "fallback", None) == "pd":
+            impossible += 1
+        else:
+            acc_possible = max(acc_possible, beyond)
         pre = o.tau_preclip if o.tau_preclip is not None else o.tau
         tau_x = max(tau_x, float(np.max(np.maximum(pre - cfg.tau_upper, cfg.tau_lower - pre))))
         rec += int(o.recovering)
@@ -126,6 +134,8 @@ def run_from(
         time_on_path_for_good=t_good,
         final_error=float(err[-1]),
         acceleration_excess=max(acc_x, 0.0),
+        acceleration_excess_possible=max(acc_possible, 0.0),
+        impossible_instants=impossible,
         torque_excess=max(tau_x, 0.0),
         position_excess=max(pos_x, 0.0),
         e_int_max=float(np.max(e_int)),

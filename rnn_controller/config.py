@@ -97,8 +97,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     ),
     "recovery_stall_time": (
         5.0,
-        "recovery without progress for this long [s] homes the joints to "
-        "the middle of their angle range, then resumes the task",
+        "recovery without progress for this long [s] homes the joints (to rest_posture), "
+        "then resumes the task",
     ),
     "null_space_rate": (
         0.0,
@@ -108,8 +108,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     ),
     "rest_posture": (
         None,
-        "posture [rad] the posture term pulls the redundant joints to (n values); "
-        "empty: the middle of the angle range",
+        "posture [rad] the posture term pulls the redundant joints to, and the recovery's "
+        "home (n values); empty: the middle of the angle range",
     ),
 }
 

@@ -45,10 +45,12 @@ joint beyond its limit into an undamped spring. Instead (:func:`.solve.solve_rec
   d the excursion beyond θ± ∓ ϑ plus ϑ (0 inside), as nearly as the hard box and the torque
   rows allow;
 - stall: if ‖e‖ has not dropped below 0.8 of its last mark for ``recovery_stall_time`` s
-  (and is above 1 mm), the task is dropped and the joints go to the middle of their angle
-  range, critically damped (θ̈ nearest −2k_r θ̇ − k_r²(θ − θ_mid)), until within 0.05 rad of it
-  and at rest (0.05 rad/s); then the task recovery resumes. This gets the arm out of postures
-  from which no straight task-space approach respects the angle limits.
+  (and is above 1 mm), the task is dropped and the joints go home (θ_home = ``rest_posture``,
+  default the middle of their angle range), critically damped: θ̈ = s·a_h, a_h = −2k_r θ̇ −
+  k_r²(θ − θ_home), with the largest s ∈ (0, 1] that box and torque rows allow (every joint
+  accelerates the way a_h sends it; where no s > 0 is feasible, θ̈ nearest a_h), until within
+  0.05 rad of home and at rest (0.05 rad/s); then the task recovery resumes. This gets the
+  arm out of postures from which no straight task-space approach respects the angle limits.
 
 Posture term (``null_space_rate`` k_n, default 0: (10) as the paper writes it): (10)'s
 objective becomes ½‖θ̈ − a_n‖², a_n = −2k_n θ̇ − k_n²(θ − θ_rest) (``rest_posture``, default
@@ -592,7 +594,7 @@ class Controller:
             u = -g.delta1 * e - g.delta2 * edot + w
         qp = QP10(terms.J, b_ff + u, terms.M, b1, b2, lo, hi)
         k = cfg.recovery_rate
-        q_mid = 0.5 * (b.position_lower + b.position_upper)
+        q_mid = self._rest(cfg)  # home: rest_posture, or the middle of the angle range
         err = float(np.linalg.norm(e))
         if self._homing:
             if np.max(np.abs(q - q_mid)) < _HOME_TOL and np.max(np.abs(v)) < _HOME_TOL:
@@ -609,7 +611,7 @@ class Controller:
             q < q_lo, q - q_lo - b.margin, 0.0
         )
         tau_pd = self._clip_tau(grav - np.diag(terms.M) * (2.0 * k * v + k * k * beyond))
-        if self._homing:  # critically damped towards the middle of the angle range, task dropped
+        if self._homing:  # critically damped towards home, task dropped
             a_ref = -2.0 * k * v - k * k * (q - q_mid)
         else:
             a_ref = -k * v

@@ -210,6 +210,27 @@ def solve_scaled_task(
     return x[:n], float(np.clip(x[n], 0.0, 1.0))
 
 
+def solve_scaled_direction(qp: QP10, a_ref: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """The largest share s ∈ (0, 1] of ``a_ref`` [rad/s²] inside box ∩ torque rows, as
+    (s·a_ref, s), or None when no s > 0 is (every joint then keeps the sign of its share of
+    a_ref: none is driven away from where a_ref sends it). Each row is one interval of s."""
+    a = np.asarray(a_ref, dtype=np.float64)
+    Ma = qp.M @ a
+    c = np.concatenate((a, -a, Ma, -Ma))  # row by row: c·s ≤ d
+    d = np.concatenate((qp.upper, -qp.lower, qp.b1, qp.b2))
+    lo, hi = 0.0, 1.0
+    pos, neg = c > 1e-12, c < -1e-12
+    if np.any(~pos & ~neg & (d < -1e-12)):
+        return None  # a row that no s satisfies
+    if pos.any():
+        hi = min(hi, float(np.min(d[pos] / c[pos])))
+    if neg.any():
+        lo = max(lo, float(np.max(d[neg] / c[neg])))
+    if hi < lo or hi <= 1e-9:
+        return None
+    return hi * a, hi
+
+
 def solve_nearest(qp: QP10, a_ref: np.ndarray) -> np.ndarray | None:
     """The θ̈ of box ∩ torque rows nearest to ``a_ref`` [rad/s²] (the task is dropped), or None
     when the two have no common point."""

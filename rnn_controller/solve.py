@@ -36,6 +36,7 @@ from .exact import (
     solve_nearest,
     solve_nearest_torque,
     solve_relaxed,
+    solve_scaled_direction,
     solve_scaled_task,
 )
 from .qp import QP10, QPResult, Status
@@ -195,6 +196,9 @@ def solve_recovery(
         if x is not None:
             return out(x, "recovery_ls")
     else:
+        scaled = solve_scaled_direction(qp, a_ref)
+        if scaled is not None:
+            return out(scaled[0], "recovery_home")
         x = solve_nearest(qp, a_ref)
         if x is not None:
             return out(x, "recovery_home")

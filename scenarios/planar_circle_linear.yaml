@@ -43,6 +43,9 @@
     acceleration_upper: [4.0, 4.0, 4.0, 4.0]
     torque_lower: [-0.3, -0.3, -0.3, -0.3]
     torque_upper: [2.0, 2.0, 2.0, 2.0]
+    # The recovery's home and the posture term's rest: the paper's start, not
+    # the middle of ±2 rad (the outstretched arm: singular, most inertia at joint 1).
+    rest_posture: [1.5707963267948966, -1.0471975511965976, -0.7853981633974483, 0.0]
 /**/plant_sim:
   ros__parameters:
     initial_position: [1.5707963267948966, -1.0471975511965976, -0.7853981633974483, 0.0]

@@ -116,6 +116,12 @@ def scenario(
     ]
     if scheme == "scheme11":
         lines.append("    clip_torque: false")
+    if not puma:
+        lines += [
+            "    # The recovery's home and the posture term's rest: the paper's start, not",
+            "    # the middle of ±2 rad (the outstretched arm: singular, most inertia at joint 1).",
+            f"    rest_posture: {_list(q0)}",
+        ]
     lines += [
         "/**/plant_sim:",
         "  ros__parameters:",

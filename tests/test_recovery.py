@@ -22,13 +22,14 @@ from experiments.recovery import REPORTED_START, random_starts, run_from
 from rnn_controller import QP10
 from rnn_controller.config import ControllerConfig
 from rnn_controller.controller import Controller, Reference
-from rnn_controller.exact import solve_scaled_task
+from rnn_controller.exact import solve_scaled_direction, solve_scaled_task
 from rnn_controller.joint_bounds import JointBounds, recovery_box
 from rnn_controller.qp import Status
 from robot_model import RobotModel
 
 ROOT = Path(__file__).resolve().parent.parent
 PUMA = ROOT / "scenarios" / "puma_butterfly.yaml"
+PLANAR = ROOT / "scenarios" / "planar_circle.yaml"
 PAPER = {
     "position_lower": -4.0,
     "position_upper": 4.0,
@@ -124,6 +125,44 @@ def test_scaled_task_takes_the_largest_reachable_share_of_the_feedback(
     x, s = got
     assert s == pytest.approx(want, abs=1e-6)
     np.testing.assert_allclose(t.J @ x, b_ff + s * u, atol=1e-7)
+    assert np.all(x >= lo - 1e-9) and np.all(x <= hi + 1e-9)
+    assert np.all(t.M @ x <= b1 + 1e-7) and np.all(-t.M @ x <= b2 + 1e-7)
+
+
+def _max_step_lp(qp: QP10, a: np.ndarray) -> float | None:
+    """max s s.t. s·a in the box and the torque rows, 0 ≤ s ≤ 1, by scipy's HiGHS."""
+    Ma = qp.M @ a
+    A_ub = np.concatenate((a, -a, Ma, -Ma))[:, None]
+    b_ub = np.concatenate((qp.upper, -qp.lower, qp.b1, qp.b2))
+    r = linprog([-1.0], A_ub=A_ub, b_ub=b_ub, bounds=[(0.0, 1.0)], method="highs")
+    return float(r.x[0]) if r.status == 0 else None
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_homing_takes_the_largest_feasible_share_of_its_own_direction(
+    puma: RobotModel, seed: int
+) -> None:
+    """The homing command is s·a_ref with the largest s ∈ (0, 1] that box and torque rows
+    allow: every joint accelerates the way the PD towards home sends it (the nearest point
+    in θ̈ of a saturated a_ref could push one joint away from home to help another)."""
+    rng = np.random.default_rng(seed)
+    cfg = ControllerConfig.from_params(puma, {**PAPER, "torque_lower": -5.0})
+    q = rng.uniform(-3.5, 3.5, 6)
+    v = rng.uniform(-2.0, 2.0, 6) * rng.choice([0.0, 1.0])
+    t = puma.terms(q, v)
+    lo, hi, _ = recovery_box(cfg.bounds, q, v, 2.0)
+    b1, b2 = cfg.tau_upper - t.h, -cfg.tau_lower + t.h
+    qp = QP10(t.J, np.zeros(3), t.M, b1, b2, lo, hi)
+    a = (-4.0 * v - 4.0 * (q - rng.uniform(-1.0, 1.0, 6))) * rng.choice([0.02, 1.0])
+    got = solve_scaled_direction(qp, a)
+    want = _max_step_lp(qp, a)
+    if want is None or want <= 1e-9:
+        assert got is None
+        return
+    assert got is not None
+    x, s = got
+    assert s == pytest.approx(want, abs=1e-9)
+    np.testing.assert_array_equal(x, s * a)
     assert np.all(x >= lo - 1e-9) and np.all(x <= hi + 1e-9)
     assert np.all(t.M @ x <= b1 + 1e-7) and np.all(-t.M @ x <= b2 + 1e-7)
 
@@ -242,4 +281,21 @@ def test_a_posture_that_runs_into_its_limits_every_period_goes_home() -> None:
     _bounds_held(run)
     assert run.time_inside <= 5.0
     assert run.time_on_path_for_good <= 30.0
+    assert run.final_error < 1e-3
+
+
+@pytest.mark.slow
+def test_a_far_off_planar_start_goes_home_and_comes_back_to_the_path() -> None:
+    # The fourth planar start of the README sweep (with the posture term). Homing to the middle
+    # of ±2 rad (the outstretched arm) with θ̈ nearest the saturated PD left joints 1 and 2
+    # pinned at θ⁺ − ϑ for 40 s (joint 1 driven into its limit to help joint 2 against the
+    # weak τ⁻ = −0.3 Nm; 1.1 m off at 60 s). Home is now the scenario's rest_posture (the
+    # paper's start), reached along the PD's own direction.
+    q0, v0 = random_starts(PLANAR, 4, 1, outside=1, speed=0.1)[3]
+    run = run_from(PLANAR, q0, v0, 50.0, params={"null_space_rate": 1.0})
+    assert run.torque_excess <= TOL
+    # θ̈ leaves its box only where no θ̈ inside it has its torque inside [τ⁻, τ⁺]
+    assert run.acceleration_excess_possible <= TOL
+    assert run.time_inside <= 40.0
+    assert run.time_on_path_for_good <= 48.0
     assert run.final_error < 1e-3
