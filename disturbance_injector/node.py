@@ -150,7 +150,7 @@ class DisturbanceInjectorNode:
             self.publish_at,
             bool(p["lockstep"]),
             epoch_ns=int(round(float(p["epoch"]) * 1e9)),
-            ahead_ns=int(round(float(p["lookahead"]) * 1e9)) if p["lockstep"] else 0,
+            ahead_ns=int(round(float(p["lookahead"]) * 1e9)),
         )
         self.matched, self.unmatched, self.start = (
             self.grid.matched,

@@ -171,9 +171,9 @@ def lookahead_spec() -> Any:
 
 class GridPublisher(Awaits):
     """Publishing one sample per instant of a ``period_ns`` grid: in lock-step mode per ``/clock``
-    value (:class:`ClockTicks`, up to ``ahead_ns`` ahead (at least one period); its /clock
-    subscription exists from the start so
-    that it is matched before the plant's first tick), otherwise on a timer of the node's clock.
+    value (:class:`ClockTicks`, up to ``ahead_ns`` ahead, at least one period; its /clock
+    subscription exists from the start so that it is matched before the plant's first tick),
+    otherwise on a timer of the node's clock.
     Provides the ``matched``/``unmatched``/``start`` protocol of :func:`start_nodes` for the node
     that owns it, and announces the node on ``/sim/ready`` when started.
 

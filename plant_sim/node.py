@@ -591,7 +591,7 @@ class PlantSimNode(Awaits):
             return
         what = self.stepper.waiting_for()
         if what and self._clock_k != self.stepper.k and time.monotonic() - self.wait_since > 0.2:
-            # a publisher may be waiting for /clock (lookahead < clock_period): this step's
+            # a publisher may be waiting for /clock (lookahead < clock_period): send this step's
             self._publish_clock(self.stepper.t_ns)
             self._clock_k = self.stepper.k
             self.nudged.append(self.stepper.k)
