@@ -285,17 +285,18 @@ def test_a_posture_that_runs_into_its_limits_every_period_goes_home() -> None:
 
 
 @pytest.mark.slow
-def test_a_far_off_planar_start_goes_home_and_comes_back_to_the_path() -> None:
-    # The fourth planar start of the README sweep (with the posture term). Homing to the middle
-    # of ±2 rad (the outstretched arm) with θ̈ nearest the saturated PD left joints 1 and 2
-    # pinned at θ⁺ − ϑ for 40 s (joint 1 driven into its limit to help joint 2 against the
-    # weak τ⁻ = −0.3 Nm; 1.1 m off at 60 s). Home is now the scenario's rest_posture (the
-    # paper's start), reached along the PD's own direction.
-    q0, v0 = random_starts(PLANAR, 4, 1, outside=1, speed=0.1)[3]
-    run = run_from(PLANAR, q0, v0, 50.0, params={"null_space_rate": 1.0})
+def test_a_planar_arm_pinned_at_its_limits_goes_home_and_comes_back_to_the_path() -> None:
+    # Where the fourth planar start of the README sweep got stuck (posture term on): joints 1
+    # and 2 at θ⁺ − ϑ, at rest, 1.1 m off. Homing with θ̈ nearest the saturated PD drove joint
+    # 1 into its limit to help joint 2 against the weak τ⁻ = −0.3 Nm and stayed there (1.1 m
+    # off after 35 s); to the middle of ±2 rad (the outstretched arm) it did not get back
+    # either (6 cm). Home is now the scenario's rest_posture (the paper's start), reached
+    # along the PD's own direction.
+    q0 = np.array([1.9, 1.9, 0.34, 0.22])
+    run = run_from(PLANAR, q0, np.zeros(4), 35.0, params={"null_space_rate": 1.0})
     assert run.torque_excess <= TOL
     # θ̈ leaves its box only where no θ̈ inside it has its torque inside [τ⁻, τ⁺]
     assert run.acceleration_excess_possible <= TOL
-    assert run.time_inside <= 40.0
-    assert run.time_on_path_for_good <= 48.0
+    assert run.time_inside <= 12.0
+    assert run.time_on_path_for_good <= 30.0
     assert run.final_error < 1e-3
