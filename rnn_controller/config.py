@@ -95,6 +95,12 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
         "k_r of the recovery command [1/s]: return rate of a joint beyond its "
         "limit and joint damping while recovering",
     ),
+    "recovery_brake": (
+        "hard",
+        "the braking the recovery's viability bounds assume: 'hard' (the θ̈ limits) or "
+        "'torque' (no more than each joint's torque limits give it alone, (τ± − c − g)/M_ii: "
+        "for arms whose torques, not θ̈ limits, decide how fast they stop)",
+    ),
     "recovery_stall_time": (
         5.0,
         "recovery without progress for this long [s] homes the joints (to rest_posture), "
@@ -190,6 +196,7 @@ class ControllerConfig:
     recovery: bool = True
     recovery_rate: float = 2.0
     recovery_stall_time: float = 5.0
+    recovery_brake: str = "hard"
     null_space_rate: float = 0.0
     rest_posture: FloatArray | None = None  # (n,) [rad]; None: the middle of the angle range
 
@@ -285,6 +292,7 @@ class ControllerConfig:
             recovery=_bool("recovery", get("recovery")) and get("scheme") == "scheme10",
             recovery_rate=_positive("recovery_rate", get("recovery_rate")),
             recovery_stall_time=_positive("recovery_stall_time", get("recovery_stall_time")),
+            recovery_brake=_choice("recovery_brake", get("recovery_brake"), ("hard", "torque")),
             null_space_rate=_non_negative("null_space_rate", get("null_space_rate")),
             rest_posture=_rest_posture(get("rest_posture"), n),
         )

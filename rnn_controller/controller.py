@@ -585,7 +585,11 @@ class Controller:
         cfg = self.config
         g = cfg.gains
         b = cfg.bounds
-        lo, hi, adjusted = recovery_box(b, q, v, cfg.recovery_rate)
+        brake = None
+        if cfg.recovery_brake == "torque":  # what each joint's own torque gives it, alone
+            m_ii = np.maximum(np.diag(terms.M), 1e-12)
+            brake = ((terms.h - cfg.tau_lower) / m_ii, (cfg.tau_upper - terms.h) / m_ii)
+        lo, hi, adjusted = recovery_box(b, q, v, cfg.recovery_rate, brake)
         b1, b2 = torque_rows(terms.h, cfg.tau_lower, cfg.tau_upper)
         b_ff = rdd_d - terms.Jdot_v
         if cfg.scheme == "scheme10":

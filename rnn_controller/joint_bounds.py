@@ -18,14 +18,15 @@ joint can still stop before its angle limit with the hard deceleration θ̈⁻/�
 velocity beyond θ̇±. Unlike the κ1 spring of (5) this keeps θ inside [θ⁻, θ⁺] whenever the
 commanded θ̈ is realised (undisturbed plant, or ω entering b0).
 
-:func:`recovery_box` is the box of the controller's recovery command (see
-:mod:`.controller`), used only while some joint is outside [θ⁻, θ⁺] or (10) is infeasible:
-inside [θ⁻ + ϑ, θ⁺ − ϑ] the viability bounds above; beyond it, a damped return instead of the
-collapsed box, the joint's velocity being held at or below (in magnitude, towards the limit
-it crossed) the return profile v_ret = −k_r·(θ − (θ⁺ − ϑ) + ϑ) ∈ [θ̇⁻, 0] (mirrored below):
-an exponential approach with time constant 1/k_r [s] that enters the margin band at k_r·ϑ
-rad/s, with every θ̈ inside the hard box [θ̈⁻, θ̈⁺] and no spring (no velocity is stored
-that the box would later have to absorb).
+:func:`recovery_box` is the box of the controller's recovery command (see :mod:`.controller`),
+used only while some joint is outside [θ⁻, θ⁺] or (10) is infeasible: inside [θ⁻ + ϑ, θ⁺ − ϑ]
+the viability bounds above (with ``brake``, the deceleration each joint can get, when that is
+less than the hard θ̈ limits: a torque-limited arm); beyond it, a damped return instead of the
+collapsed box, the joint's velocity being held at or below (in magnitude, towards the limit it
+crossed) the return profile v_ret = −k_r·(θ − (θ⁺ − ϑ) + ϑ) ∈ [θ̇⁻, 0] (mirrored below): an
+exponential approach with time constant 1/k_r [s] that enters the margin band at k_r·ϑ rad/s,
+with every θ̈ inside the hard box [θ̈⁻, θ̈⁺] and no spring (no velocity is stored that the box
+would later have to absorb).
 """
 
 from __future__ import annotations
@@ -92,17 +93,24 @@ def acceleration_box(
 
 
 def recovery_box(
-    b: JointBounds, q: FloatArray, v: FloatArray, rate: float
+    b: JointBounds,
+    q: FloatArray,
+    v: FloatArray,
+    rate: float,
+    brake: tuple[FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray, int]:
     """Box of the recovery command at angles ``q`` [rad] and velocities ``v`` [rad/s].
 
     ``rate`` is k_r [1/s], the rate of the return of a joint beyond θ± ∓ ϑ (see the module
-    docstring). Returns ξ⁻, ξ⁺ with θ̈⁻ ≤ ξ⁻ ≤ ξ⁺ ≤ θ̈⁺, and the number of joints whose two
-    bounds still crossed and were collapsed onto their midpoint (only when the joint is beyond
-    its velocity limit, moving back, and beyond the other angle limit's band at once).
+    docstring). ``brake`` = (down, up) [rad/s²]: the largest deceleration each joint can get towards
+    θ̈⁻ resp. θ̈⁺ (e.g. what its torque limits give it); the viability bounds stop it with no more
+    than that (and no more than the hard limits). None: the hard limits. Returns ξ⁻, ξ⁺ with θ̈⁻ ≤
+    ξ⁻ ≤ ξ⁺ ≤ θ̈⁺, and the number of joints whose two bounds still crossed and were collapsed onto
+    their midpoint (only when the joint is beyond its velocity limit, moving back, and beyond the
+    other angle limit's band at once).
     """
     a_lo, a_hi = b.acceleration_lower, b.acceleration_upper
-    up, lo = _viability(b, q, v)
+    up, lo = _viability(b, q, v, brake)
     q_hi = b.position_upper - b.margin
     q_lo = b.position_lower + b.margin
     # Beyond θ⁺ − ϑ: θ̇ ≤ v_ret within one period (as hard as the box allows), v_ret ≤ 0.
@@ -122,12 +130,19 @@ def recovery_box(
     return lo, up, adjusted
 
 
-def _viability(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _viability(
+    b: JointBounds,
+    q: FloatArray,
+    v: FloatArray,
+    brake: tuple[FloatArray, FloatArray] | None = None,
+) -> tuple[FloatArray, FloatArray]:
     dt = b.dt
     q_hi = b.position_upper - b.margin
     q_lo = b.position_lower + b.margin
     # Upper side: stop before q_hi with the hard deceleration a_max = −θ̈⁻.
     a_max = np.maximum(-b.acceleration_lower, 1e-9)
+    if brake is not None:
+        a_max = np.clip(brake[0], 1e-9, a_max)
     up_pos = 2.0 * (q_hi - q - dt * v) / dt**2
     A = dt * dt
     B = dt * (2.0 * v + a_max * dt)
@@ -139,6 +154,8 @@ def _viability(b: JointBounds, q: FloatArray, v: FloatArray) -> tuple[FloatArray
     up = np.minimum.reduce([up_pos, up_via, (b.velocity_upper - v) / dt])
     # Lower side, mirrored: stop before q_lo with the hard acceleration θ̈⁺.
     a_max = np.maximum(b.acceleration_upper, 1e-9)
+    if brake is not None:
+        a_max = np.clip(brake[1], 1e-9, a_max)
     lo_pos = 2.0 * (q_lo - q - dt * v) / dt**2
     B = dt * (-2.0 * v + a_max * dt)
     C = v * v - 2.0 * a_max * (q - q_lo + dt * v)

@@ -90,6 +90,33 @@ def test_a_joint_beyond_its_limit_comes_back_damped(q0: float, v0: float, lazy: 
     assert inside_at <= stop + 0.5 * np.log(overshoot / 0.1 + 1.0) + 0.5
 
 
+def test_a_torque_limited_brake_keeps_a_pushed_joint_inside() -> None:
+    """``recovery_box(..., brake)``: joints pushed up as hard as the box allows, whose actuators
+    can decelerate them by ``brake`` only (torque-limited, less than θ̈⁻ allows), stop before
+    θ⁺ − ϑ from every state they can stop from at all; without the brake the box lets them
+    build up speed they cannot shed. 200 seeded joints at once, 30 s each."""
+    rng = np.random.default_rng(7)
+    k = 200
+    brake = rng.uniform(0.05, 4.0, k)
+    q0 = rng.uniform(-0.85, 0.85, k)
+    v0 = rng.uniform(0.0, 1.0, k) * np.sqrt(2 * brake * (0.9 - q0))  # can still stop
+    f = lambda x: np.full(k, x)  # noqa: E731
+    b = JointBounds(f(-1.0), f(1.0), f(-4.0), f(4.0), f(-4.0), f(4.0), margin=0.1, dt=0.001)
+
+    def worst(br: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+        q, v, out = q0.copy(), v0.copy(), np.full(k, -np.inf)
+        for _ in range(30_000):
+            _lo, hi, _ = recovery_box(b, q, v, 2.0, br)
+            a = np.maximum(hi, -brake)  # the actuator cannot decelerate more than this
+            q, v = q + v * b.dt + 0.5 * a * b.dt**2, v + a * b.dt
+            out = np.maximum(out, q - 0.9)
+        return out
+
+    assert np.max(worst((brake, brake))) <= 1e-12
+    unbraked = worst(None)
+    assert np.mean(unbraked[brake < 1.0] > 1e-3) > 0.9  # the hard box alone overshoots
+
+
 def _max_share_lp(qp: QP10, b_ff: np.ndarray, u: np.ndarray) -> float | None:
     """max s s.t. Jθ̈ − s·u = b_ff, box, torque rows, 0 ≤ s ≤ 1, by scipy's HiGHS."""
     n = qp.n
@@ -300,3 +327,19 @@ def test_a_planar_arm_pinned_at_its_limits_goes_home_and_comes_back_to_the_path(
     assert run.time_inside <= 12.0
     assert run.time_on_path_for_good <= 30.0
     assert run.final_error < 1e-3
+
+
+@pytest.mark.slow
+def test_the_planar_recovery_brakes_by_its_torques_and_keeps_every_bound() -> None:
+    # The third planar start of the README sweep: the task recovery took joint 1 to 2.7 rad/s
+    # within 1.7 s, which τ⁻ = −0.3 Nm cannot stop before its limit; for 1.2 s after that no θ̈
+    # in the hard box had its torque inside the limits (475 instants, θ̈ 30 rad/s² beyond the
+    # box, joint 4 at 6 rad/s). Braking by the torques (recovery_brake: torque) keeps the arm
+    # where a command can hold both bounds.
+    q0, v0 = random_starts(PLANAR, 4, 1, outside=1, speed=0.1)[2]
+    params = {"null_space_rate": 1.0, "recovery_brake": "torque"}
+    run = run_from(PLANAR, q0, v0, 5.0, params=params)
+    assert run.impossible_instants == 0
+    _bounds_held(run)
+    hard = run_from(PLANAR, q0, v0, 3.0, params={**params, "recovery_brake": "hard"})
+    assert hard.impossible_instants > 100
