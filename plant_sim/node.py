@@ -196,7 +196,7 @@ SCHEMA = Schema.from_table(ROBOT_PARAMETERS, read_only=True, types={"joints": "s
             "publish_clock",
             True,
             "",
-            "real-time: also publish /clock with the time it stamps (lock-step always does)",
+            "real-time: also publish /clock with the time it stamps (lock-step: each clock_period)",
             read_only=True,
         ),
         Spec(
@@ -465,7 +465,6 @@ class PlantSimNode(Awaits):
         # Lock-step: /clock first (the publishers answer it with the instant's samples while
         # the state travels). Real-time: the state first — it is what the controller waits
         # for, and /clock only paces use_sim_time nodes.
-        clock = self.lockstep or self.publish_clock
         if self.lockstep and st.k % self.clock_every == 0:
             self._publish_clock(t)
             self._clock_k = st.k
@@ -484,7 +483,7 @@ class PlantSimNode(Awaits):
                 self.n_state_periods += 1
                 self.late_state_periods += tx - self._state_tx_ns > self.late_ns
             self._state_tx_ns = tx
-        if clock and not self.lockstep:
+        if self.publish_clock and not self.lockstep:
             self._publish_clock(t)
         st.published()
         self.wait_since = time.monotonic()
